@@ -105,7 +105,9 @@ typedef enum ad_wall_type {
     /* cone (funnel): radius radius_m at axial 0, radius2_m at axial height_m */
     AD_WALL_CONE = 4,
     /* disk of radius radius_m, normal = axis, at point */
-    AD_WALL_DISK = 5
+    AD_WALL_DISK = 5,
+    /* a rigid shape with a pose (ad_bed_add_shape, below); not for ad_bed_add_wall */
+    AD_WALL_SHAPE = 6
 } ad_wall_type;
 
 typedef struct ad_wall_def {
@@ -135,6 +137,44 @@ ad_status ad_bed_wall_position(const ad_bed *bed, int wall, ad_vec3 *point_m);
  * the wall's current reference point (N·m). */
 ad_status ad_bed_wall_load(const ad_bed *bed, int wall, ad_vec3 *force_N,
                            ad_vec3 *torque_Nm);
+
+/* ---- rigid shapes (probe parts) and the step hook ----
+ * A shape is a wall (AD_WALL_SHAPE) whose geometry is an ad_shape_def in its local frame and
+ * whose pose is set by the caller: it moves only through ad_bed_shape_set_pose (its velocity
+ * and angular velocity enter the contact's relative velocity). Contacts use the Hertz–Mindlin
+ * law of the pair (particle material, shape material) with tangential history, like every
+ * wall; ad_bed_wall_load gives the force on the shape and the torque about its local origin.
+ * ad_bed_add_shape returns the wall index in *wall. Shapes count against AD_MAX_WALLS. */
+ad_status ad_bed_add_shape(ad_bed *bed, const ad_shape_def *def, ad_vec3 position_m,
+                           ad_quat orientation, int *wall);
+/* Pose (local origin, rotation local → world), velocity of the local origin and angular
+ * velocity, all world frame. AD_ERR_INVALID if not a shape wall, non-finite values or a
+ * quaternion whose norm differs from 1 by more than 1e-6 (it is renormalised otherwise). */
+ad_status ad_bed_shape_set_pose(ad_bed *bed, int wall, ad_vec3 position_m, ad_quat orientation,
+                                ad_vec3 velocity_m_s, ad_vec3 angular_velocity_rad_s);
+ad_status ad_bed_shape_pose(const ad_bed *bed, int wall, ad_vec3 *position_m, ad_quat *orientation);
+
+/* Called at the start of every time step of ad_bed_step (and ad_bed_settle), before the
+ * forces of the step are evaluated, when ad_bed_wall_load holds the loads of the previous
+ * force evaluation and ad_bed_time the time t_n. A rigid-body integrator (ad_probe) uses it
+ * to advance its bodies and set its shapes' poses for the step. A non-OK return stops the
+ * step loop with that status. ad_bed_clone does not copy the hook (the clone has none). */
+typedef ad_status (*ad_step_hook)(ad_bed *bed, void *user);
+ad_status ad_bed_set_step_hook(ad_bed *bed, ad_step_hook hook, void *user);
+
+/* ---- triangle meshes (for AD_SHAPE_MESH) ---- */
+/* Reads an STL file, ASCII or binary (detected from the content). Strict: a truncated file,
+ * a wrong triangle count, non-finite coordinates, a malformed keyword or number, or a
+ * degenerate (zero-area) facet is AD_ERR_FORMAT with the file and line (or facet index).
+ * scale converts file units to metres (1e-3 for millimetres); must be > 0. */
+ad_status ad_mesh_read_stl(const char *path, double scale, ad_mesh **out);
+/* From a vertex array (n_vertices × 3, m) and triangles (n_triangles × 3 vertex indices). */
+ad_status ad_mesh_create(const double *vertices_m, size_t n_vertices, const uint32_t *triangles,
+                         size_t n_triangles, ad_mesh **out);
+void ad_mesh_destroy(ad_mesh *mesh);
+size_t ad_mesh_triangle_count(const ad_mesh *mesh);
+/* Volume and centroid (closed, consistently oriented mesh; divergence theorem). */
+ad_status ad_mesh_volume(const ad_mesh *mesh, double *volume_m3, ad_vec3 *centroid_m);
 
 /* ---- time step and stepping ---- */
 /* Rayleigh time step of the smallest particle, T_R = πR√(ρ/G)/(0.1631ν + 0.8766) (EDEM).

@@ -104,6 +104,55 @@ typedef struct ad_particle_view {
     double time_s;                 /* bed time */
 } ad_particle_view;
 
+/* ---- rigid shapes (probe parts) ----
+ * A shape is defined in its own local frame; a pose (position of the local origin and a
+ * rotation, local → world) places it. Every shape is a closed solid: a particle touches it
+ * from outside. */
+typedef enum ad_shape_type {
+    /* Rod (an anchor): circular cylinder of radius_m about local +z from z = 0 (root, flat
+       end) to z = length_m, the last tip_length_m of which is the tip (tip). */
+    AD_SHAPE_ROD = 1,
+    /* Disk (a flat footpad): solid cylinder of radius_m, thickness length_m, from local
+       z = −length_m to z = 0 (the contact face is the z = −length_m face). */
+    AD_SHAPE_DISK = 2,
+    /* Spherical cap (a rounded footpad): the part z ≤ 0 of the sphere of radius
+       sphere_radius_m centred at (0, 0, sphere_radius_m − cap_height_m); its flat face is
+       at z = 0 and its pole at z = −cap_height_m. */
+    AD_SHAPE_CAP = 3,
+    /* Box (a probe body): centred at the local origin, half extents half_extent_m. */
+    AD_SHAPE_BOX = 4,
+    /* Triangle mesh (ad_mesh, e.g. read from STL), vertices in the local frame. */
+    AD_SHAPE_MESH = 5
+} ad_shape_type;
+
+typedef enum ad_tip_type {
+    AD_TIP_FLAT = 0,        /* flat end (tip_length_m ignored) */
+    AD_TIP_CONE = 1,        /* cone of height tip_length_m to a point on the axis */
+    AD_TIP_HEMISPHERE = 2   /* hemisphere of radius radius_m (tip_length_m = radius_m) */
+} ad_tip_type;
+
+typedef struct ad_mesh ad_mesh; /* triangle mesh, include/anchordem/bed.h */
+
+typedef struct ad_shape_def {
+    ad_shape_type type;
+    int material;              /* bed material index (steel, aluminium …) */
+    double radius_m;           /* rod, disk */
+    double length_m;           /* rod length (tip included), disk thickness */
+    ad_tip_type tip;           /* rod */
+    double tip_length_m;       /* rod, cone tip */
+    double sphere_radius_m;    /* cap */
+    double cap_height_m;       /* cap, 0 < h ≤ sphere radius */
+    ad_vec3 half_extent_m;     /* box */
+    const ad_mesh *mesh;       /* mesh (copied on use) */
+} ad_shape_def;
+/* Zeros with type AD_SHAPE_ROD and tip AD_TIP_FLAT: fill in the sizes. */
+ad_shape_def ad_shape_def_default(void);
+
+/* Unit quaternion w + xi + yj + zk (a rotation, local → world). */
+typedef struct ad_quat {
+    double w, x, y, z;
+} ad_quat;
+
 #ifdef __cplusplus
 }
 #endif
