@@ -26,6 +26,19 @@ WARN := -Wall -Wextra -Wpedantic
 STD := -std=c11 -D_POSIX_C_SOURCE=200809L -fno-math-errno -fno-trapping-math
 OPT ?= -O2 -g
 DEP_PKGS := gsl
+# CHOLMOD (SuiteSparse): Debian 12 ships no cholmod.pc, so fall back to the plain flags.
+HAVE_CHOLMOD_PC := $(shell pkg-config --exists cholmod 2>/dev/null && echo 1)
+ifeq ($(HAVE_CHOLMOD_PC),1)
+CHOLMOD_CFLAGS := $(shell pkg-config --cflags cholmod)
+CHOLMOD_LIBS := $(shell pkg-config --libs cholmod)
+PC_REQUIRES := gsl cholmod
+PC_CHOLMOD_LIBS :=
+else
+CHOLMOD_CFLAGS := -I/usr/include/suitesparse
+CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
+PC_REQUIRES := gsl
+PC_CHOLMOD_LIBS := $(CHOLMOD_LIBS)
+endif
 SANITIZE ?= 0
 ifeq ($(SANITIZE),1)
 BUILD ?= build/sanitize
@@ -36,9 +49,9 @@ BUILD ?= build
 SANLDFLAGS :=
 endif
 
-CPPFLAGS_ALL := -Iinclude -Ilib $(shell pkg-config --cflags $(DEP_PKGS) 2>/dev/null)
+CPPFLAGS_ALL := -Iinclude -Ilib $(shell pkg-config --cflags $(DEP_PKGS) 2>/dev/null) $(CHOLMOD_CFLAGS)
 CFLAGS_ALL := $(STD) $(WARN) $(OPT) -fopenmp -fPIC $(CFLAGS)
-LIBS_DEP := $(shell pkg-config --libs $(DEP_PKGS) 2>/dev/null || echo -lgsl -lgslcblas) -lm
+LIBS_DEP := $(CHOLMOD_LIBS) $(shell pkg-config --libs $(DEP_PKGS) 2>/dev/null || echo -lgsl -lgslcblas) -lm
 LDFLAGS_ALL := -fopenmp $(SANLDFLAGS) $(LDFLAGS)
 
 LIB_SRC := $(sort $(wildcard lib/*/*.c))
@@ -83,10 +96,11 @@ $(SHARED): $(LIB_OBJ)
 	ln -sf libanchordem.so.$(VERSION) $(BUILD)/$(SONAME)
 	ln -sf $(SONAME) $(BUILD)/libanchordem.so
 
-$(PCFILE): pkgconfig/anchordem.pc.in include/anchordem/base.h
+$(PCFILE): pkgconfig/anchordem.pc.in include/anchordem/base.h Makefile
 	@mkdir -p $(dir $@)
 	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' \
-	    -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|g' -e 's|@VERSION@|$(VERSION)|g' $< > $@
+	    -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|g' -e 's|@VERSION@|$(VERSION)|g' \
+	    -e 's|@REQUIRES_PRIVATE@|$(PC_REQUIRES)|g' -e 's|@CHOLMOD_LIBS@|$(PC_CHOLMOD_LIBS)|g' $< > $@
 
 CHECK_CFLAGS = $(shell pkg-config --cflags check 2>/dev/null)
 CHECK_LIBS = $(shell pkg-config --libs check 2>/dev/null || echo -lcheck -lsubunit -lrt -lpthread)

@@ -8,6 +8,7 @@
 #include "types.h"
 #include "bed.h"
 #include "bond.h"
+#include "probe.h"
 #include "record.h"
 #include "materials.h"
 #include "calib.h"
