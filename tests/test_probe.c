@@ -70,7 +70,7 @@ static ad_body_state state_of(const ad_probe *p, int b)
 /* 1. Free asymmetric body: world angular momentum and energy of the splitting integrator. */
 START_TEST(free_body_keeps_angular_momentum)
 {
-    const double tol_L_rel = 1e-9, tol_E_rel = 1e-3;
+    const double tol_L_rel = 1e-9, tol_E_rel = 1e-6; /* measured: 1.5e-15 and 5.9e-9 */
     const double dt = 1e-3;
     const long n = 100000;
     ad_probe *p = new_probe();
