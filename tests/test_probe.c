@@ -554,6 +554,25 @@ START_TEST(probe_misuse_and_clone)
     ad_probe_destroy(p);
     ad_probe_destroy(NULL);
 
+    /* redundant rigid joints: the joint system is singular; the step fails and leaves the body */
+    p = new_probe();
+    b0 = add_body(p, 1, quat_identity(), 1, 2, 3, v3(0, 0, 0), quat_identity());
+    j = ad_joint_def_default();
+    j.type = AD_JOINT_FIXED;
+    j.body_a = b0;
+    add_joint(p, &j);
+    j.type = AD_JOINT_SPHERICAL;
+    j.anchor_m = v3(0.5, 0, 0);
+    add_joint(p, &j);
+    ck_assert_int_eq(ad_probe_set_body_load(p, b0, v3(1, 2, 3), v3(0, 0, 1)), AD_OK);
+    ad_status st = ad_probe_step(p, 1e-3, 1);
+    fprintf(stderr, "probe redundant joints: %s: %s\n", ad_status_name(st), ad_probe_errmsg(p));
+    ck_assert_int_eq(st, AD_ERR_NUMERIC);
+    ck_assert_ptr_nonnull(strstr(ad_probe_errmsg(p), "positive definite"));
+    ad_body_state s0 = state_of(p, b0);
+    ck_assert(s0.position_m.x == 0 && s0.velocity_m_s.x == 0 && s0.angular_momentum_kg_m2_s.z == 0);
+    ad_probe_destroy(p);
+
     /* capacity */
     p = new_probe();
     d = ad_body_def_default();

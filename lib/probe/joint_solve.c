@@ -1,7 +1,9 @@
 /* The joint system (J M⁻¹ Jᵀ + Γ) λ = b solved with CHOLMOD — the only file of lib/ that
  * includes cholmod.h. One cholmod_common per probe; the sparsity pattern (rows i, j couple
  * when their joints share a body) is fixed once the probe is stepped, so it is analysed once
- * (AMD ordering, simplicial factor) and only factorised numerically per call. Every CHOLMOD
+ * (simplicial factor in the natural order, the rows as the joints were added: with a
+ * fill-reducing permutation CHOLMOD copies the permuted matrix on every factorisation, and
+ * probe systems are small and tree-like) and only factorised numerically per call. Every CHOLMOD
  * call is followed by a check of common->status (CHOLMOD_NOT_POSDEF is only a warning for
  * CHOLMOD; here it is an error: redundant or conflicting rigid joints). docs/probe.md §5. */
 #include <math.h>
@@ -68,8 +70,8 @@ static ad_status solver_setup(ad_probe *p)
     s->c.print = 0;
     s->c.error_handler = NULL;
     s->c.nmethods = 1;
-    s->c.method[0].ordering = CHOLMOD_AMD;
-    s->c.postorder = 1;
+    s->c.method[0].ordering = CHOLMOD_NATURAL; /* no permuted copy of A per factorisation */
+    s->c.postorder = 0;
     s->c.supernodal = CHOLMOD_SIMPLICIAL;
     size_t nnz = 0;
     for (int j = 0; j < n; j++)

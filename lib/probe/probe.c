@@ -159,6 +159,9 @@ ad_status ad_probe_add_joint(ad_probe *p, const ad_joint_def *def, int *joint)
         return ad_fail(&p->err, AD_ERR_CAPACITY, "probe: %d constraint rows; at most %d",
                        p->n_rows + nr, AD_MAX_ROWS);
 
+    /* a solver set up by a failed first step or by solve_check has a stale pattern */
+    ad_joint_solver_free(p->solver);
+    p->solver = NULL;
     ad_rjoint *j = &p->joint[p->n_joints];
     ad_joint_init(j, def, p->body);
     j->first_row = p->n_rows;
