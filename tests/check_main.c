@@ -14,6 +14,7 @@ int main(void)
     srunner_add_suite(sr, suite_bond());
     srunner_add_suite(sr, suite_calib());
     srunner_add_suite(sr, suite_materials());
+    srunner_add_suite(sr, suite_shapes());
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);
     srunner_free(sr);

@@ -12,6 +12,7 @@ Suite *suite_record(void);
 Suite *suite_bond(void);
 Suite *suite_calib(void);
 Suite *suite_materials(void);
+Suite *suite_shapes(void);
 TCase *tcase_repose(void); /* added to the calib suite */
 
 /* Per-case timeout in seconds (Check's default of 4 s is too short for physics cases);

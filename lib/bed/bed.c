@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "bed/bed_internal.h"
+#include "bed/mesh.h"
 #include "bond/bonds.h"
 #include "common/vec3.h"
 
@@ -226,6 +227,8 @@ void ad_bed_destroy(ad_bed *b)
     free(b->wnear);
     free(b->pos4);
     free(b->kin8);
+    for (int k = 0; k < b->n_wall; k++)
+        ad_mesh_destroy(b->wall[k].shape.mesh);
     free(b);
 }
 
@@ -255,7 +258,19 @@ ad_status ad_bed_clone(const ad_bed *src, ad_bed **out)
     memset(&b->grid, 0, sizeof b->grid);
     b->cursor = NULL;
     b->cursor_cap = 0;
-    if (ad_bed_reserve(b, src->cap) != AD_OK || ad_nlist_copy(&b->list, &src->list) != AD_OK ||
+    b->hook = NULL; /* the hook is not cloned */
+    b->hook_user = NULL;
+    b->in_hook = 0;
+    int shapes_ok = 1;
+    for (int k = 0; k < b->n_wall; k++) { /* deep copy of the shapes' meshes */
+        ad_shape *s = &b->wall[k].shape;
+        if (s->mesh) {
+            s->mesh = ad_mesh_copy(src->wall[k].shape.mesh);
+            shapes_ok = shapes_ok && s->mesh;
+        }
+        s->def.mesh = s->mesh;
+    }
+    if (!shapes_ok || ad_bed_reserve(b, src->cap) != AD_OK || ad_nlist_copy(&b->list, &src->list) != AD_OK ||
         (src->bonds && !(b->bonds = ad_bonds_clone(src->bonds)))) {
         ad_bed_destroy(b);
         return ad_fail(NULL, AD_ERR_NOMEM, "ad_bed_clone: out of memory");

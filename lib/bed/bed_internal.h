@@ -36,12 +36,34 @@ typedef struct ad_nlist {
     uint8_t *gdone;
 } ad_nlist;
 
+/* One piece of the meridional profile (ρ, z) of a shape of revolution (rod, disk, cap). */
+typedef struct ad_profile_piece {
+    int arc;               /* 0: segment (r0, z0)–(r1, z1); 1: circular arc */
+    double r0, z0, r1, z1; /* segment ends; arc: centre (0, z0), radius r0, angles r1..z1
+                              from +z (point = (R sin φ, z0 + R cos φ)) */
+    double nr, nz;         /* segment: outward unit normal */
+} ad_profile_piece;
+
+/* An AD_WALL_SHAPE wall's geometry and pose (the wall's point is the local origin). */
+typedef struct ad_shape {
+    ad_shape_def def;      /* def.mesh points at mesh below */
+    ad_mesh *mesh;         /* owned copy (AD_SHAPE_MESH), else NULL */
+    ad_quat q;             /* local → world */
+    double rot[9];         /* the same rotation as a row-major matrix */
+    ad_vec3 velocity, omega; /* of the local origin, world frame */
+    ad_vec3 lo, hi;        /* local bounding box */
+    double bound_radius;   /* largest distance of the solid from the local origin, m */
+    int n_piece;
+    ad_profile_piece piece[4];
+} ad_shape;
+
 typedef struct ad_wall {
     ad_wall_def def;
     ad_vec3 point, axis;   /* current reference point, unit normal/axis */
     ad_vec3 lo, hi;        /* current box corners */
     int enabled;
     ad_vec3 force, torque; /* load of the last step */
+    ad_shape shape;        /* AD_WALL_SHAPE only */
 } ad_wall;
 
 struct ad_bed {
@@ -109,6 +131,9 @@ struct ad_bed {
     int tr_dirty;              /* radii or materials changed since t_rayleigh */
     int failed;
     struct ad_bonds *bonds;    /* NULL until bonds are formed (lib/bond/) */
+    ad_step_hook hook;         /* ad_bed_set_step_hook (not cloned) */
+    void *hook_user;
+    int in_hook;               /* 1 while the hook runs (ad_bed_step refuses re-entry) */
 };
 
 /* Parameter validation shared with the materials reader (messages name field and range). */
@@ -151,12 +176,21 @@ void ad_bed_refresh_wall_near(ad_bed *b);
 /* Contact geometry of particle (x, r) with wall w, feature by feature. Returns the number
  * of contacts written (≤ 6). */
 typedef struct ad_wall_hit {
-    int feature;
+    int feature;      /* 0..7 (history key wall·8 + feature) */
     ad_vec3 n;        /* from wall to particle */
     double overlap;
     ad_vec3 point;    /* closest point on the wall */
+    double curvature_radius; /* > 0: a convex spherical surface of this radius (R* of two
+                                spheres); 0: R* = R_p (flat, edges, cylinder sides) */
 } ad_wall_hit;
 int ad_wall_contacts(const ad_wall *w, ad_vec3 x, double r, ad_wall_hit hits[6]);
+/* R* of a hit for a particle of radius r. */
+static inline double ad_wall_hit_r_eff(const ad_wall_hit *h, double r)
+{
+    return h->curvature_radius > 0 ? r * h->curvature_radius / (r + h->curvature_radius) : r;
+}
+/* shapes.c: contact geometry of an AD_WALL_SHAPE wall (same contract). */
+int ad_shape_contacts(const ad_wall *w, ad_vec3 x, double r, ad_wall_hit hits[6]);
 ad_vec3 ad_wall_point_velocity(const ad_wall *w, ad_vec3 c);
 
 /* step.c */

@@ -480,12 +480,15 @@ static void particle_walls(ad_bed *b, size_t i, ad_vec3 *f, ad_vec3 *t, double *
             c.a_i = r - 0.5 * c.overlap;
             c.a_j = 0.0;
             c.w_i = w;
-            c.w_j = v3_scale(wl->axis, wl->def.type == AD_WALL_PLANE || wl->def.type == AD_WALL_BOX
-                                           ? 0.0
-                                           : wl->def.spin_rad_s);
+            c.w_j = wl->def.type == AD_WALL_SHAPE
+                        ? wl->shape.omega
+                        : v3_scale(wl->axis, wl->def.type == AD_WALL_PLANE || wl->def.type == AD_WALL_BOX
+                                                 ? 0.0
+                                                 : wl->def.spin_rad_s);
             const ad_vec3 vc = ad_wall_point_velocity(wl, hits[q].point);
             c.v_rel = v3_sub(v3_sub(v, vc), v3_cross(v3_scale(w, c.a_i), c.n));
-            c.r_eff = r; /* flat geometry, R* = R_p (EDEM parity) */
+            /* flat geometry, R* = R_p (EDEM parity); spherical shape surfaces: two spheres */
+            c.r_eff = ad_wall_hit_r_eff(&hits[q], r);
             c.m_eff = b->m[i];
             c.mass_i = b->m[i];
             c.mass_j = 0.0;

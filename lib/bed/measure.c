@@ -44,7 +44,8 @@ ad_status ad_bed_energy(const ad_bed *b, ad_energy *e)
             int nh = ad_wall_contacts(&b->wall[k], v3(b->x[i], b->y[i], b->z[i]), b->r[i], hits);
             const ad_pair_props *pp = &b->props[b->mat[i]][b->wall[k].def.material];
             for (int q = 0; q < nh; q++)
-                e->elastic_J += ad_hertz_elastic_energy(pp->e_star, b->r[i], hits[q].overlap);
+                e->elastic_J += ad_hertz_elastic_energy(pp->e_star, ad_wall_hit_r_eff(&hits[q], b->r[i]),
+                                                        hits[q].overlap);
         }
     return AD_OK;
 }

@@ -194,6 +194,95 @@ static ad_status rebuild(ad_bed *b)
     return ad_bed_build_list(b, NULL);
 }
 
+/* Runs the step hook, if any. A failing hook's status is returned; if the hook left no
+ * message on the bed, one naming the hook and the time is written. */
+static ad_status call_hook(ad_bed *b)
+{
+    if (!b->hook)
+        return AD_OK;
+    const char saved = b->err.msg[0];
+    b->err.msg[0] = '\0';
+    b->in_hook = 1;
+    const ad_status st = b->hook(b, b->hook_user);
+    b->in_hook = 0;
+    if (st == AD_OK) {
+        if (!b->err.msg[0])
+            b->err.msg[0] = saved;
+        return AD_OK;
+    }
+    if (!b->err.msg[0])
+        return ad_fail(&b->err, st, "bed: the step hook returned %s at t = %g s (step %ld)",
+                       ad_status_name(st), b->time, b->steps);
+    return st;
+}
+
+/* The first step's half kick and drift on the arrays: v^{n+½} = v^n + Δt/2 F/m,
+ * x^{n+1} = x^n + Δt v^{n+½}; refreshes the packed state. Returns the largest squared
+ * displacement since the list build. (Later steps run it fused with the previous step's
+ * force pass, or, with a step hook, in kick_drift_packed.) */
+static double first_kick_drift(ad_bed *b, double dt, double h, int nth)
+{
+    const size_t n = b->n;
+    double *restrict VX = b->vx, *restrict VY = b->vy, *restrict VZ = b->vz;
+    double *restrict WX = b->wx, *restrict WY = b->wy, *restrict WZ = b->wz;
+    double *restrict X = b->x, *restrict Y = b->y, *restrict Z = b->z;
+    const double *restrict FX = b->fx, *restrict FY = b->fy, *restrict FZ = b->fz;
+    const double *restrict TX = b->tx, *restrict TY = b->ty, *restrict TZ = b->tz;
+    const double *restrict IM = b->inv_m, *restrict II = b->inv_inertia;
+    const double *restrict X0 = b->x0, *restrict Y0 = b->y0, *restrict Z0 = b->z0;
+    double maxd2 = 0.0;
+#pragma omp parallel for schedule(static) num_threads(nth) reduction(max : maxd2) if (n >= b->par_min)
+    for (size_t i = 0; i < n; i++) {
+        const double im = IM[i], ii = II[i];
+        VX[i] += h * FX[i] * im;
+        VY[i] += h * FY[i] * im;
+        VZ[i] += h * FZ[i] * im;
+        WX[i] += h * TX[i] * ii;
+        WY[i] += h * TY[i] * ii;
+        WZ[i] += h * TZ[i] * ii;
+        X[i] += dt * VX[i];
+        Y[i] += dt * VY[i];
+        Z[i] += dt * VZ[i];
+        const double dx = X[i] - X0[i], dy = Y[i] - Y0[i], dz = Z[i] - Z0[i];
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        maxd2 = d2 > maxd2 ? d2 : maxd2;
+    }
+    ad_bed_refresh_packed(b);
+    return maxd2;
+}
+
+/* The same half kick and drift on the packed state (steps after the first when a step hook
+ * runs between the force pass and the drift); the same operations in the same order as the
+ * fused pass, so the trajectory is the same as without a hook. */
+static double kick_drift_packed(ad_bed *b, double dt, double h, int nth)
+{
+    const size_t n = b->n;
+    double *restrict P4 = b->pos4, *restrict K8 = b->kin8;
+    const double *restrict FX = b->fx, *restrict FY = b->fy, *restrict FZ = b->fz;
+    const double *restrict TX = b->tx, *restrict TY = b->ty, *restrict TZ = b->tz;
+    const double *restrict IM = b->inv_m, *restrict II = b->inv_inertia;
+    const double *restrict X0 = b->x0, *restrict Y0 = b->y0, *restrict Z0 = b->z0;
+    double maxd2 = 0.0;
+#pragma omp parallel for schedule(static) num_threads(nth) reduction(max : maxd2) if (n >= b->par_min)
+    for (size_t i = 0; i < n; i++) {
+        double *p4 = P4 + 4 * i, *k8 = K8 + 8 * i;
+        const double im = IM[i], ii = II[i];
+        k8[0] += h * FX[i] * im;
+        k8[1] += h * FY[i] * im;
+        k8[2] += h * FZ[i] * im;
+        k8[4] += h * TX[i] * ii;
+        k8[5] += h * TY[i] * ii;
+        k8[6] += h * TZ[i] * ii;
+        p4[0] += dt * k8[0];
+        p4[1] += dt * k8[1];
+        p4[2] += dt * k8[2];
+        const double dx = p4[0] - X0[i], dy = p4[1] - Y0[i], dz = p4[2] - Z0[i];
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        maxd2 = d2 > maxd2 ? d2 : maxd2;
+    }
+    return maxd2;
+}
+
 ad_status ad_bed_step(ad_bed *b, long n_steps)
 {
     if (!b)
@@ -202,49 +291,41 @@ ad_status ad_bed_step(ad_bed *b, long n_steps)
         return ad_fail(&b->err, AD_ERR_INVALID, "bed: n_steps = %ld; must be >= 0", n_steps);
     if (b->failed)
         return ad_fail(&b->err, AD_ERR_DIVERGED, "bed: an earlier step diverged; the bed is unusable");
+    if (b->in_hook)
+        return ad_fail(&b->err, AD_ERR_STATE, "ad_bed_step: called from inside the step hook");
     if (b->n == 0) {
-        for (long s = 0; s < n_steps; s++)
+        for (long s = 0; s < n_steps; s++) {
+            AD_TRY(call_hook(b));
             b->time += b->dt;
+        }
         return AD_OK;
     }
     AD_TRY(prepare(b));
     const double dt = b->dt, h = 0.5 * dt;
     const double half_skin = 0.5 * b->skin;
     const int nth = ad_threads(b->threads);
+    const int hooked = b->hook != NULL;
     double maxd2 = 0.0;
-    if (n_steps > 0) {
-        const size_t n = b->n;
-        double *restrict VX = b->vx, *restrict VY = b->vy, *restrict VZ = b->vz;
-        double *restrict WX = b->wx, *restrict WY = b->wy, *restrict WZ = b->wz;
-        double *restrict X = b->x, *restrict Y = b->y, *restrict Z = b->z;
-        const double *restrict FX = b->fx, *restrict FY = b->fy, *restrict FZ = b->fz;
-        const double *restrict TX = b->tx, *restrict TY = b->ty, *restrict TZ = b->tz;
-        const double *restrict IM = b->inv_m, *restrict II = b->inv_inertia;
-        const double *restrict X0 = b->x0, *restrict Y0 = b->y0, *restrict Z0 = b->z0;
-        /* first step's half kick and drift: v^{n+½} = v^n + Δt/2 F/m, x^{n+1} = x^n + Δt v^{n+½}
-         * (the later steps' run fused with the previous step's force pass) */
-#pragma omp parallel for schedule(static) num_threads(nth) reduction(max : maxd2) if (n >= b->par_min)
-        for (size_t i = 0; i < n; i++) {
-            const double im = IM[i], ii = II[i];
-            VX[i] += h * FX[i] * im;
-            VY[i] += h * FY[i] * im;
-            VZ[i] += h * FZ[i] * im;
-            WX[i] += h * TX[i] * ii;
-            WY[i] += h * TY[i] * ii;
-            WZ[i] += h * TZ[i] * ii;
-            X[i] += dt * VX[i];
-            Y[i] += dt * VY[i];
-            Z[i] += dt * VZ[i];
-            const double dx = X[i] - X0[i], dy = Y[i] - Y0[i], dz = Z[i] - Z0[i];
-            const double d2 = dx * dx + dy * dy + dz * dz;
-            maxd2 = d2 > maxd2 ? d2 : maxd2;
-        }
-        ad_bed_refresh_packed(b);
-    }
     for (long s = 0; s < n_steps; s++) {
+        if (hooked) {
+            /* the state is (x^n, v^n) at t_n (in the packed arrays after the first step);
+             * the wall loads are those of the last force evaluation, at t_n */
+            const ad_status hs = call_hook(b);
+            if (hs != AD_OK) {
+                if (s > 0)
+                    ad_bed_sync_from_packed(b);
+                return hs;
+            }
+        }
+        if (s == 0)
+            maxd2 = first_kick_drift(b, dt, h, nth);
+        else if (hooked)
+            maxd2 = kick_drift_packed(b, dt, h, nth);
         double wall_step = 0.0;
         for (int k = 0; k < b->n_wall; k++) {
             ad_wall *w = &b->wall[k];
+            if (w->def.type == AD_WALL_SHAPE)
+                continue; /* shapes move only through ad_bed_shape_set_pose */
             ad_vec3 dv = v3_scale(w->def.velocity_m_s, dt);
             w->point = v3_add(w->point, dv);
             w->lo = v3_add(w->lo, dv);
@@ -268,7 +349,7 @@ ad_status ad_bed_step(ad_bed *b, long n_steps)
         }
         /* forces at x^{n+1}, fused with the second half kick v^{n+1} = v^{n+½} + Δt/2 F^{n+1}/m
          * and, unless this is the last step, the next step's half kick and drift */
-        const int bad = ad_bed_forces_kick(b, h, s + 1 < n_steps ? &maxd2 : NULL);
+        const int bad = ad_bed_forces_kick(b, h, s + 1 < n_steps && !hooked ? &maxd2 : NULL);
         if (bad) {
             ad_bed_sync_from_packed(b);
             b->failed = 1;

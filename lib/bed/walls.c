@@ -42,6 +42,7 @@ static int revolved_contact(const ad_wall *w, double z0, double r0, double z1, d
         nr = dz / l;
     }
     hit->feature = 0;
+    hit->curvature_radius = 0.0;
     hit->n = v3_add(v3_scale(u, nz), v3_scale(e, nr));
     hit->overlap = r - s;
     hit->point = v3_add(w->point, v3_add(v3_scale(u, qz), v3_scale(e, qr)));
@@ -56,6 +57,7 @@ int ad_wall_contacts(const ad_wall *w, ad_vec3 x, double r, ad_wall_hit hits[6])
         if (s >= r || s <= -r)
             return 0;
         hits[0].feature = 0;
+        hits[0].curvature_radius = 0.0;
         hits[0].n = w->axis;
         hits[0].overlap = r - s;
         hits[0].point = v3_sub(x, v3_scale(w->axis, s));
@@ -77,6 +79,7 @@ int ad_wall_contacts(const ad_wall *w, ad_vec3 x, double r, ad_wall_hit hits[6])
             double pv[3] = {xs[0], xs[1], xs[2]};
             pv[a] = (f & 1) ? hi[a] : lo[a];
             hits[m].feature = f;
+            hits[m].curvature_radius = 0.0;
             hits[m].n = v3(nv[0], nv[1], nv[2]);
             hits[m].overlap = r - s;
             hits[m].point = v3(pv[0], pv[1], pv[2]);
@@ -90,12 +93,16 @@ int ad_wall_contacts(const ad_wall *w, ad_vec3 x, double r, ad_wall_hit hits[6])
         return revolved_contact(w, 0, w->def.radius_m, w->def.height_m, w->def.radius2_m, x, r, hits);
     case AD_WALL_DISK:
         return revolved_contact(w, 0, 0, 0, w->def.radius_m, x, r, hits);
+    case AD_WALL_SHAPE:
+        return ad_shape_contacts(w, x, r, hits);
     }
     return 0;
 }
 
 ad_vec3 ad_wall_point_velocity(const ad_wall *w, ad_vec3 c)
 {
+    if (w->def.type == AD_WALL_SHAPE) /* v + ω × (c − origin) */
+        return v3_add(w->shape.velocity, v3_cross(w->shape.omega, v3_sub(c, w->point)));
     ad_vec3 v = w->def.velocity_m_s;
     if (w->def.spin_rad_s != 0.0)
         v = v3_add(v, v3_cross(v3_scale(w->axis, w->def.spin_rad_s), v3_sub(c, w->point)));
@@ -125,6 +132,8 @@ static ad_status check_wall(ad_bed *b, const ad_wall_def *d)
             return ad_fail(&b->err, AD_ERR_INVALID, "wall: faces_mask = 0x%x; must be in 0x1..0x3f",
                            d->faces_mask);
         break;
+    case AD_WALL_SHAPE:
+        return ad_fail(&b->err, AD_ERR_INVALID, "wall: type AD_WALL_SHAPE; add shapes with ad_bed_add_shape");
     default:
         return ad_fail(&b->err, AD_ERR_INVALID, "wall: type = %d; must be 1..5", (int)d->type);
     }
@@ -181,6 +190,9 @@ ad_status ad_bed_wall_set_velocity(ad_bed *b, int wall, ad_vec3 v)
     AD_TRY(wall_index_ok(b, wall));
     if (!v3_isfinite(v))
         return ad_fail(&b->err, AD_ERR_INVALID, "wall %d: velocity not finite", wall);
+    if (b->wall[wall].def.type == AD_WALL_SHAPE)
+        return ad_fail(&b->err, AD_ERR_INVALID,
+                       "wall %d is a shape: it moves only through ad_bed_shape_set_pose", wall);
     b->wall[wall].def.velocity_m_s = v;
     return AD_OK;
 }
