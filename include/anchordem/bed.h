@@ -144,12 +144,17 @@ ad_status ad_bed_wall_load(const ad_bed *bed, int wall, ad_vec3 *force_N,
  * and angular velocity enter the contact's relative velocity). Contacts use the Hertz–Mindlin
  * law of the pair (particle material, shape material) with tangential history, like every
  * wall; ad_bed_wall_load gives the force on the shape and the torque about its local origin.
- * ad_bed_add_shape returns the wall index in *wall. Shapes count against AD_MAX_WALLS. */
+ * ad_bed_add_shape returns the wall index in *wall. Shapes count against AD_MAX_WALLS.
+ * ad_bed_wall_set_velocity refuses a shape (AD_ERR_INVALID). Geometry, mesh contacts and
+ * the effective radius: docs/model.md §15. */
 ad_status ad_bed_add_shape(ad_bed *bed, const ad_shape_def *def, ad_vec3 position_m,
                            ad_quat orientation, int *wall);
 /* Pose (local origin, rotation local → world), velocity of the local origin and angular
  * velocity, all world frame. AD_ERR_INVALID if not a shape wall, non-finite values or a
- * quaternion whose norm differs from 1 by more than 1e-6 (it is renormalised otherwise). */
+ * quaternion whose norm differs from 1 by more than 1e-6 (it is renormalised otherwise).
+ * Forces are not re-evaluated: the new pose acts from the next force evaluation on (inside a
+ * hook: the one that ends the current step, at t_n + Δt). The pose change counts as wall
+ * travel for the wall-near bookkeeping, so jumps of any size are safe. */
 ad_status ad_bed_shape_set_pose(ad_bed *bed, int wall, ad_vec3 position_m, ad_quat orientation,
                                 ad_vec3 velocity_m_s, ad_vec3 angular_velocity_rad_s);
 ad_status ad_bed_shape_pose(const ad_bed *bed, int wall, ad_vec3 *position_m, ad_quat *orientation);
@@ -158,7 +163,14 @@ ad_status ad_bed_shape_pose(const ad_bed *bed, int wall, ad_vec3 *position_m, ad
  * forces of the step are evaluated, when ad_bed_wall_load holds the loads of the previous
  * force evaluation and ad_bed_time the time t_n. A rigid-body integrator (ad_probe) uses it
  * to advance its bodies and set its shapes' poses for the step. A non-OK return stops the
- * step loop with that status. ad_bed_clone does not copy the hook (the clone has none). */
+ * step loop with that status. ad_bed_clone does not copy the hook (the clone has none).
+ * Details: the first force evaluation of an ad_bed_step call (when forces are not valid, e.g.
+ * after adding a shape or a particle) happens before the first hook call. The forces of a
+ * step are evaluated at t_n + Δt, so a hook sets poses for that time. A failing hook leaves
+ * the bed at t_n, exactly as after the steps completed (a hook that set no message on the bed
+ * gets one naming it). During the hook only pose calls and read-outs of loads, poses and time
+ * are meaningful (the particle view is current only once ad_bed_step returns); ad_bed_step
+ * from a hook is AD_ERR_STATE. hook = NULL removes it. */
 typedef ad_status (*ad_step_hook)(ad_bed *bed, void *user);
 ad_status ad_bed_set_step_hook(ad_bed *bed, ad_step_hook hook, void *user);
 
@@ -166,14 +178,20 @@ ad_status ad_bed_set_step_hook(ad_bed *bed, ad_step_hook hook, void *user);
 /* Reads an STL file, ASCII or binary (detected from the content). Strict: a truncated file,
  * a wrong triangle count, non-finite coordinates, a malformed keyword or number, or a
  * degenerate (zero-area) facet is AD_ERR_FORMAT with the file and line (or facet index).
- * scale converts file units to metres (1e-3 for millimetres); must be > 0. */
+ * scale converts file units to metres (1e-3 for millimetres); must be > 0 (AD_ERR_INVALID).
+ * The file is binary exactly when its size is 84 + 50 n for the count n it declares. AD_ERR_IO
+ * if it cannot be read. Messages: ad_last_error(). */
 ad_status ad_mesh_read_stl(const char *path, double scale, ad_mesh **out);
-/* From a vertex array (n_vertices × 3, m) and triangles (n_triangles × 3 vertex indices). */
+/* From a vertex array (n_vertices × 3, m) and triangles (n_triangles × 3 vertex indices,
+ * counter-clockwise seen from outside). Copies both. AD_ERR_INVALID for fewer than 3
+ * vertices or 1 triangle, an index out of range, a non-finite or huge (> 1e15 m) coordinate
+ * or a zero-area triangle. */
 ad_status ad_mesh_create(const double *vertices_m, size_t n_vertices, const uint32_t *triangles,
                          size_t n_triangles, ad_mesh **out);
 void ad_mesh_destroy(ad_mesh *mesh);
 size_t ad_mesh_triangle_count(const ad_mesh *mesh);
-/* Volume and centroid (closed, consistently oriented mesh; divergence theorem). */
+/* Volume and centroid (closed, consistently oriented mesh; divergence theorem).
+ * AD_ERR_STATE if the volume is not positive (open or inside-out mesh). */
 ad_status ad_mesh_volume(const ad_mesh *mesh, double *volume_m3, ad_vec3 *centroid_m);
 
 /* ---- time step and stepping ---- */
