@@ -26,18 +26,18 @@ WARN := -Wall -Wextra -Wpedantic
 STD := -std=c11 -D_POSIX_C_SOURCE=200809L -fno-math-errno -fno-trapping-math
 OPT ?= -O2 -g
 DEP_PKGS := gsl
-# CHOLMOD (SuiteSparse): Debian 12 ships no cholmod.pc, so fall back to the plain flags.
+# CHOLMOD (SuiteSparse) and GLPK: Debian 12 ships no cholmod.pc or glpk.pc, so fall back to the plain flags.
 HAVE_CHOLMOD_PC := $(shell pkg-config --exists cholmod 2>/dev/null && echo 1)
 ifeq ($(HAVE_CHOLMOD_PC),1)
 CHOLMOD_CFLAGS := $(shell pkg-config --cflags cholmod)
 CHOLMOD_LIBS := $(shell pkg-config --libs cholmod)
 PC_REQUIRES := gsl cholmod
-PC_CHOLMOD_LIBS :=
+PC_CHOLMOD_LIBS := -lglpk
 else
 CHOLMOD_CFLAGS := -I/usr/include/suitesparse
 CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
 PC_REQUIRES := gsl
-PC_CHOLMOD_LIBS := $(CHOLMOD_LIBS)
+PC_CHOLMOD_LIBS := $(CHOLMOD_LIBS) -lglpk
 endif
 SANITIZE ?= 0
 ifeq ($(SANITIZE),1)
@@ -51,7 +51,7 @@ endif
 
 CPPFLAGS_ALL := -Iinclude -Ilib $(shell pkg-config --cflags $(DEP_PKGS) 2>/dev/null) $(CHOLMOD_CFLAGS)
 CFLAGS_ALL := $(STD) $(WARN) $(OPT) -fopenmp -fPIC $(CFLAGS)
-LIBS_DEP := $(CHOLMOD_LIBS) $(shell pkg-config --libs $(DEP_PKGS) 2>/dev/null || echo -lgsl -lgslcblas) -lm
+LIBS_DEP := $(CHOLMOD_LIBS) -lglpk $(shell pkg-config --libs $(DEP_PKGS) 2>/dev/null || echo -lgsl -lgslcblas) -lm
 LDFLAGS_ALL := -fopenmp $(SANLDFLAGS) $(LDFLAGS)
 
 LIB_SRC := $(sort $(wildcard lib/*/*.c))

@@ -1,6 +1,6 @@
 #!/bin/sh
 # Installs the Debian 12 packages libanchordem needs, if any is missing (apt-get; root).
-PKGS="libgsl-dev libsuitesparse-dev check pkg-config gnuplot-nox"
+PKGS="libgsl-dev libsuitesparse-dev libglpk-dev check pkg-config gnuplot-nox"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

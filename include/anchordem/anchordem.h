@@ -9,6 +9,8 @@
 #include "bed.h"
 #include "bond.h"
 #include "probe.h"
+#include "scenario.h"
+#include "study.h"
 #include "record.h"
 #include "materials.h"
 #include "calib.h"

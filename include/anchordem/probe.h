@@ -21,6 +21,7 @@
 
 #include "base.h"
 #include "bed.h"
+#include "bond.h"
 #include "types.h"
 
 #ifdef __cplusplus
@@ -128,10 +129,151 @@ int ad_probe_shape_count(const ad_probe *probe);
  * hook: from now on ad_bed_step advances the probe too, with the particles' reaction loads
  * on its shapes. A probe is attached to at most one bed; the bed must outlive it. */
 ad_status ad_probe_attach(ad_probe *probe, ad_bed *bed);
+/* Deep copy of an attached probe together with its bed, the copy attached to the bed copy
+ * (histories, bonds, clock: everything). Each trial of a study runs on such a copy. */
+ad_status ad_probe_clone_attached(const ad_probe *probe, ad_bed **bed_copy, ad_probe **probe_copy);
+/* held ≠ 0: the bodies keep their poses, at rest, while the bed steps (a fixture: the probe
+ * held in place while particles are packed and settled around it); 0 releases it. */
+ad_status ad_probe_set_held(ad_probe *probe, int held);
+/* Translates every body by d (m). AD_ERR_STATE for a probe with a joint to the ground. */
+ad_status ad_probe_move(ad_probe *probe, ad_vec3 displacement_m);
 /* Load the particles exerted on a shape during the last step: force (N) and torque about
  * the centre of mass of its body (N m). */
 ad_status ad_probe_shape_load(const ad_probe *probe, int shape, ad_vec3 *force_N,
                               ad_vec3 *torque_Nm);
+
+/* Called at the start of each attached step, before the probe advances, with the bed time
+ * t_n: a scenario sets time-dependent loads here (ad_probe_set_body_load). Non-OK stops the
+ * step with that status. NULL removes it. */
+typedef ad_status (*ad_probe_load_fn)(ad_probe *probe, double time_s, void *user);
+ad_status ad_probe_set_load_fn(ad_probe *probe, ad_probe_load_fn fn, void *user);
+/* The bed a probe is attached to (NULL if none). */
+ad_bed *ad_probe_bed(const ad_probe *probe);
+
+/* ---- the anchoring probe builder (lib/probe/builder.c) ----
+ * The paper gives no probe dimensions; every default below is our choice, with its reason in
+ * docs/probe.md. Frame: the footprint centre on the ground surface is centre_m, the ground's
+ * outward normal is +z, leg k (k = 0 … legs−1) points from the centre along azimuth
+ * leg1_azimuth_deg + k·360°/legs in the xy plane. */
+#define AD_MAX_LEGS 3
+typedef struct ad_probe_def {
+    int legs;                       /* 2 or 3; default 3 */
+    ad_vec3 centre_m;               /* footprint centre on the surface; default origin */
+    double leg1_azimuth_deg;        /* default 0 (leg 1 along +x) */
+    double footprint_radius_m;      /* centre → footpad centre; default 0.20 */
+    ad_vec3 body_half_extent_m;     /* body box; default (0.10, 0.10, 0.05) */
+    double body_mass_kg;            /* body with legs and drills; default 10 */
+    double body_inertia_kg_m2[9];   /* all zero: the solid box's */
+    double com_height_m;            /* centre of mass above the surface; default 0.15 */
+    double footpad_radius_m;        /* default 0.03 */
+    double footpad_thickness_m;     /* default 0.01 */
+    double footpad_mass_kg;         /* default 0.1 */
+    double anchor_diameter_m;       /* default 0.004 (the paper's rig anchor) */
+    double anchor_depth_m;          /* length inside the ground, along the axis; default 0.1 */
+    double anchor_stickout_m;       /* length above the ground up to the joint; default 0.02 */
+    double anchor_inclination_deg;  /* axis angle below the horizontal, (0, 90]; default 60 */
+    int anchor_inward;              /* 1: tips toward the centre axis (cross drilling, the
+                                       default); 0: outward */
+    ad_tip_type anchor_tip;         /* default AD_TIP_CONE */
+    double anchor_tip_length_m;     /* default = anchor_diameter_m */
+    double anchor_density_kg_m3;    /* default 7850 (steel) */
+    int body_material, footpad_material, anchor_material; /* bed material indices */
+    /* anchor–body connection (the drill on its flexible connection) */
+    double anchor_joint_stiffness_N_m;      /* default 2e5 (0 = rigid) */
+    double anchor_joint_damping_N_s_m;      /* default 1000 */
+    double anchor_joint_rot_stiffness_Nm_rad; /* default 50 (0 = rigid) */
+    double anchor_joint_rot_damping_Nm_s_rad; /* default 1 */
+    /* footpad–leg spherical hinge */
+    double footpad_joint_stiffness_N_m;     /* default 0 (rigid) */
+    double footpad_joint_damping_N_s_m;     /* default 0 */
+} ad_probe_def;
+ad_probe_def ad_probe_def_default(void);
+
+typedef struct ad_probe_parts {
+    int legs;
+    int body, body_shape;
+    int footpad_body[AD_MAX_LEGS], footpad_shape[AD_MAX_LEGS], footpad_joint[AD_MAX_LEGS];
+    int anchor_body[AD_MAX_LEGS], anchor_shape[AD_MAX_LEGS], anchor_joint[AD_MAX_LEGS];
+    ad_vec3 leg_direction[AD_MAX_LEGS];     /* unit, horizontal, centre → footpad */
+    ad_vec3 anchor_entry_m[AD_MAX_LEGS];    /* where the axis crosses the surface */
+    ad_vec3 anchor_axis[AD_MAX_LEGS];       /* unit, into the ground */
+    ad_vec3 anchor_tip_body_m[AD_MAX_LEGS]; /* anchor centre of mass → tip, anchor body frame */
+    double anchor_depth_m;
+    double surface_z_m;
+    double total_mass_kg;
+} ad_probe_parts;
+
+/* Builds the probe at its initial pose (footpads on the plane z = centre_m.z, anchors wished
+ * in place). AD_ERR_INVALID names the parameter and its range. */
+ad_status ad_probe_build(const ad_probe_def *def, ad_probe **out);
+/* Parts of a built probe (AD_ERR_STATE for a probe not made by ad_probe_build). */
+ad_status ad_probe_parts_get(const ad_probe *probe, ad_probe_parts *out);
+/* Total mass and centre of mass of all bodies. */
+ad_status ad_probe_mass_centre(const ad_probe *probe, double *mass_kg, ad_vec3 *com_m);
+
+/* ---- inserting the probe into a regional bed (lib/probe/insert.c) ----
+ * The probe is built at the def's centre (the nominal surface: the fill height), attached
+ * and held; the bed (its materials set) is packed around its shapes in a box centred on the
+ * footprint, with a fine zone (a cylinder around each anchor's axis) and a coarse zone
+ * elsewhere (the paper's regional model), and settled under prep gravity; the probe is
+ * lowered gradually until a footpad touches it (at most 4 coarse radii); particles overlapping any shape (and
+ * those within the clearance of an anchor: a drilled hole) are removed; the bed is bonded
+ * (wished-in-place anchors, as in the paper), with an optional damaged annulus (bond
+ * strength factor) around each anchor; then the probe is released to rest on the bonded bed
+ * under rest gravity, held (default) or released (rest_released). The probe is returned
+ * held unless rest_released; ad_scenario_run releases its copy. */
+typedef struct ad_anchor_bed_def {
+    double half_width_m;            /* box half width in x and y about the footprint centre;
+                                       default 0.30 */
+    double depth_m;                 /* bed depth; default 0.15 */
+    ad_radius_dist fine;            /* default 2 mm constant (the paper) */
+    ad_radius_dist coarse;          /* default 10 mm constant (the paper) */
+    int material;                   /* bed material index (both zones); default 0 */
+    int wall_material;              /* container walls; default 0 */
+    double fine_zone_radius_m;      /* around each anchor axis; 0: 2 anchor diameters +
+                                       6 fine radii */
+    double fine_zone_beyond_tip_m;  /* 0: 4 fine radii */
+    double solid_fraction;          /* packing target; default 0.58 */
+    unsigned long seed;             /* packing seed; default 1 */
+    double clearance_m;             /* drilled-hole annulus gap around each anchor; default 0 */
+    double damaged_annulus_m;       /* width of a weakened annulus around each anchor (0: none) */
+    double damaged_strength_factor; /* bond strength factor inside it, (0, 1]; default 1 */
+    ad_vec3 prep_gravity_m_s2;      /* settling gravity; default (0, 0, −9.81) */
+    /* gravity while the probe comes to rest on the bonded bed (use the trial's, so that a
+       trial does not start with the bed springing back); all zero: prep_gravity_m_s2 */
+    ad_vec3 rest_gravity_m_s2;
+    /* 0 (default): the probe stays held while the bonded bed comes to rest around it, and is
+       released at rest when a trial starts (in microgravity a released probe would drift);
+       1: released, so that a real weight settles onto the footpads */
+    int rest_released;
+    double settle_time_s;           /* longest settling of the loose bed, and the rest of the probe
+                                       on the bonded bed (fixed, damped); default 0.3 */
+    const ad_bond_model_def *bond;  /* NULL: the bed is not bonded */
+    ad_progress_fn progress;        /* may be NULL */
+    void *user;
+} ad_anchor_bed_def;
+ad_anchor_bed_def ad_anchor_bed_def_default(void);
+
+typedef struct ad_insert_report {
+    size_t particles;               /* after carving */
+    size_t fine_particles, coarse_particles;
+    size_t removed;                 /* carved out */
+    double lowered_m;               /* how far the held probe was lowered onto the surface */
+    double surface_z_m;             /* measured surface height */
+    size_t bonds;
+    double settle_time_s;           /* bed + probe */
+    ad_vec3 footpad_force_N;        /* total reaction on the footpads after settling */
+    ad_vec3 anchor_force_N;         /* total reaction on the anchors after settling */
+    ad_vec3 body_force_N;
+} ad_insert_report;
+
+/* Prepares bed and probe as above. The probe is attached to the bed on return, and the
+ * bed's gravity and the probe's gravity are rest gravity (a scenario sets its own).
+ * AD_ERR_INVALID for an anchor deeper than the bed (tip within 2 coarse radii of the
+ * base), footpads outside the bed, or bad sizes; report may be NULL. */
+ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bed_def,
+                          const ad_probe_def *probe_def, ad_probe **probe,
+                          ad_insert_report *report);
 
 #ifdef __cplusplus
 }

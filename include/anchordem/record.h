@@ -58,6 +58,10 @@ ad_status ad_csv_close(ad_csv *c);
  * a column beyond the file's. A missing or failing gnuplot is not an error (rendered = 0). */
 ad_status ad_plot_csv(const char *csv_path, const char *png_path, const char *title,
                       int x_column, const int *y_columns, int n_y, int *rendered);
+/* Runs gnuplot on a script file the caller wrote (for plots ad_plot_csv cannot express).
+ * *rendered (may be NULL) is 1 if gnuplot ran and exited with 0, 0 if gnuplot is missing
+ * or failed; the script stays either way. */
+ad_status ad_plot_script(const char *script_path, int *rendered);
 
 #ifdef __cplusplus
 }

@@ -243,3 +243,14 @@ ad_status ad_plot_csv(const char *csv_path, const char *png_path, const char *ti
     free(script);
     return AD_OK;
 }
+
+ad_status ad_plot_script(const char *script_path, int *rendered)
+{
+    if (!script_path)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_plot_script: script_path is NULL");
+    char exe[4096];
+    const int ok = find_on_path("gnuplot", exe, sizeof exe) && run_gnuplot(exe, script_path);
+    if (rendered)
+        *rendered = ok;
+    return AD_OK;
+}

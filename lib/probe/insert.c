@@ -1,0 +1,325 @@
+/* Inserting the probe into a regional bed: build and attach the probe and hold it; pack
+ * (fine zone around each anchor, coarse elsewhere) and settle around its shapes; lower it
+ * onto the settled surface; carve; bond (wished-in-place anchors, as the paper does); release
+ * it to rest on the bonded bed (an unbonded bed at 1 g lets footpads plough in). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gsl/gsl_sort.h>
+#include <gsl/gsl_statistics_double.h>
+
+#include "common/error.h"
+#include "common/vec3.h"
+#include "probe/couple.h"
+#include "probe/probe_internal.h"
+
+ad_anchor_bed_def ad_anchor_bed_def_default(void)
+{
+    ad_anchor_bed_def d;
+    memset(&d, 0, sizeof d);
+    d.half_width_m = 0.30;
+    d.depth_m = 0.15;
+    d.fine = ad_radius_constant(0.002);
+    d.coarse = ad_radius_constant(0.010);
+    d.solid_fraction = 0.58;
+    d.seed = 1;
+    d.damaged_strength_factor = 1.0;
+    d.prep_gravity_m_s2 = v3(0, 0, -9.81);
+    d.settle_time_s = 0.3;
+    return d;
+}
+
+static double dist_max(const ad_radius_dist *d)
+{
+    if (d->type == AD_RADIUS_CONSTANT)
+        return d->radius_m;
+    if (d->type == AD_RADIUS_DISCRETE) {
+        double m = 0;
+        for (int i = 0; i < d->n_discrete; i++)
+            m = fmax(m, d->discrete_radius_m[i]);
+        return m;
+    }
+    return d->max_m;
+}
+
+/* Surface height: the median over a grid of columns (cell = 2 coarse radii) of the highest
+ * particle top, inside the central half of the bed. */
+static ad_status surface_height(ad_bed *bed, double cx, double cy, double half, double cell,
+                                double *zs)
+{
+    ad_particle_view v;
+    AD_TRY(ad_bed_view(bed, &v));
+    const int nc = (int)fmax(1.0, floor(half / cell));
+    double *top = malloc((size_t)(2 * nc) * (size_t)(2 * nc) * sizeof *top);
+    if (!top)
+        return ad_fail(NULL, AD_ERR_NOMEM, "probe insert: no memory");
+    for (int k = 0; k < 4 * nc * nc; k++)
+        top[k] = -INFINITY;
+    for (size_t i = 0; i < v.n; i++) {
+        const int ix = (int)floor((v.x[i] - cx + nc * cell) / cell);
+        const int iy = (int)floor((v.y[i] - cy + nc * cell) / cell);
+        if (ix < 0 || iy < 0 || ix >= 2 * nc || iy >= 2 * nc)
+            continue;
+        double *t = &top[iy * 2 * nc + ix];
+        *t = fmax(*t, v.z[i] + v.radius[i]);
+    }
+    size_t m = 0;
+    for (int k = 0; k < 4 * nc * nc; k++)
+        if (isfinite(top[k]))
+            top[m++] = top[k];
+    if (m == 0) {
+        free(top);
+        return ad_fail(NULL, AD_ERR_STATE, "probe insert: no particles under the probe");
+    }
+    gsl_sort(top, 1, m);
+    *zs = gsl_stats_median_from_sorted_data(top, 1, m);
+    free(top);
+    return AD_OK;
+}
+
+static ad_status check(const ad_anchor_bed_def *b, const ad_probe_def *p)
+{
+    if (!(b->half_width_m > 0) || !(b->depth_m > 0) || !isfinite(b->half_width_m + b->depth_m))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: half_width_m = %g, depth_m = %g; both must be > 0",
+                       b->half_width_m, b->depth_m);
+    const double rc = dist_max(&b->coarse), rf = dist_max(&b->fine);
+    if (!(rf > 0) || !(rc > 0))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: fine and coarse radii must be > 0");
+    const double reach = p->anchor_depth_m * sin(p->anchor_inclination_deg * AD_PI / 180.0);
+    if (reach > b->depth_m - 2 * rc)
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "anchor bed: the anchor tip reaches %g m below the surface; the bed "
+                       "depth_m = %g m must exceed it by 2 coarse radii (%g m)",
+                       reach, b->depth_m, 2 * rc);
+    const double out = p->footprint_radius_m + p->footpad_radius_m;
+    if (out > b->half_width_m - 2 * rc)
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "anchor bed: the footpads reach %g m from the centre; half_width_m = %g m "
+                       "must exceed it by 2 coarse radii", out, b->half_width_m);
+    if (!(b->clearance_m >= 0) || !(b->damaged_annulus_m >= 0))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: clearance_m and damaged_annulus_m must be >= 0");
+    if (!(b->damaged_strength_factor > 0 && b->damaged_strength_factor <= 1))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: damaged_strength_factor = %g; must be in (0, 1]",
+                       b->damaged_strength_factor);
+    if (!(b->settle_time_s > 0))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: settle_time_s = %g; must be > 0", b->settle_time_s);
+    return AD_OK;
+}
+
+static ad_status fail_bed(ad_bed *bed, ad_status st, const char *what)
+{
+    return ad_fail(NULL, st, "probe insert: %s: %s", what, ad_bed_errmsg(bed));
+}
+
+static ad_status step_time(ad_bed *bed, double t)
+{
+    return ad_bed_step(bed, (long)ceil(t / ad_bed_time_step(bed)));
+}
+
+ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_probe_def *pdef,
+                          ad_probe **out, ad_insert_report *rep)
+{
+    if (!bed || !bd || !pdef || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_probe_insert: NULL argument");
+    *out = NULL;
+    AD_TRY(check(bd, pdef));
+    ad_insert_report r;
+    memset(&r, 0, sizeof r);
+    const ad_vec3 c0 = pdef->centre_m;
+    const double rf = dist_max(&bd->fine), rc = dist_max(&bd->coarse);
+    const double zone_r = bd->fine_zone_radius_m > 0 ? bd->fine_zone_radius_m
+                                                     : 2 * pdef->anchor_diameter_m + 6 * rf;
+    const double beyond = bd->fine_zone_beyond_tip_m > 0 ? bd->fine_zone_beyond_tip_m : 4 * rf;
+    const double top = c0.z; /* nominal surface: the fill height */
+    const ad_vec3 lo = v3(c0.x - bd->half_width_m, c0.y - bd->half_width_m, top - bd->depth_m);
+    const ad_vec3 hi = v3(c0.x + bd->half_width_m, c0.y + bd->half_width_m, top);
+
+    /* container: base and four sides, open top */
+    ad_wall_def w = ad_wall_def_default();
+    w.type = AD_WALL_BOX;
+    w.material = bd->wall_material;
+    w.lo_m = lo;
+    w.hi_m = v3(hi.x, hi.y, hi.z + 4 * bd->depth_m);
+    w.faces_mask = 0x1f;
+    ad_status st = ad_bed_add_wall(bed, &w, NULL);
+    if (st != AD_OK)
+        return fail_bed(bed, st, "container");
+    AD_TRY(ad_bed_set_gravity(bed, bd->prep_gravity_m_s2));
+
+    /* the probe first, held in place: the particles are packed and settle around its shapes
+     * (the anchors are wished in place, and the grains lie against them) */
+    ad_probe *p;
+    AD_TRY(ad_probe_build(pdef, &p));
+    if ((st = ad_probe_set_gravity(p, bd->prep_gravity_m_s2)) != AD_OK ||
+        (st = ad_probe_attach(p, bed)) != AD_OK || (st = ad_probe_set_held(p, 1)) != AD_OK) {
+        st = ad_fail(NULL, st, "probe insert: %s", ad_probe_errmsg(p));
+        goto fail;
+    }
+    const ad_probe_couple *cp = ad_probe_couple_peek(p);
+    const ad_probe_parts *pt = &cp->parts;
+
+    ad_pack_def pk = ad_pack_def_default();
+    pk.container = ad_region_box(lo, hi);
+    pk.solid_fraction = bd->solid_fraction;
+    pk.seed = bd->seed;
+    pk.n_zones = pdef->legs + 1;
+    for (int k = 0; k < pdef->legs; k++) {
+        const ad_vec3 e = pt->anchor_entry_m[k], a = pt->anchor_axis[k];
+        /* from 2 coarse radii above the surface to beyond the tip */
+        const double up = 2 * rc / fmax(1e-9, -a.z);
+        ad_zone_def *z = &pk.zones[k];
+        z->region = ad_region_cylinder(v3_sub(e, v3_scale(a, up)), a, zone_r,
+                                       up + pdef->anchor_depth_m + beyond);
+        z->radius = bd->fine;
+        z->material = bd->material;
+    }
+    pk.zones[pdef->legs].region.type = AD_REGION_ALL;
+    pk.zones[pdef->legs].radius = bd->coarse;
+    pk.zones[pdef->legs].material = bd->material;
+    ad_pack_report prep;
+    if ((st = ad_bed_pack(bed, &pk, &prep)) != AD_OK) {
+        st = fail_bed(bed, st, "packing");
+        goto fail;
+    }
+    for (int k = 0; k < pdef->legs; k++)
+        r.fine_particles += (size_t)prep.inserted[k];
+    r.coarse_particles = (size_t)prep.inserted[pdef->legs];
+    if (bd->progress && bd->progress(0.3, "bed packed", bd->user)) {
+        st = ad_fail(NULL, AD_ERR_CANCELLED, "probe insert: cancelled");
+        goto fail;
+    }
+    ad_settle_def sd = ad_settle_def_default();
+    sd.max_time_s = bd->settle_time_s;
+    st = ad_bed_settle(bed, &sd, NULL);
+    if (st != AD_OK && st != AD_ERR_NOT_CONVERGED) {
+        st = fail_bed(bed, st, "settling the bed");
+        goto fail;
+    }
+    if (bd->progress && bd->progress(0.6, "bed settled", bd->user)) {
+        st = ad_fail(NULL, AD_ERR_CANCELLED, "probe insert: cancelled");
+        goto fail;
+    }
+    if ((st = surface_height(bed, c0.x, c0.y, bd->half_width_m - 2 * rc, 2 * rc, &r.surface_z_m)) != AD_OK)
+        goto fail;
+
+    /* lower the probe onto the settled surface, gradually (a fiftieth of a fine radius per
+     * 20 steps, so that the grains make room instead of being carved away), until a footpad
+     * touches (a pressed probe would spring back once released) */
+    {
+        const double share = 1e-9;
+        const double dz = 0.02 * rf, max_travel = 4 * rc;
+        double moved = 0.0;
+        for (;;) {
+            double fmax_z = 0.0;
+            for (int k = 0; k < pt->legs; k++) {
+                ad_vec3 f;
+                ad_probe_shape_load(p, pt->footpad_shape[k], &f, NULL);
+                fmax_z = fmax(fmax_z, f.z);
+            }
+            if (fmax_z >= share || moved >= max_travel)
+                break;
+            if ((st = ad_probe_move(p, v3(0, 0, -dz))) != AD_OK || (st = ad_bed_step(bed, 20)) != AD_OK) {
+                st = ad_fail(NULL, st, "probe insert: lowering the probe: %s", ad_last_error());
+                goto fail;
+            }
+            moved += dz;
+        }
+        r.lowered_m = moved;
+    }
+    for (int s = 0; s < cp->n_shape; s++) {
+        int is_anchor = 0;
+        for (int k = 0; k < pt->legs; k++)
+            is_anchor |= s == pt->anchor_shape[k];
+        size_t gone = 0;
+        if ((st = ad_bed_remove_touching(bed, cp->shape[s].wall, is_anchor ? bd->clearance_m : 0.0,
+                                         &gone)) != AD_OK) {
+            st = fail_bed(bed, st, "carving");
+            goto fail;
+        }
+        r.removed += gone;
+    }
+    /* a short rest after the move, then the bonds */
+    if ((st = step_time(bed, 0.25 * bd->settle_time_s)) != AD_OK) {
+        st = fail_bed(bed, st, "settling after carving");
+        goto fail;
+    }
+    if (bd->bond) {
+        ad_bond_model_def bm = *bd->bond;
+        if (bd->damaged_annulus_m > 0 && bd->damaged_strength_factor < 1) {
+            for (int k = 0; k < pt->legs; k++) {
+                if (bm.n_regions >= AD_MAX_BOND_REGIONS) {
+                    st = ad_fail(NULL, AD_ERR_CAPACITY, "probe insert: no bond region left for the "
+                                 "damaged annulus of anchor %d (at most %d)", k, AD_MAX_BOND_REGIONS);
+                    goto fail;
+                }
+                ad_bond_region *g = &bm.regions[bm.n_regions++];
+                const ad_vec3 a = pt->anchor_axis[k];
+                const double up = 2 * rc;
+                g->region = ad_region_cylinder(v3_sub(pt->anchor_entry_m[k], v3_scale(a, up)), a,
+                                               0.5 * pdef->anchor_diameter_m + bd->clearance_m +
+                                                   bd->damaged_annulus_m,
+                                               up + pdef->anchor_depth_m + rf);
+                g->strength_factor = bd->damaged_strength_factor;
+                g->stiffness_factor = 1.0;
+            }
+        }
+        ad_bond_model *model;
+        if ((st = ad_bond_model_create(&bm, &model)) != AD_OK)
+            goto fail;
+        ad_bond_report br;
+        st = ad_bed_form_bonds(bed, model, &br);
+        ad_bond_model_destroy(model);
+        if (st != AD_OK) {
+            st = fail_bed(bed, st, "bonding");
+            goto fail;
+        }
+        r.bonds = br.bonds;
+        /* the bonds' critical step may be below the step the loose bed ran at */
+        const double dt_bond = 0.2 * br.critical_step_s;
+        if (br.bonds && ad_bed_time_step(bed) > dt_bond && (st = ad_bed_set_time_step(bed, dt_bond)) != AD_OK) {
+            st = fail_bed(bed, st, "time step for the bonded bed");
+            goto fail;
+        }
+    }
+    if (bd->progress && bd->progress(0.8, "bed bonded", bd->user)) {
+        st = ad_fail(NULL, AD_ERR_CANCELLED, "probe insert: cancelled");
+        goto fail;
+    }
+    /* rest at rest gravity for settle_time_s: held (the default: the bonded bed comes to rest
+     * around the fixed probe, which a trial then releases at rest), or released
+     * (rest_released: a probe under a real weight settles onto its footpads) */
+    {
+        const double t0 = ad_bed_time(bed);
+        const ad_vec3 g = v3_norm(bd->rest_gravity_m_s2) > 0 ? bd->rest_gravity_m_s2 : bd->prep_gravity_m_s2;
+        st = ad_bed_set_gravity(bed, g);
+        if (st == AD_OK)
+            st = ad_probe_set_gravity(p, g);
+        if (st == AD_OK && bd->rest_released)
+            st = ad_probe_set_held(p, 0);
+        if (st == AD_OK)
+            st = step_time(bed, bd->settle_time_s);
+        if (st != AD_OK) {
+            st = fail_bed(bed, st, "settling bed and probe");
+            goto fail;
+        }
+        r.settle_time_s = ad_bed_time(bed) - t0;
+    }
+    r.particles = ad_bed_count(bed);
+    for (int k = 0; k < pt->legs; k++) {
+        ad_vec3 f;
+        ad_probe_shape_load(p, pt->footpad_shape[k], &f, NULL);
+        r.footpad_force_N = v3_add(r.footpad_force_N, f);
+        ad_probe_shape_load(p, pt->anchor_shape[k], &f, NULL);
+        r.anchor_force_N = v3_add(r.anchor_force_N, f);
+    }
+    ad_probe_shape_load(p, pt->body_shape, &r.body_force_N, NULL);
+    if (rep)
+        *rep = r;
+    *out = p;
+    return AD_OK;
+fail:
+    ad_bed_set_step_hook(bed, NULL, NULL);
+    ad_probe_destroy(p);
+    return st;
+}

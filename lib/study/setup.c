@@ -1,0 +1,130 @@
+/* The anchoring study's scales: bed, probe, trial and search settings for test, demo and
+ * paper scale (docs/study.md), and the preparation of bed and probe from them. */
+#include <math.h>
+#include <string.h>
+
+#include "anchordem/study.h"
+#include "common/error.h"
+#include "common/vec3.h"
+
+ad_status ad_scale_parse(const char *name, ad_scale *out)
+{
+    if (!name || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_scale_parse: NULL argument");
+    static const char *names[] = {"test", "demo", "paper"};
+    for (int i = 0; i < 3; i++)
+        if (strcmp(name, names[i]) == 0) {
+            *out = (ad_scale)i;
+            return AD_OK;
+        }
+    return ad_fail(NULL, AD_ERR_INVALID, "scale = '%s'; must be test, demo or paper", name);
+}
+
+const char *ad_scale_name(ad_scale s)
+{
+    return s == AD_SCALE_TEST ? "test" : s == AD_SCALE_DEMO ? "demo" : s == AD_SCALE_PAPER ? "paper" : "?";
+}
+
+ad_status ad_anchoring_study_def_init(ad_anchoring_study_def *d, ad_scale scale,
+                                      const ad_material_record *soil)
+{
+    if (!d || !soil)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_anchoring_study_def_init: NULL argument");
+    if (scale < AD_SCALE_TEST || scale > AD_SCALE_PAPER)
+        return ad_fail(NULL, AD_ERR_INVALID, "study: scale = %d; must be 0 (test), 1 (demo), 2 (paper)",
+                       (int)scale);
+    if (!soil->has_bond)
+        return ad_fail(NULL, AD_ERR_INVALID, "study: material '%s' has no bond parameters", soil->name);
+    memset(d, 0, sizeof *d);
+    d->scale = scale;
+    d->soil = *soil;
+    d->steel = (ad_material_def){.shear_modulus_Pa = 7.9e10, .poisson_ratio = 0.3, .density_kg_m3 = 7850};
+    d->bed = ad_anchor_bed_def_default();
+    d->bed.material = 0;
+    d->bed.wall_material = 1;
+    d->probe = ad_probe_def_default();
+    d->probe.body_material = d->probe.footpad_material = d->probe.anchor_material = 1;
+    d->critical = ad_critical_def_default();
+    d->closure = 1;
+    ad_scenario_def *t = &d->critical.trial;
+    /* paper scale: the paper's radii (2 mm near anchors, 10 mm elsewhere), 100 mm depth at
+       60°; the box holds the 0.2 m footprint with 5 coarse diameters to spare */
+    double rf = 0.002, rc = 0.010, depth = 0.1, foot = 0.20, half = 0.30, bed_depth = 0.15;
+    double dia = 0.004;
+    t->stop.max_time_s = 1.0;
+    if (scale == AD_SCALE_DEMO) {
+        /* everything halved except the coarse radius (12 mm) and the anchor (kept as wide as
+           a fine particle, as in the paper: 2 mm radius anchor, 2 mm radius grains) */
+        rf = 0.004, rc = 0.012, depth = 0.05, foot = 0.12, half = 0.19, bed_depth = 0.09, dia = 0.008;
+        t->stop.max_time_s = 0.5;
+    } else if (scale == AD_SCALE_TEST) {
+        /* a small, light probe (2 kg) on a ~1.5k-particle bed: seconds per trial */
+        rf = 0.005, rc = 0.010, depth = 0.03, foot = 0.07, half = 0.12, bed_depth = 0.055, dia = 0.010;
+        t->stop.max_time_s = 0.25;
+        d->probe.body_mass_kg = 2.0;
+        d->bed.fine_zone_radius_m = 2 * dia + 2 * rf;
+    }
+    d->bed.fine = ad_radius_constant(rf);
+    d->bed.coarse = ad_radius_constant(rc);
+    d->bed.half_width_m = half;
+    d->bed.depth_m = bed_depth;
+    d->bed.settle_time_s = 0.3;
+    d->bed.clearance_m = 0.05 * rf; /* the drilled hole is a little wider than the anchor */
+    d->probe.anchor_depth_m = depth;
+    d->probe.anchor_diameter_m = dia;
+    d->probe.footprint_radius_m = foot;
+    d->probe.footpad_radius_m = fmax(0.02, 0.15 * foot);
+    d->probe.body_half_extent_m = v3(0.5 * foot, 0.5 * foot, 0.25 * foot);
+    d->probe.com_height_m = 0.75 * foot;
+    d->probe.anchor_stickout_m = fmax(0.02, 2 * d->probe.footpad_thickness_m);
+    /* Table 4 directions: vertical 0 once (it is the same for every horizontal angle) */
+    int n = 0;
+    d->horizontal_deg[n] = 0.0;
+    d->vertical_deg[n++] = 0.0;
+    const double hs[3] = {0, 30, 60}, vs[3] = {30, 60, 90};
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            d->horizontal_deg[n] = hs[j];
+            d->vertical_deg[n++] = vs[i];
+        }
+    d->n_directions = n;
+    return AD_OK;
+}
+
+ad_status ad_anchoring_prepare(const ad_anchoring_study_def *d, ad_bed **bed_out, ad_probe **probe_out,
+                               ad_insert_report *rep)
+{
+    if (!d || !bed_out || !probe_out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_anchoring_prepare: NULL argument");
+    *bed_out = NULL;
+    *probe_out = NULL;
+    ad_bed_def bd = ad_bed_def_default();
+    bd.threads = d->threads;
+    ad_bed *bed;
+    AD_TRY(ad_bed_create(&bd, &bed));
+    int soil, steel;
+    ad_status st = ad_bed_add_material(bed, &d->soil.material, &soil);
+    if (st == AD_OK)
+        st = ad_bed_add_material(bed, &d->steel, &steel);
+    if (st == AD_OK)
+        st = ad_bed_set_contact(bed, soil, soil, &d->soil.contact);
+    if (st == AD_OK)
+        st = ad_bed_set_contact(bed, soil, steel, &d->soil.contact_wall);
+    if (st != AD_OK) {
+        st = ad_fail(NULL, st, "study: %s", ad_bed_errmsg(bed));
+        ad_bed_destroy(bed);
+        return st;
+    }
+    ad_anchor_bed_def b = d->bed;
+    b.bond = &d->soil.bond;
+    if (!(v3_norm(b.rest_gravity_m_s2) > 0))
+        b.rest_gravity_m_s2 = d->critical.trial.gravity_m_s2;
+    ad_probe *p;
+    if ((st = ad_probe_insert(bed, &b, &d->probe, &p, rep)) != AD_OK) {
+        ad_bed_destroy(bed);
+        return st;
+    }
+    *bed_out = bed;
+    *probe_out = p;
+    return AD_OK;
+}

@@ -1,0 +1,208 @@
+/* The probe in a bed and the loading scenario at test scale: the bed's reaction on a probe
+ * resting under gravity balances its weight, trials
+ * stop by the rules (a huge pull fails with the anchors out, no load stays stable, a rope's
+ * tension follows k·v·t while the probe holds), and a copy runs bit-identically. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <anchordem/anchordem.h>
+
+#include "suites.h"
+
+static ad_bed *g_bed;
+static ad_probe *g_probe;
+static ad_anchoring_study_def g_def;
+static ad_insert_report g_ins;
+
+static ad_material_record test_soil(void)
+{
+    ad_material_record r = ad_material_record_default();
+    snprintf(r.name, sizeof r.name, "soil");
+    r.material = (ad_material_def){.shear_modulus_Pa = 1e8, .poisson_ratio = 0.3, .density_kg_m3 = 2600};
+    r.contact = ad_contact_def_default();
+    r.contact.restitution = 0.4;
+    r.contact.sliding_friction = 0.6;
+    r.contact_wall = r.contact;
+    r.contact_wall.sliding_friction = 0.5;
+    r.has_bond = 1;
+    r.bond = ad_bond_model_def_default();
+    r.bond.normal_stiffness_N_m3 = 5e9;
+    r.bond.shear_stiffness_N_m3 = 2e9;
+    r.bond.critical_normal_stress_Pa = r.bond.critical_shear_stress_Pa = 3e5;
+    r.bond.damping_ratio = 0.1;
+    return r;
+}
+
+/* One prepared test-scale bed with a three-leg probe, shared by the cases: prepared once in
+ * Check's parent process (an unchecked fixture), before the cases fork. */
+static ad_status g_prep = AD_ERR_STATE;
+static char g_prep_msg[400];
+
+static void setup(void)
+{
+    ad_material_record soil = test_soil();
+    g_prep = ad_anchoring_study_def_init(&g_def, AD_SCALE_TEST, &soil);
+    g_def.bed.prep_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
+    if (g_prep == AD_OK)
+        g_prep = ad_anchoring_prepare(&g_def, &g_bed, &g_probe, &g_ins);
+    snprintf(g_prep_msg, sizeof g_prep_msg, "%s", ad_last_error());
+}
+
+static void prepare(void)
+{
+    ck_assert_msg(g_prep == AD_OK, "prepare: %s", g_prep_msg);
+}
+
+START_TEST(probe_carries_its_weight)
+{
+    /* its own bed: prepared and rested at 1 g, the probe released to come to rest */
+    ad_material_record soil = test_soil();
+    ad_anchoring_study_def d;
+    ck_assert_int_eq(ad_anchoring_study_def_init(&d, AD_SCALE_TEST, &soil), AD_OK);
+    d.bed.prep_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
+    d.bed.rest_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
+    d.bed.rest_released = 1;
+    d.bed.settle_time_s = 0.3;
+    ad_bed *b;
+    ad_probe *p;
+    ck_assert_msg(ad_anchoring_prepare(&d, &b, &p, NULL) == AD_OK, "%s", ad_last_error());
+    ad_probe_parts pt;
+    ck_assert_int_eq(ad_probe_parts_get(p, &pt), AD_OK);
+    const double W = pt.total_mass_kg * 9.81;
+    /* the bed's reaction on all shapes, averaged over 0.05 s, balances the weight */
+    const long n = (long)(0.05 / ad_bed_time_step(b));
+    ad_vec3 sum = {0, 0, 0};
+    for (long s = 0; s < n; s++) {
+        ck_assert_int_eq(ad_bed_step(b, 1), AD_OK);
+        for (int k = 0; k < pt.legs; k++) {
+            ad_vec3 f, a;
+            ad_probe_shape_load(p, pt.footpad_shape[k], &f, NULL);
+            ad_probe_shape_load(p, pt.anchor_shape[k], &a, NULL);
+            sum.x += f.x + a.x, sum.y += f.y + a.y, sum.z += f.z + a.z;
+        }
+        ad_vec3 f;
+        ad_probe_shape_load(p, pt.body_shape, &f, NULL);
+        sum.x += f.x, sum.y += f.y, sum.z += f.z;
+    }
+    ck_assert_rel(sum.z / (double)n, W, 0.01, "total bed reaction = probe weight");
+    ck_assert_msg(fabs(sum.x) / (double)n < 0.01 * W && fabs(sum.y) / (double)n < 0.01 * W,
+                  "no net horizontal reaction at rest");
+    ad_probe_destroy(p);
+    ad_bed_destroy(b);
+}
+END_TEST
+
+START_TEST(huge_pull_fails_with_anchors_out)
+{
+    prepare();
+    ad_scenario_def sd = g_def.critical.trial;
+    sd.load.magnitude_N = 5000;
+    sd.load.vertical_deg = 0;
+    sd.record_trace = 1;
+    ad_scenario_result r;
+    ck_assert_msg(ad_scenario_run(&sd, g_bed, g_probe, &r) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(r.outcome, AD_OUTCOME_FAILED);
+    ck_assert_msg(r.failure_time_s < 0.1, "a 5 kN pull fails early, at %g s", r.failure_time_s);
+    ck_assert_msg(r.bonds_broken > 0, "pulling out breaks bonds");
+    ck_assert_msg(ad_trace_rows(r.trace) > 3, "trace has rows");
+    const int c = ad_trace_column(r.trace, "load_z_N");
+    ck_assert_int_ge(c, 0);
+    ck_assert_close(ad_trace_value(r.trace, 0, c), 5000, 1e-9, "load z of a vertical step");
+    ad_trace_destroy(r.trace);
+}
+END_TEST
+
+START_TEST(no_load_is_stable_and_copies_agree)
+{
+    prepare();
+    ad_scenario_def sd = g_def.critical.trial;
+    sd.load.magnitude_N = 0;
+    ad_scenario_result r1, r2;
+    ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r1), AD_OK);
+    ck_assert_int_eq(r1.outcome, AD_OUTCOME_STABLE);
+    ck_assert_close(r1.end_time_s, sd.stop.stable_after_s + sd.stop.stable_hold_s, 2 * sd.sample_interval_s,
+                    "stable as soon as the hold time has passed");
+    /* each trial runs on its own copy: the same trial twice is bit-identical */
+    ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r2), AD_OK);
+    ck_assert_msg(r1.peak_anchoring_force_N == r2.peak_anchoring_force_N &&
+                      r1.max_displacement_m == r2.max_displacement_m,
+                  "trials on copies are identical");
+}
+END_TEST
+
+START_TEST(rope_tension_follows_the_pull)
+{
+    prepare();
+    ad_scenario_def sd = g_def.critical.trial;
+    sd.load.profile = AD_LOAD_ROPE;
+    sd.load.rope_stiffness_N_m = 2e3;
+    sd.load.rope_speed_m_s = 0.05;
+    sd.load.vertical_deg = 0;
+    sd.stop.max_time_s = 0.04;
+    sd.record_trace = 1;
+    ad_scenario_result r;
+    ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r), AD_OK);
+    /* while the anchors hold, the probe barely moves: T ≈ k v t (k v t = 4 N at 0.04 s) */
+    const int ct = ad_trace_column(r.trace, "rope_tension_N"), cz = ad_trace_column(r.trace, "displacement_z_m");
+    const size_t last = ad_trace_rows(r.trace) - 1;
+    const double t = ad_trace_value(r.trace, last, 0);
+    const double expect = 2e3 * (0.05 * t - ad_trace_value(r.trace, last, cz));
+    ck_assert_rel(ad_trace_value(r.trace, last, ct), expect, 1e-3, "rope tension = k (v t − Δz)");
+    /* the probe moves (through the holes' clearance and the bed's give) less than the rope end */
+    ck_assert_msg(ad_trace_value(r.trace, last, cz) < 0.5 * 0.05 * t, "the anchored probe holds: "
+                  "moved %g m of the rope's %g m", ad_trace_value(r.trace, last, cz), 0.05 * t);
+    ad_trace_destroy(r.trace);
+}
+END_TEST
+
+START_TEST(misuse)
+{
+    prepare();
+    ad_scenario_def sd = g_def.critical.trial;
+    ad_scenario_result r;
+    sd.load.vertical_deg = 200;
+    ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r), AD_ERR_INVALID);
+    sd = g_def.critical.trial;
+    sd.load.profile = AD_LOAD_RAMP;
+    sd.load.rate_N_s = 0;
+    ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "rate_N_s") != NULL, "message names the field");
+    sd = g_def.critical.trial;
+    sd.stop.max_time_s = -1;
+    ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r), AD_ERR_INVALID);
+    /* an anchor deeper than the bed */
+    ad_anchoring_study_def d = g_def;
+    d.probe.anchor_depth_m = 1.0;
+    ad_bed *b;
+    ad_probe *p;
+    ck_assert_int_eq(ad_anchoring_prepare(&d, &b, &p, NULL), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "depth_m") != NULL, "message names the depth: %s", ad_last_error());
+    d = g_def;
+    d.probe.legs = 4;
+    ck_assert_int_eq(ad_anchoring_prepare(&d, &b, &p, NULL), AD_ERR_INVALID);
+}
+END_TEST
+
+static void teardown(void)
+{
+    ad_probe_destroy(g_probe);
+    ad_bed_destroy(g_bed);
+    g_probe = NULL;
+    g_bed = NULL;
+}
+
+Suite *suite_scenario(void)
+{
+    Suite *s = suite_create("scenario");
+    TCase *t = tcase_create("test-scale probe");
+    tcase_set_timeout(t, AD_TEST_TIMEOUT_S);
+    tcase_add_unchecked_fixture(t, setup, teardown);
+    tcase_add_test(t, probe_carries_its_weight);
+    tcase_add_test(t, huge_pull_fails_with_anchors_out);
+    tcase_add_test(t, no_load_is_stable_and_copies_agree);
+    tcase_add_test(t, rope_tension_follows_the_pull);
+    tcase_add_test(t, misuse);
+    suite_add_tcase(s, t);
+    return s;
+}
