@@ -120,8 +120,8 @@ $(BUILD)/examples/%: examples/%.c $(STATIC)
 
 examples: deps $(EXAMPLE_BIN)
 
-demo: deps $(BUILD)/examples/demo
-	$(BUILD)/examples/demo --scale $(DEMO_SCALE) --out $(DEMO_OUT)
+demo: deps $(BUILD)/examples/stable_region
+	$(BUILD)/examples/stable_region --scale $(DEMO_SCALE) --out $(DEMO_OUT)
 
 # Benchmarks: a separate optimised build of the library and the bench programs.
 bench: deps

@@ -174,6 +174,15 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
     AD_TRY(ad_stable_region_write(r, dir));
     const double res = d->critical.resolution_N;
     const ad_region_point *z = point(r, 0, 0), *p060 = point(r, 0, 60);
+    /* orderings need distinct brackets: when every direction has the same one, no ordering
+     * finding is shown (they all count as not reproduced, "inconclusive") */
+    int distinct = 0;
+    for (int i = 1; i < r->n; i++)
+        distinct |= fabs(mid(&r->point[i]) - mid(&r->point[0])) > 0.5 * res;
+    if (!distinct)
+        add(out, "distinct critical forces between directions", 0,
+            "every direction has the same bracket %g–%g N: the orderings below are inconclusive",
+            r->point[0].critical.bracket.stable_N, r->point[0].critical.bracket.failed_N);
 
     /* 1. largest along z */
     if (z) {
@@ -181,7 +190,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
         for (int i = 0; i < r->n; i++)
             if (&r->point[i] != z)
                 other = fmax(other, mid(&r->point[i]));
-        add(out, "critical force largest along z", mid(z) >= other - 0.5 * res,
+        add(out, "critical force largest along z", distinct && mid(z) >= other - 0.5 * res,
             "vertical 0°: %g–%g N; largest elsewhere (bracket middle) %g N", z->critical.bracket.stable_N,
             z->critical.bracket.failed_N, other);
     }
@@ -200,7 +209,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
             strncat(buf, s, sizeof buf - strlen(buf) - 1);
         }
         if (seen)
-            add(out, "critical force falls as the horizontal angle grows", ok, "h 0/30/60 %s", buf);
+            add(out, "critical force falls as the horizontal angle grows", distinct && ok, "h 0/30/60 %s", buf);
     }
     /* 3. global minimum at (60, 60) */
     {
@@ -210,7 +219,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
                 m = &r->point[i];
         const ad_region_point *q = point(r, 60, 60);
         if (m && q)
-            add(out, "smallest at horizontal 60°, vertical 60°", mid(q) <= mid(m) + 0.5 * res,
+            add(out, "smallest at horizontal 60°, vertical 60°", distinct && mid(q) <= mid(m) + 0.5 * res,
                 "(60°, 60°): %g–%g N; minimum found at (%g°, %g°): %g N", q->critical.bracket.stable_N,
                 q->critical.bracket.failed_N, m->horizontal_deg, m->vertical_deg, mid(m));
     }
@@ -224,7 +233,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
         }
         if (m)
             add(out, "at horizontal 0°, smallest at vertical 30–60°",
-                m->vertical_deg >= 30 && m->vertical_deg <= 60, "minimum at vertical %g°: %g N",
+                distinct && m->vertical_deg >= 30 && m->vertical_deg <= 60, "minimum at vertical %g°: %g N",
                 m->vertical_deg, mid(m));
     }
     /* 5–7 need the histories at (0°, 60°) */
@@ -270,7 +279,8 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
             AD_TRY(ad_scenario_run(&sd, bed, probe, &b));
             agree &= (a.outcome == AD_OUTCOME_FAILED) == (k == 1) && (b.outcome == AD_OUTCOME_FAILED) == (k == 1);
         }
-        add(out, "three-fold symmetry: the bracket holds for loads turned by 120° and 240°", agree,
+        add(out, "three-fold symmetry: the bracket holds for loads turned by 120° and 240°",
+            agree && p060->critical.bracket.stable_N > 0,
             "at %g N held, at %g N failed, for h 120° and 240° as for 0°: %s",
             p060->critical.bracket.stable_N, p060->critical.bracket.failed_N, agree ? "yes" : "no");
     }
