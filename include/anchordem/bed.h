@@ -136,6 +136,9 @@ ad_status ad_bed_wall_position(const ad_bed *bed, int wall, ad_vec3 *point_m);
 /* Removes every particle that overlaps the wall or shape, or lies within clearance_m ≥ 0
  * of it (a drilled hole's annulus); *removed (may be NULL) receives the count. */
 ad_status ad_bed_remove_touching(ad_bed *bed, int wall, double clearance_m, size_t *removed);
+/* Removes only the particles that overlap the wall or shape by more than max_overlap_m ≥ 0
+ * (keeps those merely in contact with it: grains settled against a wished-in-place anchor). */
+ad_status ad_bed_remove_overlapping(ad_bed *bed, int wall, double max_overlap_m, size_t *removed);
 /* Force the particles exerted on the wall during the last step (N) and the torque about
  * the wall's current reference point (N·m). */
 ad_status ad_bed_wall_load(const ad_bed *bed, int wall, ad_vec3 *force_N,

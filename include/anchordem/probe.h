@@ -216,8 +216,9 @@ ad_status ad_probe_mass_centre(const ad_probe *probe, double *mass_kg, ad_vec3 *
  * and held; the bed (its materials set) is packed around its shapes in a box centred on the
  * footprint, with a fine zone (a cylinder around each anchor's axis) and a coarse zone
  * elsewhere (the paper's regional model), and settled under prep gravity; the probe is
- * lowered gradually until a footpad touches it (at most 4 coarse radii); particles overlapping any shape (and
- * those within the clearance of an anchor: a drilled hole) are removed; the bed is bonded
+ * lowered gradually until a footpad touches it (at most 4 coarse radii); particles pushed into a shape (overlap > carve_tolerance;
+ * grains merely touching it are kept) and, for a drilled hole, those within the clearance of
+ * an anchor are removed (docs/probe.md §9); the bed is bonded
  * (wished-in-place anchors, as in the paper), with an optional damaged annulus (bond
  * strength factor) around each anchor; then the probe is released to rest on the bonded bed
  * under rest gravity, held (default) or released (rest_released). The probe is returned
@@ -235,7 +236,13 @@ typedef struct ad_anchor_bed_def {
     double fine_zone_beyond_tip_m;  /* 0: 4 fine radii */
     double solid_fraction;          /* packing target; default 0.58 */
     unsigned long seed;             /* packing seed; default 1 */
-    double clearance_m;             /* drilled-hole annulus gap around each anchor; default 0 */
+    double clearance_m;             /* drilled-hole annulus gap around each anchor; default 0
+                                       (wished in place: the grains lie against the anchor) */
+    /* carving tolerance as a fraction of the largest fine radius: a grain overlapping a shape
+       by more than this is removed, one merely in contact (settled against the held shape)
+       is kept; default 0.01; 0: every grain touching a shape is removed (then no anchor keeps
+       a contact) */
+    double carve_tolerance;
     double damaged_annulus_m;       /* width of a weakened annulus around each anchor (0: none) */
     double damaged_strength_factor; /* bond strength factor inside it, (0, 1]; default 1 */
     ad_vec3 prep_gravity_m_s2;      /* settling gravity; default (0, 0, −9.81) */

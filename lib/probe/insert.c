@@ -25,6 +25,7 @@ ad_anchor_bed_def ad_anchor_bed_def_default(void)
     d.solid_fraction = 0.58;
     d.seed = 1;
     d.damaged_strength_factor = 1.0;
+    d.carve_tolerance = 0.01;
     d.prep_gravity_m_s2 = v3(0, 0, -9.81);
     d.settle_time_s = 0.3;
     return d;
@@ -97,6 +98,9 @@ static ad_status check(const ad_anchor_bed_def *b, const ad_probe_def *p)
         return ad_fail(NULL, AD_ERR_INVALID,
                        "anchor bed: the footpads reach %g m from the centre; half_width_m = %g m "
                        "must exceed it by 2 coarse radii", out, b->half_width_m);
+    if (!(b->carve_tolerance >= 0 && b->carve_tolerance <= 1))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: carve_tolerance = %g; must be in [0, 1]",
+                       b->carve_tolerance);
     if (!(b->clearance_m >= 0) || !(b->damaged_annulus_m >= 0))
         return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: clearance_m and damaged_annulus_m must be >= 0");
     if (!(b->damaged_strength_factor > 0 && b->damaged_strength_factor <= 1))
@@ -232,8 +236,15 @@ ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_pro
         for (int k = 0; k < pt->legs; k++)
             is_anchor |= s == pt->anchor_shape[k];
         size_t gone = 0;
-        if ((st = ad_bed_remove_touching(bed, cp->shape[s].wall, is_anchor ? bd->clearance_m : 0.0,
-                                         &gone)) != AD_OK) {
+        /* a drilled hole (clearance > 0) removes every grain within the clearance; otherwise
+         * only grains pushed into a shape are removed, and those that settled against it keep
+         * their contacts (removing every touching grain would leave each anchor in a tunnel
+         * with no grain against it: no bearing until the probe has moved) */
+        if (is_anchor && bd->clearance_m > 0)
+            st = ad_bed_remove_touching(bed, cp->shape[s].wall, bd->clearance_m, &gone);
+        else
+            st = ad_bed_remove_overlapping(bed, cp->shape[s].wall, bd->carve_tolerance * rf, &gone);
+        if (st != AD_OK) {
             st = fail_bed(bed, st, "carving");
             goto fail;
         }

@@ -69,7 +69,10 @@ ad_status ad_anchoring_study_def_init(ad_anchoring_study_def *d, ad_scale scale,
     d->bed.half_width_m = half;
     d->bed.depth_m = bed_depth;
     d->bed.settle_time_s = 0.3;
-    d->bed.clearance_m = 0.05 * rf; /* the drilled hole is a little wider than the anchor */
+    /* wished in place, as in the paper: no drilled-hole gap. A clearance of even 0.05 fine
+       radii removes every grain that settled against the anchor, leaving it in a tunnel with
+       no contact, so that it bears nothing until the probe has moved (docs/probe.md, §9) */
+    d->bed.clearance_m = 0.0;
     d->probe.anchor_depth_m = depth;
     d->probe.anchor_diameter_m = dia;
     d->probe.footprint_radius_m = foot;
