@@ -112,7 +112,7 @@ $(TEST_BIN): $(TEST_SRC) $(wildcard tests/*.h) $(STATIC)
 
 # CK_TIMEOUT_MULTIPLIER stretches the per-case timeouts under the sanitizers.
 check: deps $(TEST_BIN)
-	CK_TIMEOUT_MULTIPLIER=$(if $(filter 1,$(SANITIZE)),6,1) $(TEST_BIN)
+	OMP_WAIT_POLICY=PASSIVE CK_TIMEOUT_MULTIPLIER=$(if $(filter 1,$(SANITIZE)),6,1) $(TEST_BIN)
 
 $(BUILD)/examples/%: examples/%.c $(STATIC)
 	@mkdir -p $(dir $@)
