@@ -6,10 +6,19 @@
  *   calibrate --test compression --material regolith|gypsum [--scale test|demo|paper]
  *             [--out DIR] [--seeds N] [--target-Pa X] [--threads T]
  *
- * Fixed (not fitted): particle G, ν, ρ; contact e, μ_s, μ_r; bond S_n, S_t (their ratio
- * 2.5), disk scale λ = 1, contact-radius ratio, bond damping; the radius distribution.
- * Fitted: the critical stresses σ_c = τ_c to the target UCS. The angle-of-repose test
- * (--test repose) is the next step of the project and is refused here. */
+ *   calibrate --test repose --material regolith|gypsum [--target-deg 40.02]
+ *             [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]
+ *   calibrate --all [--scale …] [--out DIR]     both tests, both materials, one file
+ *
+ * Compression. Fixed (not fitted): particle G, ν, ρ; contact e, μ_s, μ_r; bond S_n, S_t
+ * (their ratio 2.5), disk scale λ = 1, contact-radius ratio, bond damping; the radius
+ * distribution. Fitted: the critical stresses σ_c = τ_c to the target UCS.
+ * Repose (fixed funnel): ad_repose_calibrate (GSL Brent on the rolling friction, angle
+ * averaged over the seeds), then the heap of the first seed as a side-view PNG with the
+ * fitted flank lines and as VTK. Fixed: e, μ_s (domain reference), the particle–steel and
+ * plate contacts, the heap grains' reduced stiffness (G 1e6 Pa; the angle barely depends on
+ * it, see docs/calibration.md). Fitted: μ_r to the target angle. The materials file
+ * OUT/materials.txt is read if present and the material's record updated (others kept). */
 #include <anchordem/anchordem.h>
 #include <errno.h>
 #include <math.h>
@@ -31,8 +40,63 @@
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: calibrate --test compression --material regolith|gypsum [--scale test|demo|paper]\n"
-                    "                 [--out DIR] [--seeds N] [--target-Pa X] [--threads T]\n");
+    fprintf(stderr, "usage: calibrate --test compression|repose --material regolith|gypsum [--scale test|demo|paper]\n"
+                    "                 [--out DIR] [--seeds N] [--target-Pa X] [--target-deg X] [--threads T]\n"
+                    "       calibrate --all [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]\n");
+}
+
+typedef struct options {
+    const char *material, *scale, *out;
+    int seeds, threads;
+    double target_Pa, target_deg;
+} options;
+
+#define MAX_RECORDS 16
+/* The materials file OUT/materials.txt: read if present. */
+static int load_records(const char *path, ad_material_record *recs, int *n)
+{
+    *n = 0;
+    FILE *probe = fopen(path, "r");
+    if (!probe)
+        return 0;
+    fclose(probe);
+    CHECK(ad_materials_read(path, recs, MAX_RECORDS, n));
+    return 0;
+}
+
+/* The record named name (added with the material's solid if absent). */
+static ad_material_record *record_for(ad_material_record *recs, int *n, const char *name, const ad_material_def *solid)
+{
+    for (int k = 0; k < *n; k++)
+        if (!strcmp(recs[k].name, name))
+            return &recs[k];
+    if (*n >= MAX_RECORDS)
+        return NULL;
+    ad_material_record *r = &recs[(*n)++];
+    *r = ad_material_record_default();
+    snprintf(r->name, sizeof r->name, "%s", name);
+    r->material = *solid;
+    return r;
+}
+
+/* Appends text to a record's note ("; " between the tests' notes; a test's old note goes). */
+static void note_set(ad_material_record *r, const char *test_tag, const char *text)
+{
+    char kept[AD_MATERIAL_NOTE_MAX] = "";
+    /* keep the parts of the old note that belong to another test */
+    char old[AD_MATERIAL_NOTE_MAX];
+    snprintf(old, sizeof old, "%s", r->note);
+    for (char *part = strtok(old, ";"); part; part = strtok(NULL, ";")) {
+        while (*part == ' ')
+            part++;
+        if (*part && !strstr(part, test_tag)) {
+            size_t l = strlen(kept);
+            snprintf(kept + l, sizeof kept - l, "%s%s", l ? "; " : "", part);
+        }
+    }
+    size_t l = strlen(kept);
+    snprintf(kept + l, sizeof kept - l, "%s%s", l ? "; " : "", text);
+    snprintf(r->note, sizeof r->note, "%s", kept);
 }
 
 /* Per material: particle solid, bond stiffness (domain.md §3.2 seeds) and the target. */
@@ -82,62 +146,21 @@ static int scale_setup(const char *name, ad_ucs_def *d)
     return 0;
 }
 
-int main(int argc, char **argv)
+/* The compression test: fits σ_c = τ_c, runs the seeds, updates the record. Returns the
+ * process status (0 ok, 3 missed the target). */
+static int run_compression(const options *o, ad_material_record *recs, int *nrec)
 {
-    const char *test = NULL, *material = NULL, *scale = "test", *out = "calib_out";
-    int seeds = 3, threads = 0;
-    double target = 0;
-    for (int k = 1; k < argc; k++) {
-        if (!strcmp(argv[k], "--test") && k + 1 < argc)
-            test = argv[++k];
-        else if (!strcmp(argv[k], "--material") && k + 1 < argc)
-            material = argv[++k];
-        else if (!strcmp(argv[k], "--scale") && k + 1 < argc)
-            scale = argv[++k];
-        else if (!strcmp(argv[k], "--out") && k + 1 < argc)
-            out = argv[++k];
-        else if (!strcmp(argv[k], "--seeds") && k + 1 < argc)
-            seeds = atoi(argv[++k]);
-        else if (!strcmp(argv[k], "--target-Pa") && k + 1 < argc)
-            target = atof(argv[++k]);
-        else if (!strcmp(argv[k], "--threads") && k + 1 < argc)
-            threads = atoi(argv[++k]);
-        else {
-            usage();
-            return strcmp(argv[k], "--help") ? 2 : 0;
-        }
-    }
-    if (!test || strcmp(test, "compression")) {
-        fprintf(stderr, "calibrate: --test %s: only 'compression' is available (the angle-of-repose "
-                        "test comes with the next step)\n", test ? test : "(missing)");
-        usage();
-        return 2;
-    }
-    if (seeds < 1 || seeds > MAX_SEEDS) {
-        fprintf(stderr, "calibrate: --seeds %d; must be in 1..%d\n", seeds, MAX_SEEDS);
-        return 2;
-    }
     ad_ucs_def d = ad_ucs_def_default();
-    d.threads = threads;
+    d.threads = o->threads;
     ad_material_record rec;
-    double mat_target = 0;
-    if (!material || material_setup(material, &d, &mat_target, &rec)) {
-        fprintf(stderr, "calibrate: --material %s; must be regolith or gypsum\n", material ? material : "(missing)");
-        return 2;
-    }
-    if (scale_setup(scale, &d)) {
-        fprintf(stderr, "calibrate: --scale %s; must be test, demo or paper\n", scale);
-        return 2;
-    }
+    double target = o->target_Pa, mat_target = 0;
+    material_setup(o->material, &d, &mat_target, &rec);
+    scale_setup(o->scale, &d);
     if (target <= 0)
         target = mat_target;
-    if (mkdir(out, 0777) != 0 && errno != EEXIST) {
-        fprintf(stderr, "calibrate: cannot create %s: %s\n", out, strerror(errno));
-        return 1;
-    }
-
-    fprintf(stderr, "calibrate: %s, %s scale, target UCS %.4g Pa: fitting sigma_c = tau_c (seed 1)…\n",
-            material, scale, target);
+    const int seeds = o->seeds;
+    fprintf(stderr, "calibrate: %s, %s scale, target UCS %.4g Pa: fitting sigma_c = tau_c (seed 1)…\n", o->material,
+            o->scale, target);
     ad_ucs_calibration cal;
     ad_status st = ad_ucs_calibrate_strength(&d, target, 0.02, 16, &cal);
     if (st != AD_OK && st != AD_ERR_NOT_CONVERGED)
@@ -164,13 +187,13 @@ int main(int argc, char **argv)
                 char path[1024], png[1024];
                 bonds = r.bonds_formed;
                 particles = r.particles;
-                snprintf(path, sizeof path, "%s/%s_ucs_seed1.csv", out, material);
-                snprintf(png, sizeof png, "%s/%s_ucs_seed1.png", out, material);
+                snprintf(path, sizeof path, "%s/%s_ucs_seed1.csv", o->out, o->material);
+                snprintf(png, sizeof png, "%s/%s_ucs_seed1.png", o->out, o->material);
                 CHECK(ad_ucs_write_csv(&r, path));
                 CHECK(ad_ucs_plot(path, png, NULL));
                 char base[128];
-                snprintf(base, sizeof base, "%s_failure", material);
-                CHECK(ad_ucs_write_vtk(&r, out, base));
+                snprintf(base, sizeof base, "%s_failure", o->material);
+                CHECK(ad_ucs_write_vtk(&r, o->out, base));
             }
             ad_ucs_result_free(&r);
         }
@@ -184,34 +207,21 @@ int main(int argc, char **argv)
         sd += (ucs[s] - mean) * (ucs[s] - mean);
     sd = seeds > 1 ? sqrt(sd / (seeds - 1)) : 0;
 
-    /* the materials file: replace or add this material */
-    char mpath[1024];
-    snprintf(mpath, sizeof mpath, "%s/materials.txt", out);
-    ad_material_record recs[16];
-    int n = 0;
-    FILE *probe = fopen(mpath, "r");
-    if (probe) {
-        fclose(probe);
-        CHECK(ad_materials_read(mpath, recs, 16, &n));
+    ad_material_record *r = record_for(recs, nrec, o->material, &best.particle);
+    if (!r) {
+        fprintf(stderr, "calibrate: more than %d materials in the file\n", MAX_RECORDS);
+        return 1;
     }
-    rec.material = best.particle;
-    rec.contact = best.contact;
-    rec.contact_wall = best.platen_contact;
-    rec.particle_radius_m = best.radius.type == AD_RADIUS_CONSTANT ? best.radius.radius_m : best.radius.max_m;
-    rec.has_bond = 1;
-    rec.bond = best.bond;
-    snprintf(rec.note, sizeof rec.note, "calibrate --test compression --material %s --scale %s: UCS %.4g Pa (target %.4g)",
-             material, scale, mean, target);
-    int slot = n;
-    for (int k = 0; k < n; k++)
-        if (!strcmp(recs[k].name, rec.name))
-            slot = k;
-    if (slot == n && n < 16)
-        n++;
-    recs[slot] = rec;
-    CHECK(ad_materials_write(mpath, recs, n));
+    r->material = best.particle;
+    r->particle_radius_m = best.radius.type == AD_RADIUS_CONSTANT ? best.radius.radius_m : best.radius.max_m;
+    r->has_bond = 1;
+    r->bond = best.bond;
+    char note[AD_MATERIAL_NOTE_MAX];
+    snprintf(note, sizeof note, "calibrate --test compression --material %s --scale %s: UCS %.4g Pa (target %.4g)",
+             o->material, o->scale, mean, target);
+    note_set(r, "--test compression", note);
 
-    fprintf(stderr, "\nBond parameters of %s (fixed | fitted)\n", material);
+    fprintf(stderr, "\nBond parameters of %s (fixed | fitted)\n", o->material);
     fprintf(stderr, "  normal stiffness      %.4g N/m^3   fixed\n", best.bond.normal_stiffness_N_m3);
     fprintf(stderr, "  tangential stiffness  %.4g N/m^3   fixed\n", best.bond.shear_stiffness_N_m3);
     fprintf(stderr, "  critical normal       %.4g Pa      fitted\n", best.bond.critical_normal_stress_Pa);
@@ -220,8 +230,9 @@ int main(int argc, char **argv)
     fprintf(stderr, "  bond disk scale       %.3g           fixed\n", best.bond.disk_scale);
     for (int s = 0; s < seeds; s++)
         fprintf(stderr, "  seed %d: UCS %.4g Pa, E50 %.4g Pa\n", s + 1, ucs[s], e50[s]);
-    printf("material: %s\n", material);
-    printf("scale: %s\n", scale);
+    printf("material: %s\n", o->material);
+    printf("test: compression\n");
+    printf("scale: %s\n", o->scale);
     printf("particles: %zu\n", particles);
     printf("bonds: %zu\n", bonds);
     printf("calibration_runs: %d\n", cal.runs);
@@ -231,7 +242,6 @@ int main(int argc, char **argv)
     printf("shear_stiffness_N_m3: %.6g\n", best.bond.shear_stiffness_N_m3);
     printf("inertial_number_max: %.3g\n", inertial);
     printf("platen_imbalance_max: %.3g\n", imbalance);
-    printf("materials_file: %s\n", mpath);
     printf("youngs_modulus_Pa: %.6g\n", mean_e);
     printf("strain_rate_per_s: %.6g\n", best.platen_speed_m_s / best.height_m);
     printf("seeds: %d\n", seeds);
@@ -240,4 +250,227 @@ int main(int argc, char **argv)
     printf("ucs_Pa: %.6g\n", mean);
     printf("ucs_error_rel: %.4f\n", mean / target - 1);
     return fabs(mean / target - 1) <= 0.05 ? 0 : 3;
+}
+
+/* The fixed-funnel geometry per scale. All scales use the heap grains' reduced G (the
+ * angle is insensitive to it: the g/10 check raises E/(ρgd) tenfold). */
+static int repose_scale_setup(const char *name, ad_repose_def *d)
+{
+    d->particle.shear_modulus_Pa = 1e6;
+    d->radius = ad_radius_uniform(0.0018, 0.0022);
+    d->rayleigh_fraction = 0.3;
+    if (!strcmp(name, "test")) { /* 1300 grains, outlet 7.5 diameters above the plate */
+        d->count = 1300;
+        d->orifice_radius_m = 0.015;
+        d->orifice_height_m = 0.03;
+        d->top_radius_m = 0.05;
+        d->funnel_height_m = 0.05;
+        d->max_flow_time_s = 4.0;
+    } else if (!strcmp(name, "demo")) { /* 4500 grains, outlet 10 diameters above the plate */
+        d->count = 4500;
+        d->orifice_radius_m = 0.02;
+        d->orifice_height_m = 0.04;
+        d->top_radius_m = 0.065;
+        d->funnel_height_m = 0.06;
+        d->max_flow_time_s = 5.0;
+    } else if (!strcmp(name, "paper")) { /* 20000 grains at the material's own G */
+        d->count = 20000;
+        d->orifice_radius_m = 0.025;
+        d->orifice_height_m = 0.07;
+        d->top_radius_m = 0.10;
+        d->funnel_height_m = 0.09;
+        d->max_flow_time_s = 8.0;
+        d->rayleigh_fraction = 0.2;
+        return 1; /* caller keeps the material's G */
+    } else {
+        return -1;
+    }
+    return 0;
+}
+
+typedef struct progress_ctx {
+    const char *material;
+} progress_ctx;
+
+static int repose_progress(double fraction, const char *what, void *user)
+{
+    const progress_ctx *p = user;
+    fprintf(stderr, "calibrate: %s: %s, %.0f%% of the evaluation budget used\n", p->material, what, 100 * fraction);
+    return 0;
+}
+
+static int run_repose(const options *o, ad_material_record *recs, int *nrec)
+{
+    ad_ucs_def ud = ad_ucs_def_default();
+    ad_material_record unused;
+    double unused_target;
+    material_setup(o->material, &ud, &unused_target, &unused);
+    ad_repose_def d = ad_repose_def_default();
+    d.particle = ud.particle; /* ρ, ν of the material; G per scale */
+    d.threads = o->threads;
+    const double g_material = d.particle.shear_modulus_Pa;
+    if (repose_scale_setup(o->scale, &d) == 1)
+        d.particle.shear_modulus_Pa = g_material;
+    ad_repose_calibration_def cd = ad_repose_calibration_def_default();
+    /* both materials: the paper's one measured angle (its Table 2 is unavailable) */
+    cd.target_deg = o->target_deg > 0 ? o->target_deg : 40.02;
+    cd.seeds = o->seeds;
+    cd.rolling_lo = 0.3; /* the domain default; below it the heaps stand < 37° (test scale) */
+    cd.max_evaluations = 10;
+    progress_ctx pc = {o->material};
+    cd.progress = repose_progress;
+    cd.user = &pc;
+    fprintf(stderr, "calibrate: %s, %s scale, target angle %.2f deg: fitting the rolling friction (%d seeds, %ld grains)…\n",
+            o->material, o->scale, cd.target_deg, cd.seeds, d.count);
+    ad_repose_calibration cal;
+    ad_status st = ad_repose_calibrate(&d, &cd, &cal);
+    if (st != AD_OK && st != AD_ERR_NOT_CONVERGED)
+        CHECK(st);
+    if (st == AD_ERR_NOT_CONVERGED)
+        fprintf(stderr, "calibrate: %s\n", ad_last_error());
+    /* the heap of the first seed at the fitted value, for the pictures */
+    ad_repose_result r;
+    CHECK(ad_repose_run(&cal.def, &r));
+    char png[1024], base[128];
+    snprintf(png, sizeof png, "%s/%s_repose_side.png", o->out, o->material);
+    int rendered = 0;
+    CHECK(ad_repose_plot(&r, png, &rendered));
+    snprintf(base, sizeof base, "%s_heap", o->material);
+    CHECK(ad_repose_write_vtk(&r, o->out, base));
+
+    ad_material_record *rec = record_for(recs, nrec, o->material, &ud.particle);
+    if (!rec) {
+        fprintf(stderr, "calibrate: more than %d materials in the file\n", MAX_RECORDS);
+        ad_repose_result_free(&r);
+        return 1;
+    }
+    rec->contact = cal.def.contact;
+    rec->contact_wall = cal.def.wall_contact;
+    char note[AD_MATERIAL_NOTE_MAX];
+    snprintf(note, sizeof note,
+             "calibrate --test repose --material %s --scale %s --target-deg %.2f: %.2f +- %.2f deg over %d seeds", o->material,
+             o->scale, cd.target_deg, cal.stats.angle_deg, cal.stats.angle_spread_deg, cal.stats.seeds);
+    note_set(rec, "--test repose", note);
+
+    const ad_contact_def *c = &cal.def.contact, *w = &cal.def.wall_contact, *p = &cal.def.plate_contact;
+    fprintf(stderr, "\nContact parameters of %s (the paper's Table 2 in spirit)\n", o->material);
+    fprintf(stderr, "  pair              restitution  sliding  rolling  model\n");
+    fprintf(stderr, "  %-16s  %-11.3g  %-7.3g  %-7.4g  %s   (mu_r fitted, then mu_s if needed; e fixed)\n", o->material, c->restitution,
+            c->sliding_friction, c->rolling_friction, c->rolling_model == AD_ROLLING_C ? "C" : "A");
+    fprintf(stderr, "  %-16s  %-11.3g  %-7.3g  %-7.4g  %s   (fixed)\n", "-steel", w->restitution, w->sliding_friction,
+            w->rolling_friction, w->rolling_model == AD_ROLLING_C ? "C" : "A");
+    fprintf(stderr, "  %-16s  %-11.3g  %-7.3g  %-7.4g  %s   (test rig only)\n", "-base plate", p->restitution,
+            p->sliding_friction, p->rolling_friction, p->rolling_model == AD_ROLLING_C ? "C" : "A");
+    fprintf(stderr, "  search (rolling, sliding friction -> mean angle):");
+    for (int k = 0; k < cal.evaluations; k++)
+        fprintf(stderr, " (%.4g, %.4g)->%.2f", cal.eval_rolling[k], cal.eval_sliding[k], cal.eval_angle_deg[k]);
+    fprintf(stderr, "\n");
+    for (int k = 0; k < cal.stats.seeds; k++)
+        fprintf(stderr, "  seed %lu: %.2f deg\n", d.seed + (unsigned long)k, cal.stats.seed_angle_deg[k]);
+    printf("material: %s\n", o->material);
+    printf("test: repose\n");
+    printf("scale: %s\n", o->scale);
+    printf("particles: %ld\n", d.count);
+    printf("heap_particles: %.0f\n", cal.stats.heap_particles);
+    printf("heap_height_m: %.4g\n", r.angle.heap_height_m);
+    printf("heap_at_rest: %d\n", cal.stats.all_at_rest);
+    printf("calibration_evaluations: %d\n", cal.evaluations);
+    printf("seeds: %d\n", cal.stats.seeds);
+    printf("height_fit_angle_deg: %.4f\n", cal.stats.height_fit_angle_deg);
+    printf("azimuth_spread_deg: %.4f\n", cal.stats.azimuth_spread_deg);
+    printf("side_view_png: %s%s\n", png, rendered ? "" : " (not rendered: no gnuplot)");
+    printf("angle_error_rel: %.4f\n", cal.stats.angle_deg / cd.target_deg - 1);
+    printf("angle_deg: %.4f\n", cal.stats.angle_deg);
+    printf("target_deg: %.4f\n", cd.target_deg);
+    printf("angle_spread_deg: %.4f\n", cal.stats.angle_spread_deg);
+    printf("sliding_friction: %.6g\n", c->sliding_friction);
+    printf("rolling_friction: %.6g\n", c->rolling_friction);
+    printf("restitution: %.6g\n", c->restitution);
+    ad_repose_result_free(&r);
+    return fabs(cal.stats.angle_deg / cd.target_deg - 1) <= 0.015 ? 0 : 3;
+}
+
+int main(int argc, char **argv)
+{
+    const char *test = NULL;
+    int all = 0;
+    options o = {NULL, "test", "calib_out", 3, 0, 0, 0};
+    for (int k = 1; k < argc; k++) {
+        if (!strcmp(argv[k], "--test") && k + 1 < argc)
+            test = argv[++k];
+        else if (!strcmp(argv[k], "--all"))
+            all = 1;
+        else if (!strcmp(argv[k], "--material") && k + 1 < argc)
+            o.material = argv[++k];
+        else if (!strcmp(argv[k], "--scale") && k + 1 < argc)
+            o.scale = argv[++k];
+        else if (!strcmp(argv[k], "--out") && k + 1 < argc)
+            o.out = argv[++k];
+        else if (!strcmp(argv[k], "--seeds") && k + 1 < argc)
+            o.seeds = atoi(argv[++k]);
+        else if (!strcmp(argv[k], "--target-Pa") && k + 1 < argc)
+            o.target_Pa = atof(argv[++k]);
+        else if (!strcmp(argv[k], "--target-deg") && k + 1 < argc)
+            o.target_deg = atof(argv[++k]);
+        else if (!strcmp(argv[k], "--threads") && k + 1 < argc)
+            o.threads = atoi(argv[++k]);
+        else {
+            usage();
+            return strcmp(argv[k], "--help") ? 2 : 0;
+        }
+    }
+    if (!all && (!test || (strcmp(test, "compression") && strcmp(test, "repose")))) {
+        fprintf(stderr, "calibrate: --test %s; must be compression or repose (or give --all)\n", test ? test : "(missing)");
+        usage();
+        return 2;
+    }
+    if (o.seeds < 1 || o.seeds > MAX_SEEDS) {
+        fprintf(stderr, "calibrate: --seeds %d; must be in 1..%d\n", o.seeds, MAX_SEEDS);
+        return 2;
+    }
+    {
+        ad_ucs_def d = ad_ucs_def_default();
+        ad_repose_def rd = ad_repose_def_default();
+        ad_material_record rec;
+        double t;
+        if (!all && (!o.material || material_setup(o.material, &d, &t, &rec))) {
+            fprintf(stderr, "calibrate: --material %s; must be regolith or gypsum\n", o.material ? o.material : "(missing)");
+            return 2;
+        }
+        if (scale_setup(o.scale, &d) || repose_scale_setup(o.scale, &rd) < 0) {
+            fprintf(stderr, "calibrate: --scale %s; must be test, demo or paper\n", o.scale);
+            return 2;
+        }
+    }
+    if (mkdir(o.out, 0777) != 0 && errno != EEXIST) {
+        fprintf(stderr, "calibrate: cannot create %s: %s\n", o.out, strerror(errno));
+        return 1;
+    }
+    char mpath[1024];
+    snprintf(mpath, sizeof mpath, "%s/materials.txt", o.out);
+    ad_material_record recs[MAX_RECORDS];
+    int n = 0;
+    if (load_records(mpath, recs, &n))
+        return 1;
+    printf("materials_file: %s\n", mpath);
+    int rc = 0;
+    static const char *const materials[2] = {"regolith", "gypsum"};
+    for (int m = 0; m < (all ? 2 : 1); m++) {
+        options om = o;
+        if (all)
+            om.material = materials[m];
+        int r1 = 0;
+        if (all || !strcmp(test, "compression"))
+            r1 = run_compression(&om, recs, &n);
+        if (r1 == 1)
+            return 1;
+        int r2 = 0;
+        if (all || !strcmp(test, "repose"))
+            r2 = run_repose(&om, recs, &n);
+        if (r2 == 1)
+            return 1;
+        rc = rc ? rc : (r1 ? r1 : r2);
+        CHECK(ad_materials_write(mpath, recs, n)); /* after each material: a partial run keeps its results */
+    }
+    return rc;
 }

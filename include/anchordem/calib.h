@@ -194,12 +194,14 @@ ad_status ad_repose_measure_heap(const ad_particle_view *view, const ad_repose_m
 
 /* ---- angle of repose: the fixed-funnel test ---- */
 typedef struct ad_repose_def {
-    ad_material_def particle;     /* default virtual regolith (G 1e8 Pa, ν 0.3, ρ 2600) */
+    ad_material_def particle;     /* default virtual regolith (G 1e8 Pa, ν 0.3, ρ 2600); the
+                                     angle depends on E/(ρ g d) only weakly (the g/10 check
+                                     raises it tenfold), so heaps may use reduced G */
     ad_material_def wall;         /* funnel and plate: steel */
     ad_contact_def contact;       /* particle–particle (the parameters being calibrated) */
     ad_contact_def wall_contact;  /* particle–funnel */
-    ad_contact_def plate_contact; /* particle–base plate: rough (default μ_s 0.8, μ_r 0.3) so
-                                     the toe does not spread (physics.md §7.1) */
+    ad_contact_def plate_contact; /* particle–base plate: rough (default μ_s 1.5, μ_r 1.0) so
+                                     the toe does not slide (physics.md §7.1) */
     ad_radius_dist radius;        /* default uniform 1.8–2.2 mm */
     long count;                   /* particles, ≥ 50; default 3000 */
     unsigned long seed;
@@ -207,28 +209,115 @@ typedef struct ad_repose_def {
     double top_radius_m;          /* funnel mouth, > orifice; default 0.05 */
     double funnel_height_m;       /* axial length of the cone; default 0.05 */
     double orifice_height_m;      /* outlet above the plate (sets the heap height); default 0.04 */
-    double gravity_m_s2;          /* along −z, > 0; default 9.81 */
+    double gravity_m_s2;          /* along −z, > 0; default 9.81 (see ad_repose_def_set_gravity) */
     double fill_time_s;           /* settling in the closed funnel; default 0.15 */
     double max_flow_time_s;       /* flow and rest after opening; default 1.5 */
-    double time_step_s;           /* 0 = the bed's auto step */
-    int threads;
+    double min_flow_time_s;       /* the rest criterion is not tested before; default 0.3 */
+    double rest_ke_ratio;         /* at rest when the translational kinetic energy of the
+                                     particles below the outlet is < this × their potential
+                                     energy above the plate (physics.md §7.1); default 1e-6 */
+    double rest_hold_s;           /* … held this long; default 0.1 */
+    double check_interval_s;      /* rest test interval; default 0.01 */
+    double time_step_s;           /* 0 = rayleigh_fraction × the Rayleigh step */
+    double rayleigh_fraction;     /* used when time_step_s = 0, in (0, 0.4]; default 0.2 */
+    int threads;                  /* OpenMP threads, ≥ 0 (0 = default); results do not depend on it */
+    long parallel_min_particles;  /* ≥ 0; as ad_bed_def; default 4096 */
     ad_repose_measure_def measure;
 } ad_repose_def;
 ad_repose_def ad_repose_def_default(void);
+
+/* Sets the gravity of the def to g_m_s2 > 0 and scales every time (fill, flow, rest hold,
+ * check interval) by √(g_old/g), the free-fall time scale √(d/g), so that a heap at g/10 is
+ * given the same dimensionless time. AD_ERR_NULL; AD_ERR_INVALID for g ≤ 0 or non-finite. */
+ad_status ad_repose_def_set_gravity(ad_repose_def *def, double g_m_s2);
 
 typedef struct ad_repose_result {
     ad_repose_measure angle;      /* of the heap below the outlet */
     size_t heap_particles;        /* measured (particles left in the funnel are not) */
     double time_s;                /* simulated */
     int at_rest;                  /* the heap came to rest within max_flow_time_s */
+    double ke_ratio;              /* heap KE / PE at the end */
+    long steps;
+    double time_step_s;
     ad_bed *heap;                 /* the final bed (owned; ad_repose_result_free) */
+    ad_repose_def def;            /* the def of the run */
 } ad_repose_result;
 
 /* Fills the funnel (orifice closed), opens it, lets the heap form on the plate under the
- * outlet and come to rest (KE < 1e-6 of its potential energy), removes what is still in the
- * funnel and measures the heap (ad_repose_measure_heap). */
+ * outlet and come to rest (rest_ke_ratio held for rest_hold_s, or max_flow_time_s), removes
+ * what is still in the funnel and measures the heap (ad_repose_measure_heap). A heap not at
+ * rest is still measured (at_rest = 0). A layer too thin for flank fits (frictionless grains
+ * spread out) gets the cone estimate tan θ = 2H/D_base with angle.fits = 0. AD_ERR_NULL; AD_ERR_INVALID for a bad def (the
+ * message names the field); AD_ERR_STATE when no heap formed; errors of the bed. */
 ad_status ad_repose_run(const ad_repose_def *def, ad_repose_result *out);
 void ad_repose_result_free(ad_repose_result *r);
+
+/* Side view of a heap: "<png_path>.dat" (gnuplot data blocks: the particles projected on the vertical plane
+ * through the heap axis at azimuth 0, the outline and the two flank lines fitted as in
+ * ad_repose_measure_heap), a gnuplot script "<png_path>.gp" and, if gnuplot is on PATH, the
+ * PNG. *rendered (may be NULL) is 1 if the PNG was made. AD_ERR_STATE without a heap;
+ * AD_ERR_IO. */
+ad_status ad_repose_plot(const ad_repose_result *r, const char *png_path, int *rendered);
+/* The heap as a one-snapshot VTK series "<dir>/<basename>.pvd". AD_ERR_STATE; AD_ERR_IO. */
+ad_status ad_repose_write_vtk(const ad_repose_result *r, const char *dir, const char *basename);
+
+/* ---- angle of repose over seeds, and the contact-parameter calibration ---- */
+#define AD_REPOSE_MAX_SEEDS 16
+typedef struct ad_repose_stats {
+    int seeds;                            /* runs: seeds def.seed, def.seed + 1, … */
+    double angle_deg;                     /* mean over seeds of the image-method angle */
+    double angle_spread_deg;              /* sample standard deviation over seeds */
+    double azimuth_spread_deg;            /* mean over seeds of the spread over azimuths */
+    double height_fit_angle_deg;          /* mean over seeds of the height-vs-radius angle */
+    double seed_angle_deg[AD_REPOSE_MAX_SEEDS];
+    int all_at_rest;
+    double heap_particles;                /* mean */
+} ad_repose_stats;
+
+/* Runs n_seeds (1..AD_REPOSE_MAX_SEEDS) heaps and averages them. first (may be NULL)
+ * receives the result of the first seed (the caller frees it). Errors of ad_repose_run. */
+ad_status ad_repose_run_seeds(const ad_repose_def *def, int n_seeds, ad_repose_stats *out,
+                              ad_repose_result *first);
+
+typedef struct ad_repose_calibration_def {
+    double target_deg;            /* in (5, 60); the paper: 40.02 */
+    double tolerance_deg;         /* stop when |mean − target| ≤ this; default 0.5 (1.25 % of
+                                     40°; the paper reached 1.5 %) */
+    int seeds;                    /* per evaluation, 1..AD_REPOSE_MAX_SEEDS; default 3 */
+    double rolling_lo, rolling_hi;/* μ_r search interval, 0 ≤ lo < hi ≤ 2; default 0.05, 1.2
+                                     (μ_r is the lever over R* = R/2 for equal spheres: EDEM's
+                                     type A μ_r over R is half of it) */
+    double sliding_hi;            /* > def's μ_s: when the target lies above the angle at
+                                     rolling_hi, a second Brent search on μ_s in [μ_s, sliding_hi]
+                                     at μ_r = rolling_hi; 0 = none; default 1.0 */
+    int max_evaluations;          /* 3..40; default 12 */
+    ad_progress_fn progress;      /* may be NULL: called after each evaluation */
+    void *user;
+} ad_repose_calibration_def;
+ad_repose_calibration_def ad_repose_calibration_def_default(void);
+
+typedef struct ad_repose_calibration {
+    double rolling_friction;      /* μ_r found (the evaluation closest to the target) */
+    double sliding_friction;      /* μ_s used (the def's, or found by the second search) */
+    ad_repose_stats stats;        /* the angle over seeds at it */
+    int evaluations;              /* seed-averaged evaluations made */
+    double eval_rolling[40], eval_sliding[40], eval_angle_deg[40]; /* the search history */
+    ad_repose_def def;            /* the def that reproduces it (contact.rolling_friction set) */
+} ad_repose_calibration;
+
+/* Finds the particle–particle rolling friction μ_r for which the seed-averaged angle of
+ * repose equals target_deg, at the def's restitution and sliding friction (one measured
+ * angle fixes one parameter; e and μ_s come from the domain reference): evaluates the two
+ * ends of [rolling_lo, rolling_hi], then Brent's method (gsl_root_fsolver_brent) on
+ * angle(μ_r) − target until |angle − target| ≤ tolerance_deg. If the target is above the
+ * angle at rolling_hi and sliding_hi > μ_s, Brent's method on μ_s ∈ [μ_s, sliding_hi] at
+ * μ_r = rolling_hi follows. AD_ERR_NULL; AD_ERR_INVALID for a bad def or calibration def;
+ * AD_ERR_INVALID also when the target lies outside the angles reached at the ends (the
+ * message gives them);
+ * AD_ERR_NOT_CONVERGED after max_evaluations (out holds the closest evaluation); errors of
+ * ad_repose_run. */
+ad_status ad_repose_calibrate(const ad_repose_def *def, const ad_repose_calibration_def *cal,
+                              ad_repose_calibration *out);
 
 #ifdef __cplusplus
 }

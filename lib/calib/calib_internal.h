@@ -22,4 +22,10 @@ ad_material_def ad_calib_steel(void);
 ad_contact_def ad_calib_soil_contact(void);
 ad_contact_def ad_calib_steel_contact(void);
 
+/* Least-squares line h = a + c x (gsl_fit_linear) through the bins whose height h[k] is
+ * finite and in [lo, hi]; xs, ys are n-entry scratch arrays. 1 on success, 0 with fewer than
+ * 3 bins. */
+int ad_repose_flank_fit(const double *x, const double *h, int n, double lo, double hi, double *xs, double *ys,
+                        double *a, double *c);
+
 #endif

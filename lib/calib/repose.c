@@ -20,7 +20,8 @@ ad_repose_def ad_repose_def_default(void)
     d.contact = ad_calib_soil_contact();
     d.wall_contact = ad_calib_steel_contact();
     d.plate_contact = d.contact;
-    d.plate_contact.sliding_friction = 0.8;
+    d.plate_contact.sliding_friction = 1.5; /* rough: the toe must not slide (0.8/0.3 cost ~2°) */
+    d.plate_contact.rolling_friction = 1.0;
     d.radius = ad_radius_uniform(0.0018, 0.0022);
     d.count = 3000;
     d.seed = 1;
@@ -31,8 +32,31 @@ ad_repose_def ad_repose_def_default(void)
     d.gravity_m_s2 = 9.81;
     d.fill_time_s = 0.15;
     d.max_flow_time_s = 1.5;
+    d.min_flow_time_s = 0.3;
+    d.rest_ke_ratio = 1e-6;
+    d.rest_hold_s = 0.1;
+    d.check_interval_s = 0.01;
+    d.rayleigh_fraction = 0.2;
+    d.parallel_min_particles = 4096;
     d.measure = ad_repose_measure_def_default();
     return d;
+}
+
+ad_status ad_repose_def_set_gravity(ad_repose_def *d, double g)
+{
+    if (!d)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_repose_def_set_gravity: def is NULL");
+    if (!(g > 0) || !isfinite(g) || !(d->gravity_m_s2 > 0))
+        return ad_fail(NULL, AD_ERR_INVALID, "repose: gravity %g m/s^2 (def has %g); both must be > 0", g,
+                       d->gravity_m_s2);
+    const double k = sqrt(d->gravity_m_s2 / g); /* free-fall time sqrt(d/g) */
+    d->fill_time_s *= k;
+    d->max_flow_time_s *= k;
+    d->min_flow_time_s *= k;
+    d->rest_hold_s *= k;
+    d->check_interval_s *= k;
+    d->gravity_m_s2 = g;
+    return AD_OK;
 }
 
 void ad_repose_result_free(ad_repose_result *r)
@@ -60,7 +84,32 @@ static ad_status check(const ad_repose_def *d)
     if (!(d->gravity_m_s2 > 0) || !(d->fill_time_s >= 0) || !(d->max_flow_time_s > 0))
         return ad_fail(NULL, AD_ERR_INVALID, "repose: gravity_m_s2 = %g (> 0), fill_time_s = %g (>= 0), max_flow_time_s = %g (> 0)",
                        d->gravity_m_s2, d->fill_time_s, d->max_flow_time_s);
+    if (!(d->min_flow_time_s >= 0) || !(d->rest_ke_ratio > 0) || !(d->rest_hold_s >= 0) || !(d->check_interval_s > 0))
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "repose: min_flow_time_s = %g (>= 0), rest_ke_ratio = %g (> 0), rest_hold_s = %g (>= 0), "
+                       "check_interval_s = %g (> 0)",
+                       d->min_flow_time_s, d->rest_ke_ratio, d->rest_hold_s, d->check_interval_s);
+    if (!(d->time_step_s >= 0) || (d->time_step_s == 0 && !(d->rayleigh_fraction > 0 && d->rayleigh_fraction <= 0.4)))
+        return ad_fail(NULL, AD_ERR_INVALID, "repose: time_step_s = %g s (>= 0), rayleigh_fraction = %g; must be in (0, 0.4]",
+                       d->time_step_s, d->rayleigh_fraction);
+    if (d->threads < 0)
+        return ad_fail(NULL, AD_ERR_INVALID, "repose: threads = %d; must be >= 0", d->threads);
     return AD_OK;
+}
+
+/* Translational kinetic energy over potential energy above the plate of the particles below
+ * the outlet (rotation is left out: a grain spinning about the vertical on the plate meets no
+ * rolling resistance and spins on without moving the heap). */
+static double heap_ke_ratio(const ad_particle_view *v, double z_outlet, double g)
+{
+    double ke = 0, pe = 0;
+    for (size_t i = 0; i < v->n; i++) {
+        if (v->z[i] >= z_outlet - v->radius[i])
+            continue;
+        ke += 0.5 * v->mass[i] * (v->vx[i] * v->vx[i] + v->vy[i] * v->vy[i] + v->vz[i] * v->vz[i]);
+        pe += v->mass[i] * g * v->z[i];
+    }
+    return pe > 0 ? ke / pe : INFINITY;
 }
 
 #define TRY_FAIL(call)           \
@@ -79,7 +128,11 @@ ad_status ad_repose_run(const ad_repose_def *d, ad_repose_result *out)
     ad_bed_def bd = ad_bed_def_default();
     bd.gravity_m_s2 = v3(0, 0, -d->gravity_m_s2);
     bd.time_step_s = d->time_step_s;
+    bd.auto_rayleigh_fraction = d->rayleigh_fraction;
+    if (d->rayleigh_fraction > bd.max_rayleigh_fraction)
+        bd.max_rayleigh_fraction = d->rayleigh_fraction;
     bd.threads = d->threads;
+    bd.parallel_min_particles = d->parallel_min_particles;
     ad_bed *b = NULL;
     AD_TRY(ad_bed_create(&bd, &b));
     int mp, mw, mplate;
@@ -130,15 +183,28 @@ ad_status ad_repose_run(const ad_repose_def *d, ad_repose_result *out)
     TRY_FAIL(ad_bed_step(b, fill_steps));
     /* open the outlet; flow until the heap reaches it, then rest */
     TRY_FAIL(ad_bed_wall_set_enabled(b, lid, 0));
-    ad_settle_def s = ad_settle_def_default();
-    s.max_time_s = d->max_flow_time_s;
-    s.min_time_s = fmin(0.3, 0.5 * d->max_flow_time_s);
-    s.check_interval_s = 0.01;
-    ad_settle_report sr;
-    st = ad_bed_settle(b, &s, &sr);
-    if (st != AD_OK && st != AD_ERR_NOT_CONVERGED)
-        goto fail;
-    out->at_rest = sr.converged;
+    {
+        const long chunk = (long)fmax(1.0, ceil(d->check_interval_s / dt));
+        double t = 0, rest_since = -1, ratio = INFINITY;
+        while (t < d->max_flow_time_s) {
+            TRY_FAIL(ad_bed_step(b, chunk));
+            t += (double)chunk * dt;
+            ad_particle_view v;
+            ad_bed_view(b, &v);
+            ratio = heap_ke_ratio(&v, z0, d->gravity_m_s2);
+            if (t >= d->min_flow_time_s && ratio < d->rest_ke_ratio) {
+                if (rest_since < 0)
+                    rest_since = t;
+                if (t - rest_since >= d->rest_hold_s) {
+                    out->at_rest = 1;
+                    break;
+                }
+            } else {
+                rest_since = -1;
+            }
+        }
+        out->ke_ratio = ratio;
+    }
     /* what is still in the funnel (or on its way) is not part of the heap */
     {
         ad_particle_view v;
@@ -163,8 +229,34 @@ ad_status ad_repose_run(const ad_repose_def *d, ad_repose_result *out)
     ad_bed_view(b, &v);
     ad_repose_measure_def md = d->measure;
     md.floor_z_m = 0.0;
-    TRY_FAIL(ad_repose_measure_heap(&v, &md, &out->angle));
+    st = ad_repose_measure_heap(&v, &md, &out->angle);
+    if (st == AD_ERR_STATE && v.n >= 10) {
+        /* a layer too thin for flanks (frictionless grains spread out): the cone estimate
+         * tan θ = 2H/D_base (physics.md §7.1), no flank fits */
+        double h = 0, cx = 0, cy = 0, rb = 0;
+        for (size_t i = 0; i < v.n; i++)
+            cx += v.x[i] / (double)v.n, cy += v.y[i] / (double)v.n;
+        for (size_t i = 0; i < v.n; i++) {
+            h = fmax(h, v.z[i] + v.radius[i]);
+            rb = fmax(rb, hypot(v.x[i] - cx, v.y[i] - cy) + v.radius[i]);
+        }
+        memset(&out->angle, 0, sizeof out->angle);
+        out->angle.angle_deg = out->angle.height_fit_angle_deg = atan(h / rb) * 180.0 / AD_PI;
+        out->angle.heap_height_m = h;
+        out->angle.axis_x_m = cx;
+        out->angle.axis_y_m = cy;
+        st = AD_OK;
+    }
+    if (st != AD_OK)
+        goto fail;
     out->time_s = ad_bed_time(b);
+    out->time_step_s = dt;
+    {
+        ad_bed_stats bs;
+        if (ad_bed_stats_get(b, &bs) == AD_OK)
+            out->steps = bs.steps;
+    }
+    out->def = *d;
     out->heap = b;
     return AD_OK;
 fail:

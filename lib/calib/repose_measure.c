@@ -9,6 +9,7 @@
 #include <gsl/gsl_statistics_double.h>
 
 #include "anchordem/calib.h"
+#include "calib/calib_internal.h"
 #include "common/error.h"
 #include "common/vec3.h"
 
@@ -23,9 +24,8 @@ ad_repose_measure_def ad_repose_measure_def_default(void)
     return d;
 }
 
-/* Fits y = a + c x over the bins whose height lies in [lo, hi]; returns |atan c| in degrees,
- * or NAN with fewer than 3 bins. */
-static double flank_angle(const double *x, const double *h, int n, double lo, double hi, double *xs, double *ys)
+int ad_repose_flank_fit(const double *x, const double *h, int n, double lo, double hi, double *xs, double *ys,
+                        double *a, double *c)
 {
     int m = 0;
     for (int k = 0; k < n; k++)
@@ -35,9 +35,19 @@ static double flank_angle(const double *x, const double *h, int n, double lo, do
             m++;
         }
     if (m < 3)
+        return 0;
+    double c00, c01, c11, ss;
+    gsl_fit_linear(xs, 1, ys, 1, (size_t)m, a, c, &c00, &c01, &c11, &ss);
+    return 1;
+}
+
+/* Fits y = a + c x over the bins whose height lies in [lo, hi]; returns |atan c| in degrees,
+ * or NAN with fewer than 3 bins. */
+static double flank_angle(const double *x, const double *h, int n, double lo, double hi, double *xs, double *ys)
+{
+    double a, c;
+    if (!ad_repose_flank_fit(x, h, n, lo, hi, xs, ys, &a, &c))
         return NAN;
-    double a, c, c00, c01, c11, ss;
-    gsl_fit_linear(xs, 1, ys, 1, (size_t)m, &a, &c, &c00, &c01, &c11, &ss);
     return fabs(atan(c)) * 180.0 / AD_PI;
 }
 

@@ -12,6 +12,7 @@
 
 #include "anchordem/record.h"
 #include "common/error.h"
+#include "record/plot_internal.h"
 
 #define PLOT_MAX_Y 64
 #define PLOT_MAX_COLUMN 255
@@ -228,6 +229,15 @@ ad_status ad_plot_csv(const char *csv_path, const char *png_path, const char *ti
     }
     free(tmp);
 
+    ad_plot_render(script, png_path, rendered);
+    free(script);
+    return AD_OK;
+}
+
+void ad_plot_render(const char *script, const char *png_path, int *rendered)
+{
+    if (rendered)
+        *rendered = 0;
     char exe[4096];
     if (find_on_path("gnuplot", exe, sizeof exe)) {
         remove(png_path); /* a stale PNG must not count as rendered */
@@ -240,6 +250,4 @@ ad_status ad_plot_csv(const char *csv_path, const char *png_path, const char *ti
             remove(png_path); /* no half-made PNG */
         }
     }
-    free(script);
-    return AD_OK;
 }
