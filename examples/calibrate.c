@@ -9,6 +9,7 @@
  *   calibrate --test repose --material regolith|gypsum [--target-deg 40.02]
  *             [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]
  *   calibrate --all [--scale …] [--out DIR]     both tests, both materials, one file
+ *   calibrate --test gravity --material M [--scale …] [--seeds N]   the angle at g and g/10
  *
  * Compression. Fixed (not fitted): particle G, ν, ρ; contact e, μ_s, μ_r; bond S_n, S_t
  * (their ratio 2.5), disk scale λ = 1, contact-radius ratio, bond damping; the radius
@@ -40,7 +41,7 @@
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: calibrate --test compression|repose --material regolith|gypsum [--scale test|demo|paper]\n"
+    fprintf(stderr, "usage: calibrate --test compression|repose|gravity --material regolith|gypsum [--scale test|demo|paper]\n"
                     "                 [--out DIR] [--seeds N] [--target-Pa X] [--target-deg X] [--threads T]\n"
                     "       calibrate --all [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]\n");
 }
@@ -266,13 +267,13 @@ static int repose_scale_setup(const char *name, ad_repose_def *d)
         d->top_radius_m = 0.05;
         d->funnel_height_m = 0.05;
         d->max_flow_time_s = 4.0;
-    } else if (!strcmp(name, "demo")) { /* 4500 grains, outlet 10 diameters above the plate */
-        d->count = 4500;
+    } else if (!strcmp(name, "demo")) { /* 5000 grains, outlet 10.5 diameters above the plate */
+        d->count = 5000;
         d->orifice_radius_m = 0.02;
-        d->orifice_height_m = 0.04;
-        d->top_radius_m = 0.065;
-        d->funnel_height_m = 0.06;
-        d->max_flow_time_s = 5.0;
+        d->orifice_height_m = 0.042;
+        d->top_radius_m = 0.07;
+        d->funnel_height_m = 0.065;
+        d->max_flow_time_s = 5.5;
     } else if (!strcmp(name, "paper")) { /* 20000 grains at the material's own G */
         d->count = 20000;
         d->orifice_radius_m = 0.025;
@@ -315,7 +316,7 @@ static int run_repose(const options *o, ad_material_record *recs, int *nrec)
     /* both materials: the paper's one measured angle (its Table 2 is unavailable) */
     cd.target_deg = o->target_deg > 0 ? o->target_deg : 40.02;
     cd.seeds = o->seeds;
-    cd.rolling_lo = 0.3; /* the domain default; below it the heaps stand < 37° (test scale) */
+    cd.rolling_lo = 0.5; /* below it the heaps stand < 38° (test scale: 36.4° at 0.3) */
     cd.max_evaluations = 10;
     progress_ctx pc = {o->material};
     cd.progress = repose_progress;
@@ -390,6 +391,50 @@ static int run_repose(const options *o, ad_material_record *recs, int *nrec)
     return fabs(cal.stats.angle_deg / cd.target_deg - 1) <= 0.015 ? 0 : 3;
 }
 
+/* The gravity check (physics.md §7.1; the paper relies on Nakashima et al.): the heap at g
+ * and at g/10 with every time scaled by √10, over the seeds, at the material's contact
+ * parameters from the materials file (or the defaults). */
+static int run_gravity(const options *o, ad_material_record *recs, int n)
+{
+    ad_ucs_def ud = ad_ucs_def_default();
+    ad_material_record unused;
+    double unused_target;
+    material_setup(o->material, &ud, &unused_target, &unused);
+    ad_repose_def d = ad_repose_def_default();
+    d.particle = ud.particle;
+    d.threads = o->threads;
+    const double g_material = d.particle.shear_modulus_Pa;
+    if (repose_scale_setup(o->scale, &d) == 1)
+        d.particle.shear_modulus_Pa = g_material;
+    const ad_material_record *rec = ad_materials_find(recs, n, o->material);
+    if (rec) {
+        d.contact = rec->contact;
+        d.wall_contact = rec->contact_wall;
+    }
+    ad_repose_stats s1, s10;
+    fprintf(stderr, "calibrate: %s gravity check at g = %.3g m/s^2 (%d seeds, rolling friction %.4g)…\n", o->material,
+            d.gravity_m_s2, o->seeds, d.contact.rolling_friction);
+    CHECK(ad_repose_run_seeds(&d, o->seeds, &s1, NULL));
+    CHECK(ad_repose_def_set_gravity(&d, d.gravity_m_s2 / 10));
+    fprintf(stderr, "calibrate: … and at g/10 = %.3g m/s^2, times x sqrt(10)…\n", d.gravity_m_s2);
+    CHECK(ad_repose_run_seeds(&d, o->seeds, &s10, NULL));
+    for (int k = 0; k < o->seeds; k++)
+        fprintf(stderr, "  seed %lu: %.2f deg at g, %.2f deg at g/10\n", d.seed + (unsigned long)k, s1.seed_angle_deg[k],
+                s10.seed_angle_deg[k]);
+    printf("material: %s\n", o->material);
+    printf("test: gravity\n");
+    printf("scale: %s\n", o->scale);
+    printf("seeds: %d\n", o->seeds);
+    printf("rolling_friction: %.6g\n", d.contact.rolling_friction);
+    printf("sliding_friction: %.6g\n", d.contact.sliding_friction);
+    printf("angle_g_deg: %.4f\n", s1.angle_deg);
+    printf("angle_g_spread_deg: %.4f\n", s1.angle_spread_deg);
+    printf("angle_g10_deg: %.4f\n", s10.angle_deg);
+    printf("angle_g10_spread_deg: %.4f\n", s10.angle_spread_deg);
+    printf("angle_difference_deg: %.4f\n", s10.angle_deg - s1.angle_deg);
+    return fabs(s10.angle_deg - s1.angle_deg) <= 1.0 ? 0 : 3;
+}
+
 int main(int argc, char **argv)
 {
     const char *test = NULL;
@@ -419,8 +464,9 @@ int main(int argc, char **argv)
             return strcmp(argv[k], "--help") ? 2 : 0;
         }
     }
-    if (!all && (!test || (strcmp(test, "compression") && strcmp(test, "repose")))) {
-        fprintf(stderr, "calibrate: --test %s; must be compression or repose (or give --all)\n", test ? test : "(missing)");
+    if (!all && (!test || (strcmp(test, "compression") && strcmp(test, "repose") && strcmp(test, "gravity")))) {
+        fprintf(stderr, "calibrate: --test %s; must be compression, repose or gravity (or give --all)\n",
+                test ? test : "(missing)");
         usage();
         return 2;
     }
@@ -453,6 +499,8 @@ int main(int argc, char **argv)
     if (load_records(mpath, recs, &n))
         return 1;
     printf("materials_file: %s\n", mpath);
+    if (!all && !strcmp(test, "gravity"))
+        return run_gravity(&o, recs, n);
     int rc = 0;
     static const char *const materials[2] = {"regolith", "gypsum"};
     for (int m = 0; m < (all ? 2 : 1); m++) {

@@ -92,8 +92,9 @@ static ad_status check(const ad_repose_def *d)
     if (!(d->time_step_s >= 0) || (d->time_step_s == 0 && !(d->rayleigh_fraction > 0 && d->rayleigh_fraction <= 0.4)))
         return ad_fail(NULL, AD_ERR_INVALID, "repose: time_step_s = %g s (>= 0), rayleigh_fraction = %g; must be in (0, 0.4]",
                        d->time_step_s, d->rayleigh_fraction);
-    if (d->threads < 0)
-        return ad_fail(NULL, AD_ERR_INVALID, "repose: threads = %d; must be >= 0", d->threads);
+    if (d->threads < 0 || d->parallel_min_particles < 0)
+        return ad_fail(NULL, AD_ERR_INVALID, "repose: threads = %d, parallel_min_particles = %ld; both must be >= 0",
+                       d->threads, d->parallel_min_particles);
     return AD_OK;
 }
 
