@@ -7,7 +7,7 @@
  *             [--out DIR] [--seeds N] [--target-Pa X] [--threads T]
  *
  *   calibrate --test repose --material regolith|gypsum [--target-deg 40.02]
- *             [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]
+ *             [--scale test|demo|large|paper] [--out DIR] [--seeds N] [--threads T]
  *   calibrate --all [--scale …] [--out DIR]     both tests, both materials, one file
  *   calibrate --test gravity --material M [--scale …] [--seeds N]   the angle at g and g/10
  *
@@ -41,7 +41,7 @@
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: calibrate --test compression|repose|gravity --material regolith|gypsum [--scale test|demo|paper]\n"
+    fprintf(stderr, "usage: calibrate --test compression|repose|gravity --material regolith|gypsum [--scale test|demo|large|paper]\n"
                     "                 [--out DIR] [--seeds N] [--target-Pa X] [--target-deg X] [--threads T]\n"
                     "       calibrate --all [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]\n");
 }
@@ -267,7 +267,14 @@ static int repose_scale_setup(const char *name, ad_repose_def *d)
         d->top_radius_m = 0.05;
         d->funnel_height_m = 0.05;
         d->max_flow_time_s = 4.0;
-    } else if (!strcmp(name, "demo")) { /* 5000 grains, outlet 10.5 diameters above the plate */
+    } else if (!strcmp(name, "demo")) { /* 2500 grains, outlet 8 diameters above the plate */
+        d->count = 2500;
+        d->orifice_radius_m = 0.018;
+        d->orifice_height_m = 0.032;
+        d->top_radius_m = 0.055;
+        d->funnel_height_m = 0.055;
+        d->max_flow_time_s = 4.5;
+    } else if (!strcmp(name, "large")) { /* 5000 grains, outlet 10.5 diameters above the plate */
         d->count = 5000;
         d->orifice_radius_m = 0.02;
         d->orifice_height_m = 0.042;
@@ -483,8 +490,9 @@ int main(int argc, char **argv)
             fprintf(stderr, "calibrate: --material %s; must be regolith or gypsum\n", o.material ? o.material : "(missing)");
             return 2;
         }
-        if (scale_setup(o.scale, &d) || repose_scale_setup(o.scale, &rd) < 0) {
-            fprintf(stderr, "calibrate: --scale %s; must be test, demo or paper\n", o.scale);
+        if ((strcmp(o.scale, "large") && scale_setup(o.scale, &d)) || repose_scale_setup(o.scale, &rd) < 0 ||
+            (!strcmp(o.scale, "large") && (all || !strcmp(test, "compression")))) {
+            fprintf(stderr, "calibrate: --scale %s; must be test, demo or paper (large: repose and gravity only)\n", o.scale);
             return 2;
         }
     }
