@@ -43,6 +43,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: calibrate --test compression|repose|gravity --material regolith|gypsum [--scale test|demo|large|paper]\n"
                     "                 [--out DIR] [--seeds N] [--target-Pa X] [--target-deg X] [--threads T]\n"
+                    "                 [--fit-restitution] (repose: fit e instead of the rolling friction)\n"
                     "       calibrate --all [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]\n");
 }
 
@@ -50,6 +51,7 @@ typedef struct options {
     const char *material, *scale, *out;
     int seeds, threads;
     double target_Pa, target_deg;
+    int fit_restitution;
 } options;
 
 #define MAX_RECORDS 16
@@ -325,6 +327,7 @@ static int run_repose(const options *o, ad_material_record *recs, int *nrec)
     cd.seeds = o->seeds;
     cd.rolling_lo = 0.5; /* below it the heaps stand < 38° (test scale: 36.4° at 0.3) */
     cd.max_evaluations = 10;
+    cd.fit_restitution = o->fit_restitution; /* e instead of μ_r, when asked */
     progress_ctx pc = {o->material};
     cd.progress = repose_progress;
     cd.user = &pc;
@@ -446,7 +449,7 @@ int main(int argc, char **argv)
 {
     const char *test = NULL;
     int all = 0;
-    options o = {NULL, "test", "calib_out", 3, 0, 0, 0};
+    options o = {NULL, "test", "calib_out", 3, 0, 0, 0, 0};
     for (int k = 1; k < argc; k++) {
         if (!strcmp(argv[k], "--test") && k + 1 < argc)
             test = argv[++k];
@@ -466,6 +469,8 @@ int main(int argc, char **argv)
             o.target_deg = atof(argv[++k]);
         else if (!strcmp(argv[k], "--threads") && k + 1 < argc)
             o.threads = atoi(argv[++k]);
+        else if (!strcmp(argv[k], "--fit-restitution"))
+            o.fit_restitution = 1;
         else {
             usage();
             return strcmp(argv[k], "--help") ? 2 : 0;

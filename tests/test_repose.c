@@ -206,6 +206,11 @@ START_TEST(funnel_and_calibration_misuse)
     c.sliding_hi = 0.3; /* below the def's 0.6 */
     ck_assert_int_eq(ad_repose_calibrate(&d, &c, &cal), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_last_error(), "sliding_hi"));
+    c = ad_repose_calibration_def_default();
+    c.fit_restitution = 1;
+    c.restitution_hi = 1.5;
+    ck_assert_int_eq(ad_repose_calibrate(&d, &c, &cal), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "restitution interval"));
     d.contact.rolling_model = AD_ROLLING_NONE;
     c = ad_repose_calibration_def_default();
     ck_assert_int_eq(ad_repose_calibrate(&d, &c, &cal), AD_ERR_INVALID);

@@ -291,6 +291,10 @@ typedef struct ad_repose_calibration_def {
                                      rolling_hi, a second Brent search on μ_s in [μ_s, sliding_hi]
                                      at μ_r = rolling_hi; 0 = none; default 1.0 */
     int max_evaluations;          /* 3..40; default 12 */
+    /* 1: search the restitution e in [restitution_lo, restitution_hi] instead (μ_r and μ_s
+       as in the def; one angle fixes one parameter); default 0 */
+    int fit_restitution;
+    double restitution_lo, restitution_hi; /* 0 < lo < hi ≤ 1; default 0.1, 0.9 */
     ad_progress_fn progress;      /* may be NULL: called after each evaluation */
     void *user;
 } ad_repose_calibration_def;
@@ -299,9 +303,10 @@ ad_repose_calibration_def ad_repose_calibration_def_default(void);
 typedef struct ad_repose_calibration {
     double rolling_friction;      /* μ_r found (the evaluation closest to the target) */
     double sliding_friction;      /* μ_s used (the def's, or found by the second search) */
+    double restitution;           /* e used (the def's, or found with fit_restitution) */
     ad_repose_stats stats;        /* the angle over seeds at it */
     int evaluations;              /* seed-averaged evaluations made */
-    double eval_rolling[40], eval_sliding[40], eval_angle_deg[40]; /* the search history */
+    double eval_rolling[40], eval_sliding[40], eval_restitution[40], eval_angle_deg[40]; /* history */
     ad_repose_def def;            /* the def that reproduces it (contact.rolling_friction set) */
 } ad_repose_calibration;
 
@@ -315,7 +320,7 @@ typedef struct ad_repose_calibration {
  * AD_ERR_INVALID also when the target lies outside the angles reached at the ends (the
  * message gives them);
  * AD_ERR_NOT_CONVERGED after max_evaluations (out holds the closest evaluation); errors of
- * ad_repose_run. */
+ * ad_repose_run. With fit_restitution the same search runs on e instead of μ_r. */
 ad_status ad_repose_calibrate(const ad_repose_def *def, const ad_repose_calibration_def *cal,
                               ad_repose_calibration *out);
 

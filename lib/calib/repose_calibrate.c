@@ -61,17 +61,19 @@ ad_repose_calibration_def ad_repose_calibration_def_default(void)
     c.rolling_lo = 0.05;
     c.rolling_hi = 1.2;
     c.sliding_hi = 1.0;
+    c.restitution_lo = 0.1;
+    c.restitution_hi = 0.9;
     c.max_evaluations = 12;
     return c;
 }
 
 typedef struct evaluator {
     ad_repose_def def;          /* the current contact (the parameter searched is set per call) */
-    int sliding;                /* 0: the search varies μ_r, 1: μ_s */
+    int sliding;                /* 0: the search varies μ_r, 1: μ_s, 2: e */
     const ad_repose_calibration_def *cal;
     ad_repose_calibration *out;
     ad_repose_stats best;
-    double best_mur, best_mus;
+    double best_mur, best_mus, best_e;
     ad_status st;
 } evaluator;
 
@@ -85,13 +87,16 @@ static double angle_minus_target(double x, void *p)
     if (e->st != AD_OK)
         return 0;
     ad_repose_def d = e->def;
-    if (e->sliding)
+    if (e->sliding == 2)
+        d.contact.restitution = x;
+    else if (e->sliding)
         d.contact.sliding_friction = x;
     else
         d.contact.rolling_friction = x;
     const double mur = d.contact.rolling_friction, mus = d.contact.sliding_friction;
+    const double res = d.contact.restitution;
     for (int k = 0; k < o->evaluations; k++)
-        if (o->eval_rolling[k] == mur && o->eval_sliding[k] == mus)
+        if (o->eval_rolling[k] == mur && o->eval_sliding[k] == mus && o->eval_restitution[k] == res)
             return o->eval_angle_deg[k] - e->cal->target_deg;
     if (o->evaluations >= e->cal->max_evaluations) {
         e->st = ad_fail(NULL, AD_ERR_NOT_CONVERGED,
@@ -107,12 +112,14 @@ static double angle_minus_target(double x, void *p)
         return 0;
     o->eval_rolling[o->evaluations] = mur;
     o->eval_sliding[o->evaluations] = mus;
+    o->eval_restitution[o->evaluations] = res;
     o->eval_angle_deg[o->evaluations] = s.angle_deg;
     o->evaluations++;
     if (o->evaluations == 1 || fabs(s.angle_deg - e->cal->target_deg) < fabs(e->best.angle_deg - e->cal->target_deg)) {
         e->best = s;
         e->best_mur = mur;
         e->best_mus = mus;
+        e->best_e = res;
     }
     if (e->cal->progress &&
         e->cal->progress((double)o->evaluations / e->cal->max_evaluations, "repose calibration", e->cal->user)) {
@@ -178,11 +185,35 @@ ad_status ad_repose_calibrate(const ad_repose_def *def, const ad_repose_calibrat
     if (def->contact.rolling_model == AD_ROLLING_NONE)
         return ad_fail(NULL, AD_ERR_INVALID,
                        "repose calibration: contact.rolling_model is NONE; the rolling friction fitted needs model A or C");
+    if (cal->fit_restitution &&
+        !(cal->restitution_lo > 0 && cal->restitution_lo < cal->restitution_hi && cal->restitution_hi <= 1))
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "repose calibration: restitution interval [%g, %g]; must satisfy 0 < lo < hi <= 1",
+                       cal->restitution_lo, cal->restitution_hi);
     evaluator e;
     memset(&e, 0, sizeof e);
     e.def = *def;
     e.cal = cal;
     e.out = out;
+    if (cal->fit_restitution) {
+        /* e at the def's μ_r and μ_s */
+        e.sliding = 2;
+        const double g_lo = angle_minus_target(cal->restitution_lo, &e);
+        double g_hi = 0;
+        if (e.st == AD_OK && !close_enough(&e))
+            g_hi = angle_minus_target(cal->restitution_hi, &e);
+        if (e.st == AD_OK && !close_enough(&e)) {
+            if (g_lo * g_hi <= 0)
+                brent(&e, cal->restitution_lo, cal->restitution_hi);
+            else
+                e.st = ad_fail(NULL, AD_ERR_INVALID,
+                               "repose calibration: target %g deg is outside the range [%.2f, %.2f] deg reached by "
+                               "restitution %g .. %g",
+                               cal->target_deg, cal->target_deg + fmin(g_lo, g_hi), cal->target_deg + fmax(g_lo, g_hi),
+                               cal->restitution_lo, cal->restitution_hi);
+        }
+        goto finish;
+    }
     /* stage 1: μ_r at the def's μ_s */
     const double f_lo = angle_minus_target(cal->rolling_lo, &e);
     double f_hi = 0;
@@ -214,12 +245,15 @@ ad_status ad_repose_calibrate(const ad_repose_def *def, const ad_repose_calibrat
                            f_lo > 0 ? "lower sliding_friction or rolling_lo" : "raise rolling_hi or set sliding_hi");
         }
     }
+finish:
     out->rolling_friction = e.best_mur;
     out->sliding_friction = e.best_mus;
+    out->restitution = e.best_e;
     out->stats = e.best;
     out->def = *def;
     out->def.contact.rolling_friction = e.best_mur;
     out->def.contact.sliding_friction = e.best_mus;
+    out->def.contact.restitution = e.best_e;
     if (e.st == AD_OK && !close_enough(&e))
         e.st = ad_fail(NULL, AD_ERR_NOT_CONVERGED,
                        "repose calibration: closest angle %.3f deg (target %g +- %g) at rolling friction %.4g, sliding "

@@ -239,50 +239,67 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
     /* 5–7 need the histories at (0°, 60°) */
     char path[4096];
     if (p060 && isfinite(p060->critical.bracket.failed_N)) {
-        ad_scenario_result hold, fail;
-        char tag[64];
-        snprintf(tag, sizeof tag, "h0_v60_%gN", p060->critical.bracket.stable_N);
-        AD_TRY(trial(d, bed, probe, 0, 60, p060->critical.bracket.stable_N, dir, tag, &hold));
-        snprintf(tag, sizeof tag, "h0_v60_%gN", p060->critical.bracket.failed_N);
-        ad_status st = trial(d, bed, probe, 0, 60, p060->critical.bracket.failed_N, dir, tag, &fail);
-        if (st != AD_OK) {
-            ad_trace_destroy(hold.trace);
-            return st;
+        /* the two histories, then the four symmetry trials, each pair or set in parallel
+         * (each trial single-threaded on its own copy) */
+        const double loads[2] = {p060->critical.bracket.stable_N, p060->critical.bracket.failed_N};
+        ad_scenario_result hist[2];
+        ad_status hst[2];
+        ad_anchoring_study_def d1 = *d;
+        d1.threads = 1;
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+        for (int k = 0; k < 2; k++) {
+            char tag[64];
+            snprintf(tag, sizeof tag, "h0_v60_%gN", loads[k]);
+            hst[k] = trial(&d1, bed, probe, 0, 60, loads[k], dir, tag, &hist[k]);
         }
+        for (int k = 0; k < 2; k++)
+            if (hst[k] != AD_OK) {
+                if (hst[1 - k] == AD_OK)
+                    ad_trace_destroy(hist[1 - k].trace);
+                return ad_fail(NULL, hst[k], "report: history at %g N: %s", loads[k], ad_last_error());
+            }
+        ad_scenario_result *fail = &hist[1];
         int np;
         double plateau;
-        peaks(fail.trace, p060->critical.bracket.failed_N, &np, &plateau);
+        peaks(fail->trace, loads[1], &np, &plateau);
         add(out, "force–time curve: two peaks with a plateau near the load between",
-            np >= 2 && fabs(plateau / p060->critical.bracket.failed_N - 1.0) < 0.3,
-            "failing load %g N: %d peaks, plateau %g N; peak %g N at %g s",
-            p060->critical.bracket.failed_N, np, plateau, fail.peak_anchoring_force_N, fail.peak_time_s);
+            np >= 2 && fabs(plateau / loads[1] - 1.0) < 0.3,
+            "failing load %g N: %d peaks, plateau %g N; peak %g N at %g s", loads[1], np, plateau,
+            fail->peak_anchoring_force_N, fail->peak_time_s);
         if (d->probe.legs == 3) {
-            const double gap = mirror_gap(fail.trace, 1, 2);
+            const double gap = mirror_gap(fail->trace, 1, 2);
             add(out, "anchors in mirror positions carry mirror forces (load in their mirror plane)",
                 gap < 0.15, "h 0°: anchors 2 and 3 (the paper's 1 and 3) differ by %.1f %% of the "
                 "largest anchor force", 100 * gap);
         }
-        ad_trace_destroy(hold.trace);
-        ad_trace_destroy(fail.trace);
-        /* three-fold symmetry: the same load turned by 120° */
+        ad_trace_destroy(hist[0].trace);
+        ad_trace_destroy(hist[1].trace);
+        /* three-fold symmetry: the same loads turned by 120° and 240° */
         ad_scenario_def sd = d->critical.trial;
         sd.load.profile = AD_LOAD_STEP;
         sd.load.vertical_deg = 60;
-        sd.threads = d->threads;
+        sd.threads = 1;
+        ad_outcome oc[4];
+        ad_status sst[4];
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+        for (int k = 0; k < 4; k++) {
+            ad_scenario_def s1 = sd;
+            s1.load.magnitude_N = loads[k / 2];
+            s1.load.horizontal_deg = k % 2 ? 240.0 : 120.0;
+            ad_scenario_result res_k;
+            sst[k] = ad_scenario_run(&s1, bed, probe, &res_k);
+            oc[k] = res_k.outcome;
+        }
         int agree = 1;
-        ad_scenario_result a, b;
-        for (int k = 0; k < 2; k++) {
-            sd.load.magnitude_N = k == 0 ? p060->critical.bracket.stable_N : p060->critical.bracket.failed_N;
-            sd.load.horizontal_deg = 120.0;
-            AD_TRY(ad_scenario_run(&sd, bed, probe, &a));
-            sd.load.horizontal_deg = 240.0;
-            AD_TRY(ad_scenario_run(&sd, bed, probe, &b));
-            agree &= (a.outcome == AD_OUTCOME_FAILED) == (k == 1) && (b.outcome == AD_OUTCOME_FAILED) == (k == 1);
+        for (int k = 0; k < 4; k++) {
+            if (sst[k] != AD_OK)
+                return ad_fail(NULL, sst[k], "report: symmetry trial %d failed", k);
+            agree &= (oc[k] == AD_OUTCOME_FAILED) == (k / 2 == 1);
         }
         add(out, "three-fold symmetry: the bracket holds for loads turned by 120° and 240°",
-            agree && p060->critical.bracket.stable_N > 0,
-            "at %g N held, at %g N failed, for h 120° and 240° as for 0°: %s",
-            p060->critical.bracket.stable_N, p060->critical.bracket.failed_N, agree ? "yes" : "no");
+            agree && loads[0] > 0,
+            "at %g N held, at %g N failed, for h 120° and 240° as for 0°: %s", loads[0], loads[1],
+            agree ? "yes" : "no");
     }
     /* pull-out order per horizontal angle (failing trials of vertical 60°) */
     {

@@ -56,7 +56,9 @@ ad_status ad_anchoring_study_def_init(ad_anchoring_study_def *d, ad_scale scale,
         /* everything halved except the coarse radius (12 mm) and the anchor (kept as wide as
            a fine particle, as in the paper: 2 mm radius anchor, 2 mm radius grains) */
         rf = 0.004, rc = 0.012, depth = 0.05, foot = 0.12, half = 0.19, bed_depth = 0.09, dia = 0.008;
-        t->stop.max_time_s = 0.5;
+        t->stop.max_time_s = 0.3;
+        d->critical.ramp_rate_N_s = 400.0; /* a shorter ramp run: the demo's 20-minute budget */
+        d->bed.fine_zone_radius_m = 2 * dia + 2 * rf; /* ~2.5k particles */
     } else if (scale == AD_SCALE_TEST) {
         /* a small, light probe (2 kg) on a ~1.5k-particle bed: seconds per trial */
         rf = 0.005, rc = 0.010, depth = 0.03, foot = 0.07, half = 0.12, bed_depth = 0.055, dia = 0.010;
