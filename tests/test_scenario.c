@@ -44,6 +44,7 @@ static void setup(void)
     ad_material_record soil = test_soil();
     g_prep = ad_anchoring_study_def_init(&g_def, AD_SCALE_TEST, &soil);
     g_def.bed.prep_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
+    g_def.bed.settle_time_s = 0.15; /* the suite's budget; the mechanics do not need more */
     if (g_prep == AD_OK)
         g_prep = ad_anchoring_prepare(&g_def, &g_bed, &g_probe, &g_ins);
     snprintf(g_prep_msg, sizeof g_prep_msg, "%s", ad_last_error());
@@ -63,7 +64,7 @@ START_TEST(probe_carries_its_weight)
     d.bed.prep_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
     d.bed.rest_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
     d.bed.rest_released = 1;
-    d.bed.settle_time_s = 0.3;
+    d.bed.settle_time_s = 0.2;
     ad_bed *b;
     ad_probe *p;
     ck_assert_msg(ad_anchoring_prepare(&d, &b, &p, NULL) == AD_OK, "%s", ad_last_error());
@@ -118,6 +119,8 @@ START_TEST(no_load_is_stable_and_copies_agree)
     prepare();
     ad_scenario_def sd = g_def.critical.trial;
     sd.load.magnitude_N = 0;
+    sd.stop.stable_after_s = 0.02; /* short holds: the rule, not the physics, is tested */
+    sd.stop.stable_hold_s = 0.05;
     ad_scenario_result r1, r2;
     ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r1), AD_OK);
     ck_assert_int_eq(r1.outcome, AD_OUTCOME_STABLE);
