@@ -10,7 +10,7 @@
 #include <anchordem/anchordem.h>
 
 #include "probe/probe_internal.h"
-#include "probe/quat.h"
+#include "common/quat.h"
 #include "suites.h"
 
 /* I_w = R diag(d) Rᵀ for the rotation q. */

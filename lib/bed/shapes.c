@@ -14,6 +14,7 @@
 
 #include "bed/bed_internal.h"
 #include "bed/mesh.h"
+#include "common/quat.h"
 #include "common/vec3.h"
 
 ad_shape_def ad_shape_def_default(void)
@@ -26,20 +27,6 @@ ad_shape_def ad_shape_def_default(void)
 }
 
 /* ---- rotations ---- */
-static void quat_matrix(ad_quat q, double m[9])
-{
-    const double w = q.w, x = q.x, y = q.y, z = q.z;
-    m[0] = 1 - 2 * (y * y + z * z);
-    m[1] = 2 * (x * y - w * z);
-    m[2] = 2 * (x * z + w * y);
-    m[3] = 2 * (x * y + w * z);
-    m[4] = 1 - 2 * (x * x + z * z);
-    m[5] = 2 * (y * z - w * x);
-    m[6] = 2 * (x * z - w * y);
-    m[7] = 2 * (y * z + w * x);
-    m[8] = 1 - 2 * (x * x + y * y);
-}
-
 static ad_vec3 rot_apply(const double m[9], ad_vec3 v) /* local → world */
 {
     return v3(m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
@@ -53,15 +40,7 @@ static ad_vec3 rot_apply_t(const double m[9], ad_vec3 v) /* world → local */
 }
 
 /* Rotation angle of q_b q_a⁻¹ (rad, in [0, π]). */
-static double quat_angle_between(ad_quat a, ad_quat b)
-{
-    /* q_b conj(q_a) */
-    const double w = b.w * a.w + b.x * a.x + b.y * a.y + b.z * a.z;
-    const double x = -b.w * a.x + b.x * a.w - b.y * a.z + b.z * a.y;
-    const double y = -b.w * a.y + b.x * a.z + b.y * a.w - b.z * a.x;
-    const double z = -b.w * a.z - b.x * a.y + b.y * a.x + b.z * a.w;
-    return 2.0 * atan2(sqrt(x * x + y * y + z * z), fabs(w));
-}
+static double quat_angle_between(ad_quat a, ad_quat b) { return quat_angle(quat_mul(b, quat_conj(a))); }
 
 static ad_status check_quat(ad_errbuf *e, const char *who, ad_quat *q)
 {
@@ -558,7 +537,7 @@ ad_status ad_bed_add_shape(ad_bed *b, const ad_shape_def *d, ad_vec3 position, a
     s->mesh = mesh;
     s->def.mesh = mesh;
     s->q = q;
-    quat_matrix(q, s->rot);
+    quat_to_mat(q, s->rot);
     shape_setup(s);
     if (id)
         *id = b->n_wall;
@@ -581,7 +560,7 @@ ad_status ad_bed_shape_set_pose(ad_bed *b, int wall, ad_vec3 position, ad_quat q
     b->wall_drift += v3_norm(v3_sub(position, w->point)) + quat_angle_between(s->q, q) * s->bound_radius;
     w->point = position;
     s->q = q;
-    quat_matrix(q, s->rot);
+    quat_to_mat(q, s->rot);
     s->velocity = v;
     s->omega = omega;
     return AD_OK;

@@ -8,7 +8,7 @@
 #include "common/vec3.h"
 #include "probe/couple.h"
 #include "probe/probe_internal.h"
-#include "probe/quat.h"
+#include "common/quat.h"
 
 ad_probe_def ad_probe_def_default(void)
 {

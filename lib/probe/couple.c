@@ -13,7 +13,7 @@
 #include "common/vec3.h"
 #include "probe/couple.h"
 #include "probe/probe_internal.h"
-#include "probe/quat.h"
+#include "common/quat.h"
 
 static void couple_free(void *ext) { free(ext); }
 

@@ -14,7 +14,7 @@
 #include <string.h>
 
 #include "probe/probe_internal.h"
-#include "probe/quat.h"
+#include "common/quat.h"
 
 int ad_joint_row_count(const ad_joint_def *def)
 {

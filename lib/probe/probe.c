@@ -13,7 +13,7 @@
 #include <string.h>
 
 #include "probe/probe_internal.h"
-#include "probe/quat.h"
+#include "common/quat.h"
 
 /* Projection: stop when every rigid row's |C| is below this (m or rad), at most this many
  * Newton steps per time step. */

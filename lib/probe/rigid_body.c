@@ -17,7 +17,7 @@
 #include <gsl/gsl_vector.h>
 
 #include "probe/probe_internal.h"
-#include "probe/quat.h"
+#include "common/quat.h"
 
 static void mat_vec(const double m[9], const double v[3], double out[3])
 {

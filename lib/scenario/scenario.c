@@ -11,7 +11,7 @@
 #include "common/error.h"
 #include "common/vec3.h"
 #include "probe/probe_internal.h"
-#include "probe/quat.h"
+#include "common/quat.h"
 #include "scenario/scenario_internal.h"
 
 ad_scenario_def ad_scenario_def_default(void)
@@ -165,13 +165,6 @@ static ad_status snapshot(const ad_scenario_def *d, ad_bed *b, const char *tag)
     ad_particle_view v;
     AD_TRY(ad_bed_view(b, &v));
     return ad_vtk_write_particles(path, &v);
-}
-
-/* Angle of the rotation q (rad). */
-static double quat_angle(ad_quat q)
-{
-    const double v = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
-    return 2.0 * atan2(v, fabs(q.w));
 }
 
 ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad_probe *probe0,

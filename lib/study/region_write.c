@@ -11,6 +11,7 @@
 #include "anchordem/study.h"
 #include "common/error.h"
 #include "common/vec3.h"
+#include "study/study_internal.h"
 
 void ad_stable_region_free(ad_stable_region *r)
 {
@@ -32,8 +33,7 @@ static ad_status io_fail(const char *path)
     return ad_fail(NULL, AD_ERR_IO, "stable region: cannot write '%s': %s", path, strerror(errno));
 }
 
-/* Critical force used for plotting: the middle of the bracket. */
-static double mid(const ad_region_point *p)
+double ad_region_point_mid(const ad_region_point *p)
 {
     const ad_bracket *b = &p->critical.bracket;
     return isfinite(b->failed_N) ? 0.5 * (b->stable_N + b->failed_N) : b->stable_N;
@@ -55,7 +55,7 @@ static int uniq(double *v, int n)
     return m;
 }
 
-static const ad_region_point *find(const ad_stable_region *r, double h, double v)
+const ad_region_point *ad_region_point_find(const ad_stable_region *r, double h, double v)
 {
     for (int i = 0; i < r->n; i++)
         if (fabs(r->point[i].horizontal_deg - h) < 1e-9 && fabs(r->point[i].vertical_deg - v) < 1e-9)
@@ -123,7 +123,7 @@ ad_status ad_stable_region_write(const ad_stable_region *r, const char *dir)
     for (int i = 0; i < nv; i++) {
         fprintf(f, "| %g° |", vs[i]);
         for (int j = 0; j < nh; j++) {
-            const ad_region_point *p = find(r, hs[j], vs[i]);
+            const ad_region_point *p = ad_region_point_find(r, hs[j], vs[i]);
             if (p && isfinite(p->critical.bracket.failed_N))
                 fprintf(f, " %g–%g N |", p->critical.bracket.stable_N, p->critical.bracket.failed_N);
             else if (p)
@@ -152,8 +152,8 @@ ad_status ad_stable_region_write(const ad_stable_region *r, const char *dir)
     fprintf(f, "0 0 0\n");
     for (int i = 0; i < nv; i++)
         for (int j = 0; j < np; j++) {
-            const ad_region_point *p = find(r, fold(phis[j]), vs[i]);
-            const double F = p ? mid(p) : 0.0;
+            const ad_region_point *p = ad_region_point_find(r, fold(phis[j]), vs[i]);
+            const double F = p ? ad_region_point_mid(p) : 0.0;
             const ad_vec3 d = ad_load_direction(phis[j], vs[i], 0.0);
             fprintf(f, "%.9g %.9g %.9g\n", F * d.x, F * d.y, F * d.z);
         }
@@ -167,8 +167,8 @@ ad_status ad_stable_region_write(const ad_stable_region *r, const char *dir)
     fprintf(f, "POINT_DATA %d\nSCALARS critical_force_N double 1\nLOOKUP_TABLE default\n0\n", nv * np + 1);
     for (int i = 0; i < nv; i++)
         for (int j = 0; j < np; j++) {
-            const ad_region_point *p = find(r, fold(phis[j]), vs[i]);
-            fprintf(f, "%.9g\n", p ? mid(p) : 0.0);
+            const ad_region_point *p = ad_region_point_find(r, fold(phis[j]), vs[i]);
+            fprintf(f, "%.9g\n", p ? ad_region_point_mid(p) : 0.0);
         }
     if (fclose(f) != 0)
         return io_fail(path);
@@ -182,8 +182,8 @@ ad_status ad_stable_region_write(const ad_stable_region *r, const char *dir)
         fprintf(f, "# vertical_deg %g\n", vs[i]);
         for (int j = 0; j <= np; j++) {
             const double phi = phis[j % np];
-            const ad_region_point *p = find(r, fold(phi), vs[i]);
-            const double F = p ? mid(p) : 0.0;
+            const ad_region_point *p = ad_region_point_find(r, fold(phi), vs[i]);
+            const double F = p ? ad_region_point_mid(p) : 0.0;
             const ad_vec3 d = ad_load_direction(phi, vs[i], 0.0);
             fprintf(f, "%.9g %.9g\n", F * d.x, F * d.y);
         }
@@ -198,8 +198,8 @@ ad_status ad_stable_region_write(const ad_stable_region *r, const char *dir)
         for (int i = 0; i < nv; i++) {
             const int ii = side == 0 ? i : nv - 1 - i;
             const double phi = side == 0 ? 180.0 : 0.0;
-            const ad_region_point *p = find(r, fold(phi), vs[ii]);
-            const double F = p ? mid(p) : 0.0;
+            const ad_region_point *p = ad_region_point_find(r, fold(phi), vs[ii]);
+            const double F = p ? ad_region_point_mid(p) : 0.0;
             const ad_vec3 d = ad_load_direction(phi, vs[ii], 0.0);
             fprintf(f, "%.9g %.9g\n", F * d.x, F * d.z);
         }
@@ -210,8 +210,8 @@ ad_status ad_stable_region_write(const ad_stable_region *r, const char *dir)
     for (int i = 0; i < nv; i++) {
         for (int j = 0; j <= np; j++) {
             const double phi = phis[j % np];
-            const ad_region_point *p = find(r, fold(phi), vs[i]);
-            const double F = p ? mid(p) : 0.0;
+            const ad_region_point *p = ad_region_point_find(r, fold(phi), vs[i]);
+            const double F = p ? ad_region_point_mid(p) : 0.0;
             const ad_vec3 d = ad_load_direction(phi, vs[i], 0.0);
             fprintf(f, "%.9g %.9g %.9g\n", F * d.x, F * d.y, F * d.z);
         }

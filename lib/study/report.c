@@ -10,24 +10,14 @@
 #include "anchordem/record.h"
 #include "anchordem/study.h"
 #include "common/error.h"
+#include "study/study_internal.h"
 
 static const ad_region_point *point(const ad_stable_region *r, double h, double v)
 {
-    for (int i = 0; i < r->n; i++)
-        if (fabs(r->point[i].horizontal_deg - h) < 1e-9 && fabs(r->point[i].vertical_deg - v) < 1e-9)
-            return &r->point[i];
-    if (fabs(v) < 1e-9)
-        for (int i = 0; i < r->n; i++)
-            if (fabs(r->point[i].vertical_deg) < 1e-9)
-                return &r->point[i];
-    return NULL;
+    return ad_region_point_find(r, h, v);
 }
 
-static double mid(const ad_region_point *p)
-{
-    const ad_bracket *b = &p->critical.bracket;
-    return isfinite(b->failed_N) ? 0.5 * (b->stable_N + b->failed_N) : b->stable_N;
-}
+static double mid(const ad_region_point *p) { return ad_region_point_mid(p); }
 
 static void add(ad_study_report *r, const char *name, int ok, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));

@@ -60,6 +60,12 @@ static inline ad_quat quat_from_rotvec(ad_vec3 theta)
     return quat_axis_angle(v3_scale(theta, 1.0 / a), a);
 }
 
+/* Rotation angle of a unit quaternion (rad, in [0, π]). */
+static inline double quat_angle(ad_quat q)
+{
+    return 2.0 * atan2(sqrt(q.x * q.x + q.y * q.y + q.z * q.z), fabs(q.w));
+}
+
 /* Row-major rotation matrix of a unit quaternion. */
 static inline void quat_to_mat(ad_quat q, double r[9])
 {
