@@ -18,7 +18,8 @@ typedef struct progress_ctx {
     void *user;
     long trials;
     double simulated_s;
-    double expected_trials;
+    double expected_trials;   /* re-estimated as directions finish */
+    int dirs_done, n_dirs;
     int cancelled;
 } progress_ctx;
 
@@ -95,7 +96,7 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
     out->n = d->n_directions;
     ad_critical_def cd = d->critical;
     cd.trial.threads = 1;
-    progress_ctx pc = {progress, user, 0, 0.0, 5.0 * d->n_directions, 0};
+    progress_ctx pc = {progress, user, 0, 0.0, 5.0 * d->n_directions, 0, d->n_directions, 0};
     cd.on_trial = on_trial;
     cd.on_trial_user = &pc;
     ad_status *sts = calloc((size_t)d->n_directions, sizeof *sts);
@@ -119,6 +120,13 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
             continue;
         }
         sts[i] = ad_critical_force(&cd, bed, probe, p->horizontal_deg, p->vertical_deg, &p->critical);
+#pragma omp critical(ad_region_progress)
+        {
+            /* trials per finished direction so far, times all directions */
+            pc.dirs_done++;
+            pc.expected_trials = fmax((double)pc.trials * pc.n_dirs / pc.dirs_done,
+                                      (double)pc.trials + (pc.n_dirs - pc.dirs_done));
+        }
         if (sts[i] != AD_OK)
             snprintf(msgs[i], AD_ERRMSG_LEN, "%s", ad_last_error());
     }
