@@ -71,8 +71,19 @@ START_TEST(bracket_finds_threshold)
         ck_assert_close(b.stable_N, 80, 0, "largest stable on the 10 N grid");
         ck_assert_close(b.failed_N, 90, 0, "smallest failing on the 10 N grid");
         ck_assert_int_eq(b.trials, o.calls);
-        ck_assert_msg(b.trials <= 12, "start %g: %d trials (bracket + bisection should be ~log)",
+        /* doubling steps out from the start, then bisection: 2 log2(|start − 84|/10) + 3 */
+        ck_assert_msg(b.trials <= 16, "start %g: %d trials (bracket + bisection should be ~log)",
                       starts[i], b.trials);
+    }
+    /* a first guess on either side of the threshold, one grid step away: two trials */
+    const double near[] = {80, 90, 77};
+    for (int i = 0; i < 3; i++) {
+        oracle o = {83.7, 0};
+        ad_bracket b;
+        ck_assert_int_eq(ad_bracket_search(holds_below, &o, near[i], 10, 1e4, &b), AD_OK);
+        ck_assert_close(b.stable_N, 80, 0, "largest stable from a near guess");
+        ck_assert_close(b.failed_N, 90, 0, "smallest failing from a near guess");
+        ck_assert_int_eq(b.trials, 2);
     }
     oracle weak = {4, 0};
     ad_bracket b;

@@ -1,5 +1,5 @@
 /* Bracket search for the critical load on a grid of resolution_N: grow or shrink from the
- * first guess until one load holds and one fails, then bisect on the grid. */
+ * first guess (in doubling steps) until one load holds and one fails, then bisect on the grid. */
 #include <math.h>
 
 #include "anchordem/study.h"
@@ -25,7 +25,10 @@ ad_status ad_bracket_search(ad_trial_fn trial, void *user, double initial, doubl
     double f = snap(initial > 0 ? initial : res, res);
     if (f > max_N)
         f = snap(max_N, res);
-    /* grow or shrink until bracketed */
+    /* grow or shrink until bracketed, in steps of res, 2 res, 4 res …: a first guess within
+       a step or two of the threshold (the ramp estimate) brackets in two or three trials,
+       a far one still in O(log) trials */
+    double step = res;
     for (;;) {
         const int r = trial(f, user);
         out->trials++;
@@ -38,15 +41,16 @@ ad_status ad_bracket_search(ad_trial_fn trial, void *user, double initial, doubl
             if (f >= max_N)
                 return ad_fail(NULL, AD_ERR_NOT_CONVERGED,
                                "bracket: the load %g N (max_N) still holds", f);
-            f = fmin(snap(fmax(1.5 * f, f + res), res), snap(max_N, res));
+            f = fmin(snap(f + step, res), snap(max_N, res));
             if (f <= out->stable_N)
                 f = out->stable_N + res;
         } else {
             out->failed_N = f;
             if (out->stable_N > 0 || f <= res)
                 break;
-            f = snap(fmin(f / 1.5, f - res), res);
+            f = f - step > res ? snap(f - step, res) : res;
         }
+        step *= 2.0;
     }
     /* bisect on the grid */
     while (out->failed_N - out->stable_N > res * (1.0 + 1e-9)) {
