@@ -86,10 +86,12 @@ ad_status ad_probe_clone(const ad_probe *probe, ad_probe **out);
 const char *ad_probe_errmsg(const ad_probe *probe);
 
 /* AD_ERR_INVALID: mass ≤ 0, an inertia tensor not symmetric positive definite, a
- * non-finite value; AD_ERR_CAPACITY beyond AD_MAX_BODIES; AD_ERR_STATE once stepped. */
+ * non-finite value; AD_ERR_CAPACITY beyond AD_MAX_BODIES; AD_ERR_STATE once stepped or
+ * attached. */
 ad_status ad_probe_add_body(ad_probe *probe, const ad_body_def *def, int *body);
 /* AD_ERR_INVALID: unknown body, a joint between a body and itself, a zero axis, negative
- * stiffness or damping; AD_ERR_STATE once stepped. */
+ * stiffness or damping; AD_ERR_STATE once stepped. A clone counts as not stepped: joints may
+ * be added to it (anchor_m and axis are then read at its bodies' current poses). */
 ad_status ad_probe_add_joint(ad_probe *probe, const ad_joint_def *def, int *joint);
 int ad_probe_body_count(const ad_probe *probe);
 int ad_probe_joint_count(const ad_probe *probe);
@@ -265,7 +267,8 @@ typedef struct ad_insert_report {
     size_t particles;               /* after carving */
     size_t fine_particles, coarse_particles;
     size_t removed;                 /* carved out */
-    double lowered_m;               /* how far the held probe was lowered onto the surface */
+    double lowered_m;               /* how far the held probe was lowered onto the surface
+                                       (negative: raised off a swollen bed) */
     double surface_z_m;             /* measured surface height */
     size_t bonds;
     double settle_time_s;           /* bed + probe */

@@ -85,11 +85,18 @@ double ad_trace_value(const ad_trace *trace, size_t row, int column);
 /* Writes the trace as CSV with a "# key: value" header (lib/record). */
 ad_status ad_trace_write_csv(const ad_trace *trace, const char *path, const char *title);
 
+typedef struct ad_scenario_result ad_scenario_result;
+
 typedef struct ad_scenario_def {
     ad_load_def load;
     ad_stop_def stop;
     ad_vec3 gravity_m_s2;           /* default (0, 0, −9.81e−4): 1e−4 g, our asteroid level
                                        (docs/scenario.md) */
+    /* gravity on the probe alone (probe_gravity_own = 1), in place of gravity_m_s2 for it:
+       the validation rig, whose weight is normal to the platform plane and carried by the air
+       bearings while the cast bed feels none; default 0 (gravity_m_s2 acts on both) */
+    int probe_gravity_own;
+    ad_vec3 probe_gravity_m_s2;
     double sample_interval_s;       /* recorder period; default 1e−3 */
     int record_trace;               /* 1: keep a trace in the result */
     /* VTK snapshots: at these trial times (up to 16) and, if snapshot_events, when each
@@ -102,10 +109,16 @@ typedef struct ad_scenario_def {
     int threads;                    /* 0: the bed's setting */
     ad_progress_fn progress;        /* may be NULL; non-zero return cancels */
     void *user;
+    /* called once when the trial has stopped (any outcome), with the trial's own bed and probe
+       before they are freed (read the broken-bond log, write extra output); its status, if
+       not AD_OK, becomes the trial's. May be NULL. */
+    ad_status (*on_end)(const ad_bed *bed, const ad_probe *probe,
+                        const ad_scenario_result *result, void *user);
+    void *on_end_user;
 } ad_scenario_def;
 ad_scenario_def ad_scenario_def_default(void);
 
-typedef struct ad_scenario_result {
+struct ad_scenario_result {
     ad_outcome outcome;
     double end_time_s;              /* trial time at the stop */
     double failure_time_s;          /* NaN unless failed */
@@ -119,7 +132,7 @@ typedef struct ad_scenario_result {
     double peak_rope_tension_N;     /* rope profile */
     ad_trace *trace;                /* owned by the caller (ad_trace_destroy); NULL unless
                                        record_trace */
-} ad_scenario_result;
+};
 
 /* Runs one trial on copies of bed and probe (the probe attached to that bed). */
 ad_status ad_scenario_run(const ad_scenario_def *def, const ad_bed *bed, const ad_probe *probe,

@@ -229,6 +229,35 @@ ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_pro
             }
             moved += dz;
         }
+        /* a step of dz into stiff grains (gypsum) presses them hard (Hertz: tens of N at
+         * 40 µm), and the bonds would lock that preload in: bisect the height between the
+         * last free position and the first touching one down to dz/128, ending at the
+         * lowest height whose footpad force stays below a thousandth of the probe's weight
+         * at prep gravity (at least 1e-6 N) */
+        if (moved > 0) {
+            double mass;
+            ad_vec3 com;
+            if ((st = ad_probe_mass_centre(p, &mass, &com)) != AD_OK)
+                goto fail;
+            const double cap = fmax(1e-6, 1e-3 * mass * v3_norm(bd->prep_gravity_m_s2));
+            double step = 0.5 * dz, up_total = 0.0;
+            for (int it = 0; it < 7; it++, step *= 0.5) {
+                double fz = 0.0;
+                for (int k = 0; k < pt->legs; k++) {
+                    ad_vec3 f;
+                    ad_probe_shape_load(p, pt->footpad_shape[k], &f, NULL);
+                    fz = fmax(fz, f.z);
+                }
+                const double sgn = fz > cap ? 1.0 : -1.0; /* pressed: up; free: down */
+                if ((st = ad_probe_move(p, v3(0, 0, sgn * step))) != AD_OK ||
+                    (st = ad_bed_step(bed, 20)) != AD_OK) {
+                    st = ad_fail(NULL, st, "probe insert: placing the probe: %s", ad_last_error());
+                    goto fail;
+                }
+                up_total += sgn * step;
+            }
+            moved -= up_total;
+        }
         r.lowered_m = moved;
     }
     for (int s = 0; s < cp->n_shape; s++) {

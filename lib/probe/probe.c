@@ -75,6 +75,7 @@ ad_status ad_probe_clone(const ad_probe *p, ad_probe **out)
     c->solver = NULL; /* analysed again on the clone's first step (deterministic) */
     c->ext = NULL;
     c->attached = 0;
+    c->stepped = 0; /* joints may be added to a clone (a rig's planar joint after insertion) */
     if (p->ext && p->ext_clone && p->ext_clone(p->ext, &c->ext) != 0) {
         free(c);
         return ad_fail(NULL, AD_ERR_NOMEM, "probe: no memory for the clone's coupling data");
@@ -91,8 +92,9 @@ ad_status ad_probe_add_body(ad_probe *p, const ad_body_def *def, int *body)
 {
     if (!p || !def)
         return ad_fail(p ? &p->err : NULL, AD_ERR_NULL, "probe: add_body with a NULL probe or def");
-    if (p->stepped)
-        return ad_fail(&p->err, AD_ERR_STATE, "probe: add_body after the probe was stepped");
+    if (p->stepped || p->attached)
+        return ad_fail(&p->err, AD_ERR_STATE,
+                       "probe: add_body after the probe was stepped or attached to a bed");
     if (p->n_bodies >= AD_MAX_BODIES)
         return ad_fail(&p->err, AD_ERR_CAPACITY, "probe: body %d; at most AD_MAX_BODIES = %d",
                        p->n_bodies, AD_MAX_BODIES);

@@ -68,6 +68,8 @@ static ad_status check_def(const ad_scenario_def *d)
     REQ(s->stable_speed_m_s > 0 && s->stable_hold_s > 0 && s->stable_after_s >= 0,
         "scenario: stop.stable_speed_m_s and stable_hold_s must be > 0, stable_after_s >= 0");
     REQ(v3_isfinite(d->gravity_m_s2), "scenario: gravity_m_s2 must be finite");
+    REQ(!d->probe_gravity_own || v3_isfinite(d->probe_gravity_m_s2),
+        "scenario: probe_gravity_m_s2 must be finite");
     REQ(d->sample_interval_s > 0 && isfinite(d->sample_interval_s),
         "scenario: sample_interval_s = %g; must be > 0", d->sample_interval_s);
     REQ(d->n_snapshots >= 0 && d->n_snapshots <= 16, "scenario: n_snapshots = %d; must be in 0..16",
@@ -184,7 +186,7 @@ ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad
     AD_TRY(ad_probe_clone_attached(probe0, &b, &p));
     ad_status st = ad_bed_set_gravity(b, d->gravity_m_s2);
     if (st == AD_OK)
-        st = ad_probe_set_gravity(p, d->gravity_m_s2);
+        st = ad_probe_set_gravity(p, d->probe_gravity_own ? d->probe_gravity_m_s2 : d->gravity_m_s2);
     if (st == AD_OK)
         st = ad_probe_set_held(p, 0); /* a prepared probe may be held in place: release it */
     if (st == AD_OK && d->threads > 0)
@@ -333,6 +335,8 @@ ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad
     res->end_time_s = t;
     if (d->snapshot_events)
         st = snapshot(d, b, "end");
+    if (st == AD_OK && d->on_end)
+        st = d->on_end(b, p, res, d->on_end_user);
 done:
     if (st == AD_OK) {
         res->trace = tr;

@@ -1,0 +1,108 @@
+/* libanchordem — the validation rig: a two-leg probe on an air-floating platform (3 degrees
+ * of freedom: the two in-plane translations and the turn about the plane normal) anchored in
+ * a gypsum wall and pulled off it through a rope with a force sensor, as in the paper's
+ * validation (gypsum, anchors at 45°, depths 10–40 mm, Ø 4 mm cylinders).
+ *
+ * Frame: the terrain wall is the bed's free surface, its outward normal +z; the legs lie
+ * along ±x, so the platform plane is the xz plane and its normal y. The platform's weight
+ * acts along −y (normal to its plane) and is carried by the air bearings (a planar joint);
+ * the cast wall feels no gravity during a test. The rope pulls along +z, normal to the wall,
+ * from the probe body's centre of mass.
+ *
+ * Copyright (C) 2026 the libanchordem authors. GPL-3.0-or-later. */
+#ifndef ANCHORDEM_VALIDATE_H
+#define ANCHORDEM_VALIDATE_H
+
+#include "base.h"
+#include "bed.h"
+#include "materials.h"
+#include "probe.h"
+#include "scenario.h"
+#include "study.h"
+#include "types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct ad_rig_def {
+    ad_scale scale;
+    ad_material_record soil;        /* the wall's medium (gypsum from the materials file) */
+    ad_material_def steel;          /* probe and anchors */
+    ad_anchor_bed_def bed;          /* .bond is set to &soil.bond by ad_rig_prepare */
+    ad_probe_def probe;             /* two legs along ±x, 45°, Ø 4 mm, the test's depth */
+    double platform_gravity_m_s2;   /* weight normal to the platform plane (−y), carried by
+                                       the air bearings; default 9.81 */
+    double tilt_deg;                /* platform tilt toward the wall: an in-plane gravity
+                                       component g sin(tilt) along −z on the probe; default 0 */
+    double rope_stiffness_N_m;      /* rope, sensor and loading device in series; default 2e5 */
+    double rope_speed_m_s;          /* the loading device's far end; default per scale */
+    double sample_rate_Hz;          /* force sensor; default 2000 */
+    double max_time_s;              /* longest pull; default per scale */
+    ad_critical_def critical;       /* the step-force bracket (the paper's simulated range) */
+    int threads;                    /* OpenMP threads per trial (0: all) */
+} ad_rig_def;
+
+/* Defaults for a scale and one anchoring depth (m, along the anchor axis, in (0, 0.1]).
+ * Every scale keeps the paper's anchor (Ø 4 mm, 45°) and fine radius (2 mm); the scales
+ * differ in the coarse radius, the bed's size and the loading speed (docs/validation.md).
+ * AD_ERR_INVALID for a depth out of range or a material without bond parameters. */
+ad_status ad_rig_def_init(ad_rig_def *def, ad_scale scale, const ad_material_record *soil,
+                          double depth_m);
+
+/* Packs, settles and bonds the wall around the two-leg probe (ad_probe_insert) and mounts the
+ * probe on the platform (a planar joint, normal y, at the body's centre of mass). The probe
+ * is attached to the bed on return and held until a test starts. */
+ad_status ad_rig_prepare(const ad_rig_def *def, ad_bed **bed, ad_probe **probe,
+                         ad_insert_report *report);
+
+/* The trial template of a rig test: platform gravity on the probe only, the wall without
+ * gravity, the anchors-out and displacement stop rules of a pull-out. */
+ad_scenario_def ad_rig_scenario(const ad_rig_def *def);
+
+/* ---- failure surface (the paper's Fig 8), from the broken-bond log ---- */
+typedef struct ad_failure_surface {
+    size_t broken;                  /* bonds broken during the test */
+    double face_area_m2;            /* damaged area on the wall face: the xy cells (cell_m
+                                       square) holding a bond broken within face_layer_m of
+                                       the surface */
+    double depth_m;                 /* damage depth: the 95th percentile of the broken bonds'
+                                       depths below the surface */
+    double max_depth_m;             /* the deepest broken bond */
+    double cell_m, face_layer_m;    /* the measuring grid used */
+} ad_failure_surface;
+
+/* Measures the failure surface of a bed after a test: broken bonds logged after time
+ * since_s (the test's start), the surface at height surface_z_m. cell_m and face_layer_m:
+ * 0 for two fine particle diameters (fine_radius_m). */
+ad_status ad_failure_surface_measure(const ad_bed *bed, double since_s, double surface_z_m,
+                                     double fine_radius_m, double cell_m, double face_layer_m,
+                                     ad_failure_surface *out);
+
+/* ---- one rope pull-out ---- */
+typedef struct ad_rig_pull {
+    ad_scenario_result result;      /* the trial (result.trace is owned by this struct) */
+    double peak_N;                  /* largest rope tension: the recorded critical force */
+    double peak_time_s;
+    double displacement_at_peak_m;  /* probe displacement along the rope */
+    double initial_stiffness_N_m;   /* slope of tension vs displacement, 10–50 % of the peak */
+    double inertial_swing_N;        /* v sqrt(k m): the most the probe's inertia can add to the
+                                       rope force (quasi-static while ≪ peak_N) */
+    ad_failure_surface surface;
+} ad_rig_pull;
+
+/* Pulls the probe off the wall through the rope until the anchors are out (or max_time_s).
+ * If broken_csv is not NULL the test's broken-bond log is written there (time_s, x_m, y_m,
+ * z_m, mode). Free with ad_rig_pull_free. */
+ad_status ad_rig_pull_run(const ad_rig_def *def, const ad_bed *bed, const ad_probe *probe,
+                          const char *broken_csv, ad_rig_pull *out);
+void ad_rig_pull_free(ad_rig_pull *pull);
+
+/* The step-force bracket along the rope's direction (+z): the paper's simulated range. */
+ad_status ad_rig_bracket(const ad_rig_def *def, const ad_bed *bed, const ad_probe *probe,
+                         ad_critical_result *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,224 @@
+/* Suite validate: the validation rig (lib/validate): the failure-surface measure against
+ * hand-counted broken bonds, and the two-leg rig at test scale — the planar joint holds, the
+ * rope force is the spring law, and the rope's peak agrees with the step-force bracket
+ * within the probe's inertial swing. */
+#include <math.h>
+#include <string.h>
+
+#include <anchordem/anchordem.h>
+
+#include "suites.h"
+
+/* ---- failure surface: pairs pulled apart, each bond breaking at its midpoint ---- */
+static void add_pair(ad_bed *b, int mat, ad_vec3 mid, double R)
+{
+    for (int s = -1; s <= 1; s += 2) {
+        ad_particle_def p = ad_particle_def_default();
+        p.position_m = (ad_vec3){mid.x + s * (R + 1e-6), mid.y, mid.z};
+        p.velocity_m_s = (ad_vec3){0.5 * s, 0, 0};
+        p.radius_m = R;
+        p.material = mat;
+        ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+    }
+}
+
+START_TEST(failure_surface_counts_cells_and_depth)
+{
+    const double R = 0.002, surface = 0.0;
+    ad_bed_def d = ad_bed_def_default();
+    d.gravity_m_s2 = (ad_vec3){0, 0, 0};
+    d.parallel_min_particles = 0;
+    ad_bed *b = NULL;
+    ck_assert_int_eq(ad_bed_create(&d, &b), AD_OK);
+    ad_material_def m = {.shear_modulus_Pa = 1e8, .poisson_ratio = 0.3, .density_kg_m3 = 2500};
+    int mat;
+    ck_assert_int_eq(ad_bed_add_material(b, &m, &mat), AD_OK);
+    /* 20 pairs far apart: 10 near the face in 5 distinct 16 mm cells (two per cell), 10 deeper
+       at depths 20, 22, … 38 mm */
+    for (int k = 0; k < 10; k++)
+        add_pair(b, mat, (ad_vec3){0.1 * (k / 2) + 0.008, 0.003 + 0.008 * (k % 2), surface - 0.003}, R);
+    for (int k = 0; k < 10; k++)
+        add_pair(b, mat, (ad_vec3){0.05 + 0.1 * k, 0.5, surface - 0.020 - 0.002 * k}, R);
+    ad_bond_model_def bd = ad_bond_model_def_default();
+    bd.normal_stiffness_N_m3 = 5e9;
+    bd.shear_stiffness_N_m3 = 2e9;
+    bd.critical_normal_stress_Pa = bd.critical_shear_stress_Pa = 1e4;
+    bd.contact_radius_ratio = 1.001;
+    ad_bond_model *model = NULL;
+    ck_assert_int_eq(ad_bond_model_create(&bd, &model), AD_OK);
+    ck_assert_int_eq(ad_bed_form_bonds(b, model, NULL), AD_OK);
+    ck_assert_int_eq(ad_bed_set_time_step(b, 1e-7), AD_OK);
+    ck_assert_int_eq(ad_bed_step(b, 2000), AD_OK);
+    ad_failure_surface fs;
+    ck_assert_int_eq(ad_failure_surface_measure(b, 0.0, surface, R, 0.016, 0.008, &fs), AD_OK);
+    ck_assert_uint_eq(fs.broken, 20);
+    ck_assert_close(fs.face_area_m2, 5 * 0.016 * 0.016, 1e-12, "five damaged 16 mm cells (m²)");
+    /* depths: ten at 3 mm, then 20 … 38 mm; the 95th percentile of 20 sorted values lies
+       between the 19th and 20th (GSL: 36 + 0.05·2 mm) */
+    ck_assert_close(fs.max_depth_m, 0.038, 1e-9, "deepest broken bond (m)");
+    ck_assert_close(fs.depth_m, 0.036 + 0.05 * 0.002, 1e-9, "95th percentile depth (m)");
+    /* nothing after a later start time */
+    ck_assert_int_eq(ad_failure_surface_measure(b, 1.0, surface, R, 0, 0, &fs), AD_OK);
+    ck_assert_uint_eq(fs.broken, 0);
+    ck_assert_close(fs.face_area_m2, 0, 0, "no damage after t = 1 s");
+    ck_assert_int_eq(ad_failure_surface_measure(b, 0.0, surface, -R, 0, 0, &fs), AD_ERR_INVALID);
+    ad_bond_model_destroy(model);
+    ad_bed_destroy(b);
+}
+END_TEST
+
+/* ---- the rig at test scale (one preparation for the cases below) ---- */
+static ad_rig_def rig;
+static ad_bed *rig_bed;
+static ad_probe *rig_probe;
+
+static void rig_setup(void)
+{
+    ad_material_record recs[8];
+    int n = 0;
+    if (ad_materials_read("data/materials.txt", recs, 8, &n) != AD_OK)
+        return;
+    const ad_material_record *g = ad_materials_find(recs, n, "gypsum");
+    if (!g || ad_rig_def_init(&rig, AD_SCALE_TEST, g, 0.01) != AD_OK)
+        return;
+    rig.threads = 1;
+    if (ad_rig_prepare(&rig, &rig_bed, &rig_probe, NULL) != AD_OK)
+        rig_bed = NULL;
+}
+
+static void rig_teardown(void)
+{
+    ad_probe_destroy(rig_probe);
+    ad_bed_destroy(rig_bed);
+    rig_probe = NULL;
+    rig_bed = NULL;
+}
+
+typedef struct pose_check {
+    int body;
+    ad_body_state end;
+} pose_check;
+
+static ad_status read_pose(const ad_bed *bed, const ad_probe *probe, const ad_scenario_result *r,
+                           void *user)
+{
+    (void)bed;
+    (void)r;
+    pose_check *c = user;
+    return ad_probe_body_state(probe, c->body, &c->end);
+}
+
+START_TEST(rig_planar_joint_and_rope_spring_law)
+{
+    ck_assert_msg(rig_bed && rig_probe, "rig preparation failed: %s", ad_last_error());
+    ad_probe_parts pt;
+    ck_assert_int_eq(ad_probe_parts_get(rig_probe, &pt), AD_OK);
+    ad_body_state s0;
+    ck_assert_int_eq(ad_probe_body_state(rig_probe, pt.body, &s0), AD_OK);
+    ad_scenario_def s = ad_rig_scenario(&rig);
+    s.load.profile = AD_LOAD_ROPE;
+    s.load.rope_stiffness_N_m = rig.rope_stiffness_N_m;
+    s.load.rope_speed_m_s = rig.rope_speed_m_s;
+    s.record_trace = 1;
+    pose_check pc;
+    memset(&pc, 0, sizeof pc);
+    pc.body = pt.body;
+    s.on_end = read_pose;
+    s.on_end_user = &pc;
+    ad_scenario_result r;
+    ck_assert_int_eq(ad_scenario_run(&s, rig_bed, rig_probe, &r), AD_OK);
+    ck_assert_msg(r.outcome == AD_OUTCOME_FAILED, "the pull ends with the anchors out (%s)",
+                  ad_outcome_name(r.outcome));
+    /* planar joint (normal y): no out-of-plane translation, no tilt about x or z; the turn
+       about y is free. The platform's weight (9.81 m/s² along −y) is all carried by it. */
+    const int cy = ad_trace_column(r.trace, "displacement_y_m");
+    double ymax = 0;
+    for (size_t i = 0; i < ad_trace_rows(r.trace); i++)
+        ymax = fmax(ymax, fabs(ad_trace_value(r.trace, i, cy)));
+    ck_assert_msg(ymax < 1e-6, "out-of-plane drift %g m (limit 1 µm)", ymax);
+    /* relative rotation q_end q0*: its x and z parts are the tilts (half-angle sines) */
+    const ad_quat a = pc.end.orientation, b = s0.orientation;
+    const double rx = -a.w * b.x + a.x * b.w - a.y * b.z + a.z * b.y;
+    const double rz = -a.w * b.z - a.x * b.y + a.y * b.x + a.z * b.w;
+    ck_assert_msg(fabs(rx) < 1e-6 && fabs(rz) < 1e-6, "tilts %g, %g (limit 1e-6)", rx, rz);
+    /* the rope: T = k max(0, v (t − t0) − Δz) at every sample; the load is computed at the
+       start of each step, the sample after it, so they differ by at most k (v + |ż|) Δt */
+    const int ct = ad_trace_column(r.trace, "time_s"), cf = ad_trace_column(r.trace, "rope_tension_N");
+    const int cz = ad_trace_column(r.trace, "displacement_z_m"), cv = ad_trace_column(r.trace, "velocity_z_m_s");
+    const double k = rig.rope_stiffness_N_m, v = rig.rope_speed_m_s, dt = ad_bed_time_step(rig_bed);
+    for (size_t i = 0; i < ad_trace_rows(r.trace); i++) {
+        const double t = ad_trace_value(r.trace, i, ct), dz = ad_trace_value(r.trace, i, cz);
+        const double expect = k * fmax(0.0, v * t - dz);
+        const double tol = k * (v + fabs(ad_trace_value(r.trace, i, cv))) * dt * 1.01 + 1e-9;
+        const double err = fabs(ad_trace_value(r.trace, i, cf) - expect);
+        ck_assert_msg(err <= tol, "row %zu: tension %g N, spring law %g N (tol %g)", i,
+                      ad_trace_value(r.trace, i, cf), expect, tol);
+    }
+    ad_trace_destroy(r.trace);
+}
+END_TEST
+
+START_TEST(rig_rope_peak_within_the_step_bracket)
+{
+    ck_assert_msg(rig_bed && rig_probe, "rig preparation failed: %s", ad_last_error());
+    ad_rig_pull pull;
+    ck_assert_int_eq(ad_rig_pull_run(&rig, rig_bed, rig_probe, NULL, &pull), AD_OK);
+    ad_rig_def d = rig;
+    d.critical.initial_N = fmax(d.critical.resolution_N, floor(pull.peak_N / 10) * 10);
+    d.critical.ramp_estimate = 0;
+    ad_critical_result c;
+    ck_assert_int_eq(ad_rig_bracket(&d, rig_bed, rig_probe, &c), AD_OK);
+    /* a rope pulled at v through stiffness k adds at most v sqrt(k m) of inertia to the
+       anchoring force: the peak lies above the largest held step and no further than that
+       swing above the smallest failing one */
+    ck_assert_msg(pull.peak_N >= c.bracket.stable_N,
+                  "rope peak %g N below the held step %g N", pull.peak_N, c.bracket.stable_N);
+    ck_assert_msg(pull.peak_N - pull.inertial_swing_N <= c.bracket.failed_N,
+                  "rope peak %g N − swing %g N above the failing step %g N", pull.peak_N,
+                  pull.inertial_swing_N, c.bracket.failed_N);
+    ck_assert_msg(pull.peak_time_s > 0 && pull.displacement_at_peak_m >= 0, "peak time and displacement");
+    ad_rig_pull_free(&pull);
+}
+END_TEST
+
+START_TEST(rig_misuse)
+{
+    ad_material_record g = ad_material_record_default();
+    ad_rig_def d;
+    ck_assert_int_eq(ad_rig_def_init(&d, AD_SCALE_TEST, &g, 0.01), AD_ERR_INVALID); /* no bond */
+    g.has_bond = 1;
+    ck_assert_int_eq(ad_rig_def_init(&d, AD_SCALE_TEST, &g, 0.0), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_rig_def_init(&d, AD_SCALE_TEST, &g, 0.2), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_rig_def_init(&d, (ad_scale)7, &g, 0.01), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_rig_def_init(NULL, AD_SCALE_TEST, &g, 0.01), AD_ERR_NULL);
+    ck_assert_int_eq(ad_rig_def_init(&d, AD_SCALE_TEST, &g, 0.01), AD_OK);
+    ad_bed *b;
+    ad_probe *p;
+    ad_rig_def bad = d;
+    bad.probe.legs = 3;
+    ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
+    bad = d;
+    bad.rope_stiffness_N_m = -1;
+    ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "rope_stiffness_N_m") != NULL, "message names the parameter");
+    bad = d;
+    bad.tilt_deg = 45;
+    ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
+}
+END_TEST
+
+Suite *suite_validate(void)
+{
+    Suite *s = suite_create("validate");
+    TCase *t = tcase_create("surface");
+    tcase_add_test(t, failure_surface_counts_cells_and_depth);
+    tcase_add_test(t, rig_misuse);
+    suite_add_tcase(s, t);
+    TCase *r = tcase_create("rig");
+    tcase_set_timeout(r, AD_TEST_TIMEOUT_S);
+    tcase_add_unchecked_fixture(r, rig_setup, rig_teardown);
+    tcase_add_test(r, rig_planar_joint_and_rope_spring_law);
+    tcase_add_test(r, rig_rope_peak_within_the_step_bracket);
+    suite_add_tcase(s, r);
+    return s;
+}
