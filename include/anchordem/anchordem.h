@@ -12,6 +12,7 @@
 #include "scenario.h"
 #include "study.h"
 #include "record.h"
+#include "recording.h"
 #include "materials.h"
 #include "calib.h"
 #endif
