@@ -166,7 +166,8 @@ installcheck: deps
 	@echo "installcheck: OK"
 
 # libFuzzer harnesses (clang; Debian clang + libclang-rt-14-dev): build/fuzz/<name>;
-# run e.g. build/fuzz/fuzz_materials -max_total_time=60
+# run e.g. build/fuzz/fuzz_materials -max_total_time=60 (seeds: data/materials.txt,
+# fuzz/seeds_stl/, fuzz/seeds_recording/; .ci/run shows the CI invocations)
 FUZZ_SRC := $(sort $(wildcard fuzz/*.c))
 fuzz:
 	@mkdir -p build/fuzz

@@ -53,8 +53,10 @@ extern "C" {
  *           concerned (the file or folder cannot be opened, a set holds no *.csv file);
  *   column  the byte within that line where the offending text starts (a UTF-8 byte-order
  *           mark at the start of the file is not counted); 0 when no line is concerned;
- *   field   the comma-separated field (1 = first) on the column-name line and on data rows;
- *           0 on metadata lines and when no line is concerned.
+ *   field   the comma-separated field (1 = first) on the column-name line and on data rows
+ *           (1 for "no data rows": the first field of the row expected); 0 on metadata
+ *           lines, for whole-line problems (too long, NUL, blank, no newline) and when no
+ *           line is concerned.
  * message is the complete text, "<path>:<line>:<column>: <what is wrong>; expected <what>",
  * and is also what ad_last_error() returns. path is the file's path (for a long path, its
  * last AD_READ_ERROR_PATH_LEN - 4 bytes after "..."). */

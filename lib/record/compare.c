@@ -77,6 +77,11 @@ static ad_status analyse(curve *c, const ad_compare_def *d, const char *channel,
         double f = (thr - c->y[i0 - 1]) / (c->y[i0] - c->y[i0 - 1]);
         c->onset_s = c->t[i0 - 1] + f * (c->t[i0] - c->t[i0 - 1]);
     }
+    if (!isfinite(c->onset_s))
+        return ad_fail(NULL, AD_ERR_NUMERIC,
+                       "compare: %s onset is not finite (differences of its rows exceed the "
+                       "range of double)",
+                       c->what);
     /* initial stiffness: rows from the onset up to the first reaching hi·peak, whose value
      * lies within [lo, hi]·peak; least squares y = c0 + c1·x */
     double lo = d->stiffness_lo_fraction * c->peak, hi = d->stiffness_hi_fraction * c->peak;
@@ -154,7 +159,10 @@ static ad_status resample(const curve *c, const gsl_interp_type *type, const dou
     double t_first = c->t[0], t_last = c->t[c->n - 1];
     for (size_t k = 0; gs == 0 && k < n; k++) {
         double t = tau[k] + c->onset_s;
-        t = t < t_first ? t_first : t > t_last ? t_last : t;
+        if (!(t > t_first)) /* NaN-safe clamp into the rows' span */
+            t = t_first;
+        else if (t > t_last)
+            t = t_last;
         gs = gsl_interp_eval_e(ip, c->t, c->y, t, acc, &out[k]);
     }
     gsl_interp_free(ip);
@@ -343,8 +351,23 @@ ad_status ad_compare_curves(const ad_recording *sim, const ad_recording *rec,
         r.grid_dt_s = dt;
         r.grid_start_s = lo;
         r.grid_end_s = tau[n - 1];
-        if (!isfinite(r.rms_residual))
-            st = ad_fail(NULL, AD_ERR_NUMERIC, "compare: the residual is not finite");
+        /* rows near the limits of double can overflow differences: refuse, do not report */
+        const double must_be_finite[] = {r.delay_s,       r.peak_error,    r.rms_residual,
+                                         r.rms_residual_pct, r.stiffness_sim, r.stiffness_rec,
+                                         r.stiffness_error, r.at_peak_sim,  r.at_peak_rec,
+                                         r.at_peak_error, r.grid_dt_s,     r.grid_start_s,
+                                         r.grid_end_s};
+        for (size_t k = 0; st == AD_OK && k < sizeof must_be_finite / sizeof(double); k++)
+            if (!isfinite(must_be_finite[k]))
+                st = ad_fail(NULL, AD_ERR_NUMERIC,
+                             "compare: a result is not finite (the rows' values or their "
+                             "differences exceed the range of double)");
+        /* percentages: NaN for a recorded 0, never infinite */
+        if (st == AD_OK && (isinf(r.peak_error_pct) || isinf(r.stiffness_error_pct) ||
+                            isinf(r.at_peak_error_pct)))
+            st = ad_fail(NULL, AD_ERR_NUMERIC,
+                         "compare: a percentage error overflows (values near the range of "
+                         "double)");
     }
     if (st == AD_OK && residual)
         st = residual_recording(d.channel, tau, ys, yr, n, &r, residual);
