@@ -994,6 +994,28 @@ START_TEST(test_compare_refusals)
     def = ad_compare_def_default();
     def.interp = AD_INTERP_STEFFEN;
     ck_assert_int_eq(ad_compare_curves(two, two, &def, &res, NULL), AD_ERR_INVALID);
+    /* rows near the limits of double: refused cleanly (no GSL abort, no infinite result) */
+    ad_recording *ext = NULL;
+    ck_assert_int_eq(ad_recording_create(cols, 2, &ext), AD_OK);
+    const double ext_rows[5][2] = {{-1e308, 0}, {-0.5e308, 0.2}, {0, 0.4}, {0.5e308, 1},
+                                   {1e308, 0.5}};
+    for (int i = 0; i < 5; i++) /* time since onset reaches 1.875e308: beyond double */
+        ck_assert_int_eq(ad_recording_append(ext, ext_rows[i]), AD_OK);
+    ck_assert_int_eq(ad_compare_curves(ext, ext, NULL, &res, NULL), AD_ERR_NUMERIC);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "near the range of double"));
+    ck_assert(res.peak_sim == 0); /* zeroed */
+    /* the stiffness against a column of moderate values fits; the grid then overflows */
+    ad_recording *ext2 = NULL;
+    const char *cols3[3] = {"time_s", "force_N", "displacement_m"};
+    ck_assert_int_eq(ad_recording_create(cols3, 3, &ext2), AD_OK);
+    for (int i = 0; i < 5; i++) {
+        double row[3] = {ext_rows[i][0], ext_rows[i][1], (double)i};
+        ck_assert_int_eq(ad_recording_append(ext2, row), AD_OK);
+    }
+    ck_assert_int_eq(ad_compare_curves(ext2, ext2, NULL, &res, NULL), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "points"));
+    ad_recording_destroy(ext2);
+    ad_recording_destroy(ext);
     ad_recording_destroy(two);
     ad_recording_destroy(a);
     ad_recording_destroy(neg);

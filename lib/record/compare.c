@@ -126,8 +126,10 @@ static ad_status analyse(curve *c, const ad_compare_def *d, const char *channel,
     free(wx);
     free(wy);
     if (gs != 0 || !isfinite(c1))
-        return ad_fail(NULL, AD_ERR_NUMERIC, "compare: %s stiffness fit failed (gsl %d)",
-                       c->what, gs);
+        return ad_fail(NULL, AD_ERR_NUMERIC,
+                       "compare: %s stiffness fit failed (gsl status %d, slope %g): values "
+                       "near the range of double",
+                       c->what, gs, c1);
     c->stiffness = c1;
     c->stiffness_rows = m;
     c->at_peak = c->x_is_time ? c->t[c->i_peak] - c->onset_s : c->x[c->i_peak];
@@ -300,6 +302,11 @@ ad_status ad_compare_curves(const ad_recording *sim, const ad_recording *rec,
                        "compare: after alignment at the onsets the curves share no time span "
                        "(%g s to %g s since onset)",
                        lo, hi);
+    if (!isfinite(hi - lo))
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "compare: the aligned time span (%g s to %g s since onset) exceeds the "
+                       "range of double; cannot grid more than %.0f points over it",
+                       lo, hi, COMPARE_MAX_GRID);
     double dt = d.grid_dt_s > 0 ? d.grid_dt_s : fmax(cs.median_dt, cr.median_dt);
     double span_steps = (hi - lo) / dt;
     if (!(span_steps <= COMPARE_MAX_GRID))
