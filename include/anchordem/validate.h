@@ -17,6 +17,7 @@
 #include "bed.h"
 #include "materials.h"
 #include "probe.h"
+#include "recording.h"
 #include "scenario.h"
 #include "study.h"
 #include "types.h"
@@ -101,6 +102,65 @@ void ad_rig_pull_free(ad_rig_pull *pull);
 /* The step-force bracket along the rope's direction (+z): the paper's simulated range. */
 ad_status ad_rig_bracket(const ad_rig_def *def, const ad_bed *bed, const ad_probe *probe,
                          ad_critical_result *out);
+
+
+/* ---- a rig test as a recording (docs/recordings.md's format) ---- */
+/* Columns time_s, force_N (the rope tension: the force sensor), displacement_m (the probe's
+ * centre of mass along the rope), anchor1_force_N and anchor2_force_N (magnitudes of the bed's
+ * reaction on each anchor); metadata source, depth_m, inclination_deg, anchor_diameter_m,
+ * sample_rate_Hz, rope_stiffness_N_m, rope_speed_m_s, scale. The caller destroys *out. */
+ad_status ad_rig_pull_recording(const ad_rig_def *def, const ad_rig_pull *pull, const char *source,
+                                ad_recording **out);
+
+/* ---- synthetic recordings (no lab recordings of this rig are public) ---- */
+/* A force sensor: gain, offset, a delay, white Gaussian noise, read at sample_rate_Hz
+ * (linear interpolation of the simulated tension). */
+typedef struct ad_sensor_def {
+    double gain;                    /* default 1 */
+    double offset_N;                /* default 0 */
+    double delay_s;                 /* default 0 */
+    double noise_sd_N;              /* default 0.2 */
+    double sample_rate_Hz;          /* default 5000 (the rig's pull is sped up, its sampling too) */
+    unsigned long seed;             /* default 1 */
+} ad_sensor_def;
+ad_sensor_def ad_sensor_def_default(void);
+
+/* Runs the rig def as the "laboratory" (prepare, rope pull) and reads the rope tension
+ * through the sensor: a recording labelled synthetic in its metadata (source, note). */
+ad_status ad_rig_record_synthetic(const ad_rig_def *lab, const ad_sensor_def *sensor,
+                                  const char *note, ad_recording **out);
+
+/* ---- validation of one recorded test ---- */
+typedef struct ad_rig_validation {
+    char name[128];                 /* the recording's name (file name) */
+    double depth_m;                 /* from its depth_m metadata */
+    ad_bracket bracket;             /* the simulated step-force range */
+    double rope_peak_N;             /* the simulated rope pull's peak */
+    double inertial_swing_N;
+    double recorded_N;              /* the recorded critical force: the peak of force_N */
+    double error_pct;               /* 100 (simulated − recorded)/recorded, simulated = the
+                                       bracket's midpoint */
+    int inside;                     /* recorded within [stable_N, failed_N] */
+    ad_compare_result compare;      /* simulated rope curve against the recorded curve */
+    ad_failure_surface surface;
+    size_t particles, bonds;
+} ad_rig_validation;
+
+/* Simulates the recorded test rec with def (whose depth the caller set from the recording;
+ * ad_rig_def_init): prepares the rig, pulls it through the rope, finds the step-force
+ * bracket (first guess the rope peak), compares the rope curve with the recording and
+ * measures the failure surface. Writes into out_dir (may be NULL): <tag>_sim.csv (the
+ * simulated recording), <tag>_broken.csv (the broken-bond log) and <tag>_residual.csv. */
+ad_status ad_rig_validate(const ad_rig_def *def, const ad_recording *rec, const char *name,
+                          const char *out_dir, const char *tag, ad_rig_validation *out);
+
+/* Writes validation.md into dir with its plots (PNG via gnuplot, scripts kept): per test the
+ * overlay of simulated and recorded curves and the broken bonds seen on the wall face and in
+ * section; across tests the simulated range against the recorded force per depth (the
+ * paper's Fig 7), the error trend with depth, and the failure-surface table. tags[i] is
+ * the tag test i was validated with. */
+ad_status ad_rig_validation_write(const ad_rig_validation *tests, const char *const *tags, int n,
+                                  const char *scale_name, const char *dir);
 
 #ifdef __cplusplus
 }
