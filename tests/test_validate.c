@@ -119,6 +119,7 @@ START_TEST(rig_planar_joint_and_rope_spring_law)
     s.load.profile = AD_LOAD_ROPE;
     s.load.rope_stiffness_N_m = rig.rope_stiffness_N_m;
     s.load.rope_speed_m_s = rig.rope_speed_m_s;
+    s.load.rope_slack_m = 0.5e-3; /* half a millimetre of slack in the line */
     s.record_trace = 1;
     pose_check pc;
     memset(&pc, 0, sizeof pc);
@@ -141,14 +142,14 @@ START_TEST(rig_planar_joint_and_rope_spring_law)
     const double rx = -a.w * b.x + a.x * b.w - a.y * b.z + a.z * b.y;
     const double rz = -a.w * b.z - a.x * b.y + a.y * b.x + a.z * b.w;
     ck_assert_msg(fabs(rx) < 1e-6 && fabs(rz) < 1e-6, "tilts %g, %g (limit 1e-6)", rx, rz);
-    /* the rope: T = k max(0, v (t − t0) − Δz) at every sample; the load is computed at the
+    /* the rope: T = k max(0, v (t − t0) − Δz − slack) at every sample; the load is computed at the
        start of each step, the sample after it, so they differ by at most k (v + |ż|) Δt */
     const int ct = ad_trace_column(r.trace, "time_s"), cf = ad_trace_column(r.trace, "rope_tension_N");
     const int cz = ad_trace_column(r.trace, "displacement_z_m"), cv = ad_trace_column(r.trace, "velocity_z_m_s");
     const double k = rig.rope_stiffness_N_m, v = rig.rope_speed_m_s, dt = ad_bed_time_step(rig_bed);
     for (size_t i = 0; i < ad_trace_rows(r.trace); i++) {
         const double t = ad_trace_value(r.trace, i, ct), dz = ad_trace_value(r.trace, i, cz);
-        const double expect = k * fmax(0.0, v * t - dz);
+        const double expect = k * fmax(0.0, v * t - dz - s.load.rope_slack_m);
         const double tol = k * (v + fabs(ad_trace_value(r.trace, i, cv))) * dt * 1.01 + 1e-9;
         const double err = fabs(ad_trace_value(r.trace, i, cf) - expect);
         ck_assert_msg(err <= tol, "row %zu: tension %g N, spring law %g N (tol %g)", i,
@@ -181,6 +182,29 @@ START_TEST(rig_rope_peak_within_the_step_bracket)
 }
 END_TEST
 
+START_TEST(bearing_friction_law)
+{
+    const ad_vec3 n = {0, 2, 0}; /* any length */
+    const double N = 9.81, mu = 0.01, c = 3.0, v0 = 1e-4;
+    /* sliding fast along x: Coulomb μN (tanh → 1) plus c|v|, against the motion */
+    ad_vec3 f = ad_bearing_friction((ad_vec3){0.2, 0, 0}, n, N, mu, c, v0);
+    ck_assert_close(f.x, -(mu * N * tanh(0.2 / v0) + c * 0.2), 1e-12, "fast: −(μN + c v) (N)");
+    ck_assert_close(f.y, 0, 0, "no force along the normal (N)");
+    /* the normal velocity component is ignored: same in-plane force */
+    ad_vec3 g = ad_bearing_friction((ad_vec3){0.2, 5.0, 0}, n, N, mu, c, v0);
+    ck_assert_close(g.x, f.x, 1e-15, "out-of-plane velocity ignored (N)");
+    /* oblique in-plane motion: along −v̂ with the same magnitude */
+    ad_vec3 h = ad_bearing_friction((ad_vec3){0.12, 0, 0.16}, n, N, mu, c, v0);
+    ck_assert_close(sqrt(h.x * h.x + h.z * h.z), -f.x, 1e-12, "magnitude depends on |v| only (N)");
+    ck_assert_close(h.x / h.z, 0.12 / 0.16, 1e-12, "direction −v̂");
+    /* slow: the regularised Coulomb part is μN tanh(|v|/v₀) ≈ μN |v|/v₀ */
+    ad_vec3 s = ad_bearing_friction((ad_vec3){1e-7, 0, 0}, n, N, 0.0 + mu, 0, v0);
+    ck_assert_rel(s.x, -mu * N * 1e-3, 1e-6, "creeping: linear in v (N)");
+    ad_vec3 z = ad_bearing_friction((ad_vec3){0, 1, 0}, n, N, mu, c, v0);
+    ck_assert_close(z.x + z.y + z.z, 0, 0, "at rest in the plane: no force");
+}
+END_TEST
+
 START_TEST(rig_misuse)
 {
     ad_material_record g = ad_material_record_default();
@@ -202,6 +226,10 @@ START_TEST(rig_misuse)
     ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
     ck_assert_msg(strstr(ad_last_error(), "rope_stiffness_N_m") != NULL, "message names the parameter");
     bad = d;
+    bad.bearing_coulomb = -0.1;
+    ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "bearing_coulomb") != NULL, "message names the parameter");
+    bad = d;
     bad.tilt_deg = 45;
     ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
 }
@@ -213,6 +241,7 @@ Suite *suite_validate(void)
     TCase *t = tcase_create("surface");
     tcase_add_test(t, failure_surface_counts_cells_and_depth);
     tcase_add_test(t, rig_misuse);
+    tcase_add_test(t, bearing_friction_law);
     suite_add_tcase(s, t);
     TCase *r = tcase_create("rig");
     tcase_set_timeout(r, AD_TEST_TIMEOUT_S);

@@ -18,6 +18,13 @@
 extern "C" {
 #endif
 
+/* The air-bearing friction law of ad_scenario_def.bearing_* as a pure function: the force on
+ * a body of velocity v pressed with normal load N_N onto a plane of unit normal n (any
+ * length; normalised): −(μ N tanh(|v_t|/v₀) + c |v_t|) v_t/|v_t| with v_t the in-plane part of
+ * v; zero at rest. */
+ad_vec3 ad_bearing_friction(ad_vec3 velocity_m_s, ad_vec3 normal, double normal_load_N, double mu,
+                            double viscous_N_s_m, double regularisation_m_s);
+
 /* Unit load direction from the paper's angles: horizontal_deg is the angle between the
  * force's horizontal projection and landing leg 1 (whose azimuth in the xy plane is
  * leg1_azimuth_deg), vertical_deg the angle between the force and +z (0: straight up, a pure
@@ -47,6 +54,8 @@ typedef struct ad_load_def {
     double rope_stiffness_N_m;      /* rope only, > 0 */
     double rope_speed_m_s;          /* rope only, > 0 */
     ad_vec3 rope_attach_m;          /* rope only; default the centre of mass */
+    double rope_slack_m;            /* rope only: the far end travels this far before the
+                                       rope is taut (slack in the loading line); default 0 */
 } ad_load_def;
 ad_load_def ad_load_def_default(void);
 /* Load magnitude of a step or ramp profile at trial time t (rope: 0). */
@@ -97,6 +106,14 @@ typedef struct ad_scenario_def {
        bearings while the cast bed feels none; default 0 (gravity_m_s2 acts on both) */
     int probe_gravity_own;
     ad_vec3 probe_gravity_m_s2;
+    /* planar platform friction on the probe body (air bearings; 0 = none): against the body's
+       velocity in the plane normal to bearing_normal, F = −(μ N tanh(|v|/v₀) + c |v|) v/|v|
+       with N = the probe's mass × |probe gravity · bearing_normal| and v₀ =
+       bearing_regularisation_m_s */
+    double bearing_coulomb;          /* μ, ≥ 0 */
+    double bearing_viscous_N_s_m;    /* c, ≥ 0 */
+    double bearing_regularisation_m_s; /* v₀ > 0; default 1e-4 */
+    ad_vec3 bearing_normal;          /* default (0, 1, 0), the rig's */
     double sample_interval_s;       /* recorder period; default 1e−3 */
     int record_trace;               /* 1: keep a trace in the result */
     /* VTK snapshots: at these trial times (up to 16) and, if snapshot_events, when each

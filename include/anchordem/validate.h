@@ -36,6 +36,9 @@ typedef struct ad_rig_def {
                                        the air bearings; default 9.81 */
     double tilt_deg;                /* platform tilt toward the wall: an in-plane gravity
                                        component g sin(tilt) along −z on the probe; default 0 */
+    double bearing_coulomb;         /* air-bearing friction coefficient; default 0 */
+    double bearing_viscous_N_s_m;   /* air-film drag; default 0 */
+    double rope_slack_m;            /* slack in the loading line; default 0 */
     double rope_stiffness_N_m;      /* rope, sensor and loading device in series; default 2e5 */
     double rope_speed_m_s;          /* the loading device's far end; default per scale */
     double sample_rate_Hz;          /* force sensor; default 2000 */

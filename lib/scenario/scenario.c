@@ -23,6 +23,8 @@ ad_scenario_def ad_scenario_def_default(void)
     d.gravity_m_s2 = v3(0, 0, -9.81e-4);
     d.sample_interval_s = 1e-3;
     d.snapshot_prefix = "trial";
+    d.bearing_regularisation_m_s = 1e-4;
+    d.bearing_normal = v3(0, 1, 0);
     return d;
 }
 
@@ -55,6 +57,8 @@ static ad_status check_def(const ad_scenario_def *d)
         REQ(l->rope_speed_m_s > 0 && isfinite(l->rope_speed_m_s),
             "scenario: load.rope_speed_m_s = %g; must be > 0", l->rope_speed_m_s);
         REQ(v3_isfinite(l->rope_attach_m), "scenario: load.rope_attach_m must be finite");
+        REQ(l->rope_slack_m >= 0 && isfinite(l->rope_slack_m),
+            "scenario: load.rope_slack_m = %g; must be >= 0", l->rope_slack_m);
     }
     const ad_stop_def *s = &d->stop;
     REQ(s->max_time_s > 0 && isfinite(s->max_time_s), "scenario: stop.max_time_s = %g; must be > 0",
@@ -70,6 +74,13 @@ static ad_status check_def(const ad_scenario_def *d)
     REQ(v3_isfinite(d->gravity_m_s2), "scenario: gravity_m_s2 must be finite");
     REQ(!d->probe_gravity_own || v3_isfinite(d->probe_gravity_m_s2),
         "scenario: probe_gravity_m_s2 must be finite");
+    REQ(d->bearing_coulomb >= 0 && isfinite(d->bearing_coulomb) && d->bearing_viscous_N_s_m >= 0 &&
+            isfinite(d->bearing_viscous_N_s_m),
+        "scenario: bearing_coulomb = %g and bearing_viscous_N_s_m = %g; must be >= 0",
+        d->bearing_coulomb, d->bearing_viscous_N_s_m);
+    REQ(!(d->bearing_coulomb > 0) || (d->bearing_regularisation_m_s > 0 && v3_norm(d->bearing_normal) > 0),
+        "scenario: bearing_regularisation_m_s = %g must be > 0 and bearing_normal non-zero",
+        d->bearing_regularisation_m_s);
     REQ(d->sample_interval_s > 0 && isfinite(d->sample_interval_s),
         "scenario: sample_interval_s = %g; must be > 0", d->sample_interval_s);
     REQ(d->n_snapshots >= 0 && d->n_snapshots <= 16, "scenario: n_snapshots = %d; must be in 0..16",
@@ -81,6 +92,8 @@ static ad_status check_def(const ad_scenario_def *d)
 
 typedef struct load_ctx {
     const ad_load_def *load;
+    const ad_scenario_def *def;
+    double body_mass;   /* the probe's mass: the bearing friction's normal load */
     ad_vec3 dir;
     int body;
     double t0;          /* bed time when the trial started */
@@ -96,24 +109,52 @@ static ad_vec3 attach_point(const ad_probe *p, int body, ad_vec3 off)
     return v3_add(com, quat_rotate(q, off));
 }
 
+ad_vec3 ad_bearing_friction(ad_vec3 vel, ad_vec3 normal, double N, double mu, double c, double v0)
+{
+    const ad_vec3 n = v3_unit(normal);
+    const ad_vec3 v = v3_sub(vel, v3_scale(n, v3_dot(vel, n)));
+    const double speed = v3_norm(v);
+    if (!(speed > 0) || !(v0 > 0))
+        return v3(0, 0, 0);
+    /* Coulomb regularised by tanh(|v|/v₀) (no chatter at rest), plus viscous */
+    const double mag = mu * N * tanh(speed / v0) + c * speed;
+    return v3_scale(v, -mag / speed);
+}
+
+/* Air-bearing friction on the body (ad_scenario_def.bearing_*); the bearings carry the
+ * probe's weight component along their normal. */
+static ad_vec3 bearing_force(const load_ctx *c, const ad_probe *p)
+{
+    const ad_scenario_def *d = c->def;
+    if (!(d->bearing_coulomb > 0) && !(d->bearing_viscous_N_s_m > 0))
+        return v3(0, 0, 0);
+    ad_body_state s;
+    ad_probe_body_state(p, c->body, &s);
+    const ad_vec3 g = d->probe_gravity_own ? d->probe_gravity_m_s2 : d->gravity_m_s2;
+    const double N = c->body_mass * fabs(v3_dot(g, v3_unit(d->bearing_normal)));
+    return ad_bearing_friction(s.velocity_m_s, d->bearing_normal, N, d->bearing_coulomb,
+                               d->bearing_viscous_N_s_m, d->bearing_regularisation_m_s);
+}
+
 static ad_status apply_load(ad_probe *p, double time, void *user)
 {
     load_ctx *c = user;
     const double t = time - c->t0;
+    const ad_vec3 fb = bearing_force(c, p);
     if (c->load->profile != AD_LOAD_ROPE)
-        return ad_probe_set_body_load(p, c->body, v3_scale(c->dir, ad_load_magnitude_at(c->load, t)),
-                                      v3(0, 0, 0));
-    /* rope: far end at attach0 + d·v·(t − start); tension = k·max(0, stretch) along d */
+        return ad_probe_set_body_load(
+            p, c->body, v3_add(v3_scale(c->dir, ad_load_magnitude_at(c->load, t)), fb), v3(0, 0, 0));
+    /* rope: far end at attach0 + d·v·(t − start); tension = k·max(0, stretch − slack) along d */
     const double s = t - c->load->start_s;
     const ad_vec3 a = attach_point(p, c->body, c->load->rope_attach_m);
     const double pulled = s > 0 ? c->load->rope_speed_m_s * s : 0.0;
-    const double stretch = pulled - v3_dot(v3_sub(a, c->attach0), c->dir);
+    const double stretch = pulled - v3_dot(v3_sub(a, c->attach0), c->dir) - c->load->rope_slack_m;
     c->tension = stretch > 0 ? c->load->rope_stiffness_N_m * stretch : 0.0;
     const ad_vec3 f = v3_scale(c->dir, c->tension);
     ad_vec3 com;
     ad_quat q;
     ad_probe_body_pose(p, c->body, &com, &q);
-    return ad_probe_set_body_load(p, c->body, f, v3_cross(v3_sub(a, com), f));
+    return ad_probe_set_body_load(p, c->body, v3_add(f, fb), v3_cross(v3_sub(a, com), f));
 }
 
 /* Column layout of the trace. */
@@ -199,8 +240,12 @@ ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad
     if (st != AD_OK)
         goto done;
 
-    load_ctx lc = {&d->load, ad_load_direction(d->load.horizontal_deg, d->load.vertical_deg, 0.0),
+    load_ctx lc = {&d->load, d, 0.0, ad_load_direction(d->load.horizontal_deg, d->load.vertical_deg, 0.0),
                    pt.body, ad_bed_time(b), v3(0, 0, 0), 0.0};
+    {
+        ad_vec3 com; /* the bearings carry the whole probe */
+        ad_probe_mass_centre(p, &lc.body_mass, &com);
+    }
     {
         /* the angles count from leg 1 */
         const double az1 = atan2(pt.leg_direction[0].y, pt.leg_direction[0].x) * 180.0 / AD_PI;

@@ -99,6 +99,7 @@ ad_status ad_rig_pull_run(const ad_rig_def *d, const ad_bed *bed, const ad_probe
     s.load.profile = AD_LOAD_ROPE;
     s.load.rope_stiffness_N_m = d->rope_stiffness_N_m;
     s.load.rope_speed_m_s = d->rope_speed_m_s;
+    s.load.rope_slack_m = d->rope_slack_m;
     s.record_trace = 1;
     end_ctx ec = {d, ad_bed_time(bed), pt.surface_z_m, broken_csv, &out->surface};
     s.on_end = on_end;

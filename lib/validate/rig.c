@@ -95,6 +95,11 @@ static ad_status check_def(const ad_rig_def *d)
                        d->platform_gravity_m_s2);
     if (!(fabs(d->tilt_deg) <= 10.0))
         return ad_fail(NULL, AD_ERR_INVALID, "rig: tilt_deg = %g; must be in [-10, 10]", d->tilt_deg);
+    if (!(d->bearing_coulomb >= 0) || !isfinite(d->bearing_coulomb) || !(d->bearing_viscous_N_s_m >= 0) ||
+        !isfinite(d->bearing_viscous_N_s_m) || !(d->rope_slack_m >= 0) || !isfinite(d->rope_slack_m))
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "rig: bearing_coulomb = %g, bearing_viscous_N_s_m = %g, rope_slack_m = %g; "
+                       "each must be >= 0", d->bearing_coulomb, d->bearing_viscous_N_s_m, d->rope_slack_m);
     if (!(d->rope_stiffness_N_m > 0) || !isfinite(d->rope_stiffness_N_m))
         return ad_fail(NULL, AD_ERR_INVALID, "rig: rope_stiffness_N_m = %g; must be > 0",
                        d->rope_stiffness_N_m);
@@ -187,6 +192,9 @@ ad_scenario_def ad_rig_scenario(const ad_rig_def *d)
     s.stop.anchor_out_fraction = 0.2;
     s.stop.fail_displacement_m = fmax(0.01, d->probe.anchor_depth_m);
     s.threads = d->threads;
+    s.bearing_coulomb = d->bearing_coulomb;
+    s.bearing_viscous_N_s_m = d->bearing_viscous_N_s_m;
+    s.bearing_normal = v3(0, 1, 0);
     s.load.horizontal_deg = 0.0;
     s.load.vertical_deg = 0.0;         /* +z: normal to the wall */
     return s;
