@@ -309,7 +309,7 @@ START_TEST(two_zone_bed_has_no_voids_at_the_boundary)
     ck_assert_int_gt(rep.inserted[1], 100);
     ad_bed_stats st;
     ad_bed_stats_get(b, &st);
-    ck_assert_msg(st.max_overlap_ratio < 0.06, "largest overlap %.4f of the smaller radius",
+    ck_assert_msg(st.max_overlap_ratio <= p.max_overlap_ratio, "largest overlap %.4f of the smaller radius",
                   st.max_overlap_ratio);
     /* interior of the fine zone vs slabs straddling its boundary (±10 mm, one coarse radius) */
     double phi_in, phi_b[4];
@@ -322,8 +322,12 @@ START_TEST(two_zone_bed_has_no_voids_at_the_boundary)
         ad_region_box((ad_vec3){F0, F1 - 0.01, 0.015}, (ad_vec3){F1, F1 + 0.01, H - 0.015})};
     for (int k = 0; k < 4; k++) {
         ck_assert_int_eq(ad_bed_solid_fraction(b, &slab[k], 80, &phi_b[k]), AD_OK);
-        ck_assert_msg(fabs(phi_b[k] / phi_in - 1) < 0.10, "boundary slab %d: %.4f vs interior %.4f", k,
-                      phi_b[k], phi_in);
+        /* no voids: the slab is not looser than the interior. It may be denser: there fine
+         * grains fill the pockets between coarse ones, and a binary mixture packs denser than
+         * either size alone (measured 0.58 vs 0.52). The former two-sided 10 % held only while
+         * overlaps of 5 % of the fine radius compressed the fine interior to 0.61. */
+        ck_assert_msg(phi_b[k] / phi_in > 0.90 && phi_b[k] < 0.66, "boundary slab %d: %.4f vs interior %.4f",
+                      k, phi_b[k], phi_in);
     }
     ck_assert_msg(phi_in > 0.5 && phi_in < 0.64, "fine interior solid fraction %.4f", phi_in);
     /* zone labels: every fine particle started inside the fine column */
@@ -337,6 +341,119 @@ START_TEST(two_zone_bed_has_no_voids_at_the_boundary)
         }
     ck_assert_uint_eq(n_fine, (size_t)rep.inserted[0]);
     ad_bed_destroy(b);
+}
+END_TEST
+
+/* A stiff two-zone bed (gypsum, G = 1e9 Pa; 2 mm fine grains in an inclined cylinder, 8 mm
+ * coarse elsewhere, radius ratio 4): after packing no overlap exceeds the packer's bound,
+ * and releasing it under 1 g launches nothing. Before the growth was rate-limited and the
+ * relaxation damped to the bound, this bed came out with overlaps of 7.5 % of the fine
+ * radius and grains flying at 6–8 m/s. Packing is bit-identical on 1 and 2 threads. */
+static ad_bed *stiff_two_zone_bed(int threads, ad_pack_report *rep, ad_status *st)
+{
+    ad_bed_def d = ad_bed_def_default();
+    d.threads = threads;
+    d.parallel_min_particles = 1; /* the 2-thread bed really runs on 2 threads */
+    ad_bed *b = NULL;
+    ck_assert_int_eq(ad_bed_create(&d, &b), AD_OK);
+    ad_material_def m = {.shear_modulus_Pa = 1e9, .poisson_ratio = 0.25, .density_kg_m3 = 2300};
+    int mat;
+    ck_assert_int_eq(ad_bed_add_material(b, &m, &mat), AD_OK);
+    ad_contact_def c = ad_contact_def_default();
+    c.sliding_friction = 0.6;
+    ck_assert_int_eq(ad_bed_set_contact(b, mat, mat, &c), AD_OK);
+    const double L = 0.05, H = 0.04; /* box x, y ∈ [−L, L], z ∈ [−H, 0]; fill height z = 0 */
+    ad_wall_def w = ad_wall_def_default();
+    w.type = AD_WALL_BOX;
+    w.material = mat;
+    w.lo_m = (ad_vec3){-L, -L, -H};
+    w.hi_m = (ad_vec3){L, L, 0.2};
+    w.faces_mask = 0x1f; /* open top */
+    ck_assert_int_eq(ad_bed_add_wall(b, &w, NULL), AD_OK);
+    ad_pack_def p = ad_pack_def_default();
+    p.container = ad_region_box((ad_vec3){-L, -L, -H}, (ad_vec3){L, L, 0});
+    p.n_zones = 2;
+    p.zones[0].region = ad_region_cylinder((ad_vec3){0.03, 0, 0.01}, (ad_vec3){-0.707, 0, -0.707}, 0.006, 0.03);
+    p.zones[0].radius = ad_radius_constant(0.002);
+    p.zones[0].material = mat;
+    p.zones[1].region.type = AD_REGION_ALL;
+    p.zones[1].radius = ad_radius_constant(0.008);
+    p.zones[1].material = mat;
+    *st = ad_bed_pack(b, &p, rep);
+    return b;
+}
+
+START_TEST(stiff_two_zone_pack_has_small_overlaps_and_stays_put)
+{
+    const double max_overlap = 0.005; /* of the smaller radius (the brief's bound) */
+    const double max_speed_m_s = 0.1; /* after 2000 steps at 1 g */
+    ad_pack_report rep;
+    ad_status st;
+    ad_bed *b = stiff_two_zone_bed(1, &rep, &st);
+    ck_assert_msg(st == AD_OK, "%s", ad_bed_errmsg(b));
+    ck_assert_int_gt(rep.inserted[0], 20);
+    ck_assert_int_gt(rep.inserted[1], 50);
+    ck_assert_msg(rep.max_overlap_ratio <= ad_pack_def_default().max_overlap_ratio,
+                  "pair overlap %.5f above the packer's bound", rep.max_overlap_ratio);
+    ck_assert_msg(rep.max_overlap_ratio < max_overlap, "pair overlap %.5f", rep.max_overlap_ratio);
+    ck_assert_msg(rep.max_wall_overlap_ratio < max_overlap, "wall overlap %.5f", rep.max_wall_overlap_ratio);
+    ck_assert_int_ge(rep.relax_steps, ad_pack_def_default().relax_steps);
+    /* the same bed on 2 threads, bit for bit */
+    ad_pack_report rep2;
+    ad_status st2;
+    ad_bed *b2 = stiff_two_zone_bed(2, &rep2, &st2);
+    ck_assert_int_eq(st2, AD_OK);
+    uint64_t h1, h2;
+    ad_bed_state_hash(b, &h1);
+    ad_bed_state_hash(b2, &h2);
+    ck_assert_msg(h1 == h2, "packing on 1 and 2 threads differs");
+    ad_bed_destroy(b2);
+    /* release under 1 g: nothing is launched */
+    ck_assert_int_eq(ad_bed_step(b, 2000), AD_OK);
+    ad_particle_view v;
+    ad_bed_view(b, &v);
+    double vmax = 0;
+    for (size_t i = 0; i < v.n; i++) {
+        vmax = fmax(vmax, sqrt(v.vx[i] * v.vx[i] + v.vy[i] * v.vy[i] + v.vz[i] * v.vz[i]));
+        ck_assert_msg(v.z[i] + v.radius[i] <= 0.0 + v.radius[i], "grain %zu at z = %.4f m above the fill height",
+                      i, v.z[i]);
+    }
+    ck_assert_msg(vmax < max_speed_m_s, "largest speed %.3f m/s after release", vmax);
+    ad_bed_destroy(b);
+}
+END_TEST
+
+/* An over-full bed (count chosen for φ = 0.66 > random close packing) cannot relax below the
+ * overlap bound: AD_ERR_NOT_CONVERGED naming the bound, with the bed and report filled. */
+START_TEST(overfull_pack_is_not_converged)
+{
+    ad_bed_def d = ad_bed_def_default();
+    int mat;
+    ad_bed *b = new_bed(d, &mat, 1e8);
+    const double R = 0.002, L = 0.02;
+    ad_pack_def p = ad_pack_def_default();
+    p.container = ad_region_box((ad_vec3){0, 0, 0}, (ad_vec3){L, L, L});
+    p.zones[0].radius = ad_radius_constant(R);
+    p.zones[0].material = mat;
+    p.count = (long)(0.66 * L * L * L / (4.0 / 3.0 * AD_PI * R * R * R));
+    p.growth_steps = 1000;
+    p.relax_steps = 500;
+    p.relax_max_steps = 1000;
+    ad_pack_report rep;
+    ck_assert_int_eq(ad_bed_pack(b, &p, &rep), AD_ERR_NOT_CONVERGED);
+    ck_assert_msg(has(ad_bed_errmsg(b), "max_overlap_ratio") && has(ad_bed_errmsg(b), "jammed"), "%s",
+                  ad_bed_errmsg(b));
+    ck_assert_uint_eq(ad_bed_count(b), (size_t)p.count);
+    ck_assert_int_eq(rep.relax_steps, 1000);
+    ck_assert(rep.max_overlap_ratio > p.max_overlap_ratio);
+    /* and bad packer settings are refused */
+    ad_bed *c = new_bed(d, &mat, 1e8);
+    p.count = 10;
+    p.max_overlap_ratio = 0;
+    ck_assert_int_eq(ad_bed_pack(c, &p, NULL), AD_ERR_INVALID);
+    ck_assert_msg(has(ad_bed_errmsg(c), "max_overlap_ratio"), "%s", ad_bed_errmsg(c));
+    ad_bed_destroy(b);
+    ad_bed_destroy(c);
 }
 END_TEST
 
@@ -513,6 +630,8 @@ Suite *suite_bed(void)
     tcase_set_timeout(tp, AD_TEST_TIMEOUT_S);
     tcase_add_test(tp, settling_5000_comes_to_rest);
     tcase_add_test(tp, two_zone_bed_has_no_voids_at_the_boundary);
+    tcase_add_test(tp, stiff_two_zone_pack_has_small_overlaps_and_stays_put);
+    tcase_add_test(tp, overfull_pack_is_not_converged);
     suite_add_tcase(s, tp);
     return s;
 }

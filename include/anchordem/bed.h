@@ -244,9 +244,19 @@ typedef struct ad_pack_def {
     double solid_fraction;   /* target solid fraction per zone, (0, 0.62]; default 0.58 */
     long count;              /* > 0: total particle count instead (single-zone beds only) */
     unsigned long seed;      /* GSL mt19937 seed; same seed, same bed */
-    long growth_steps;       /* radius-growth steps; default 4000 */
+    long growth_steps;       /* least number of radius-growth steps; default 4000 (more are
+                                taken when max_growth_per_step asks for them) */
     double growth_friction_scale; /* friction during growth; default 0 (dense packing) */
-    long relax_steps;        /* steps after growth at full radius; default 2000 */
+    long relax_steps;        /* least number of steps after growth at full radius; default 2000 */
+    double max_growth_per_step; /* largest radius growth per step, as a fraction of the
+                                   smallest full radius, (0, 0.01]; default 1e-4 (a contact
+                                   closing at this rate overlaps ≈ 0.1 % of the radius) */
+    double damping;          /* Cundall local damping γ during growth and relaxation, [0, 1);
+                                default 0.7 */
+    double max_overlap_ratio; /* relaxation goes on until the largest overlap (particle pairs:
+                                 over the smaller radius; walls: over the radius) is at most
+                                 this, (0, 0.5); default 0.001 */
+    long relax_max_steps;    /* cap on the relaxation steps (≥ relax_steps); default 50000 */
 } ad_pack_def;
 ad_pack_def ad_pack_def_default(void);
 
@@ -254,13 +264,22 @@ typedef struct ad_pack_report {
     long inserted[AD_MAX_ZONES];  /* particles per zone */
     double insertion_scale;       /* radius scale used for random insertion */
     double max_overlap_ratio;     /* largest overlap / smaller radius after packing */
+    double max_wall_overlap_ratio;/* largest overlap with the bed's walls / radius */
+    long growth_steps;            /* growth steps taken */
+    long relax_steps;             /* relaxation steps taken */
 } ad_pack_report;
 
 /* Fills the container: random sequential insertion without overlap at a reduced radius
- * (seeded GSL generator, largest particles first), then radius growth to full size inside
- * temporary confining walls with gravity off, then a short relaxation. The bed's own walls
- * act too. Particles are sorted along a Morton curve at the end; velocities are zero.
- * report may be NULL. */
+ * (seeded GSL generator, largest particles first, clear of the bed's walls and shapes), then
+ * radius growth to full size at a rate limited by max_growth_per_step inside temporary
+ * confining walls, with gravity off and local damping, then a damped relaxation until the
+ * largest overlap is at most max_overlap_ratio. The bed's own walls act too. Particles are
+ * sorted along a Morton curve at the end; velocities are zero. Guarantee on AD_OK: no
+ * particle pair overlaps by more than max_overlap_ratio × the smaller radius and no particle
+ * overlaps a wall by more than max_overlap_ratio × its radius, so releasing the bed frees
+ * little elastic energy. AD_ERR_NOT_CONVERGED if relax_max_steps do not bring the overlaps
+ * within the bound (a jammed, over-full bed: lower solid_fraction); the bed then holds the
+ * packed particles and report is filled. report may be NULL. Procedure: docs/model.md §11. */
 ad_status ad_bed_pack(ad_bed *bed, const ad_pack_def *def, ad_pack_report *report);
 
 typedef int (*ad_progress_fn)(double fraction_done, const char *what, void *user);

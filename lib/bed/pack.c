@@ -26,6 +26,10 @@ ad_pack_def ad_pack_def_default(void)
     d.growth_steps = 4000;
     d.growth_friction_scale = 0.0;
     d.relax_steps = 2000;
+    d.max_growth_per_step = 1e-4;
+    d.damping = 0.7;
+    d.max_overlap_ratio = 0.001;
+    d.relax_max_steps = 50000;
     return d;
 }
 
@@ -84,6 +88,17 @@ static ad_status check_pack(ad_bed *b, const ad_pack_def *d)
     if (d->growth_steps < 1 || d->relax_steps < 0)
         return ad_fail(&b->err, AD_ERR_INVALID, "pack: growth_steps = %ld (must be >= 1), relax_steps = %ld (>= 0)",
                        d->growth_steps, d->relax_steps);
+    if (!(d->max_growth_per_step > 0 && d->max_growth_per_step <= 0.01))
+        return ad_fail(&b->err, AD_ERR_INVALID, "pack: max_growth_per_step = %g; must be in (0, 0.01]",
+                       d->max_growth_per_step);
+    if (!(d->damping >= 0 && d->damping < 1))
+        return ad_fail(&b->err, AD_ERR_INVALID, "pack: damping = %g; must be in [0, 1)", d->damping);
+    if (!(d->max_overlap_ratio > 0 && d->max_overlap_ratio < 0.5))
+        return ad_fail(&b->err, AD_ERR_INVALID, "pack: max_overlap_ratio = %g; must be in (0, 0.5)",
+                       d->max_overlap_ratio);
+    if (d->relax_max_steps < d->relax_steps)
+        return ad_fail(&b->err, AD_ERR_INVALID, "pack: relax_max_steps = %ld; must be >= relax_steps = %ld",
+                       d->relax_max_steps, d->relax_steps);
     if (!(d->growth_friction_scale >= 0))
         return ad_fail(&b->err, AD_ERR_INVALID, "pack: growth_friction_scale = %g; must be >= 0",
                        d->growth_friction_scale);
@@ -123,6 +138,24 @@ static double region_distance(const ad_region *r, ad_vec3 p)
         return sqrt(dh * dh + dr * dr);
     }
     return 0.0;
+}
+
+/* Thickness of the container's boundary layer left out of a zone's hosting volume, in units
+ * of the zone's largest radius. The wall effect of random packings: the mean void fraction
+ * of a bed of spheres of diameter d in a tube of diameter D rises as ≈ 0.34 d/D (Dixon
+ * 1988), i.e. a deficit of 0.085 d of solid-free thickness at φ ≈ 0.64 per unit wall area,
+ * about 0.27 R at the φ of the bed. 0.25 R: a 2 mm / 8 mm bed 3 coarse diameters deep then
+ * relaxes below 0.1 % overlap in ≈ 3000 steps, while 0 jams at 7 % (docs/model.md §11). */
+#define AD_PACK_WALL_LAYER 0.25
+
+/* 1 if a sphere (p, r) touches one of the bed's enabled walls or shapes. */
+static int touches_bed_wall(const ad_bed *b, ad_vec3 p, double r)
+{
+    ad_wall_hit hits[6];
+    for (int w = 0; w < b->n_wall; w++)
+        if (b->wall[w].enabled && ad_wall_contacts(&b->wall[w], p, r, hits) > 0)
+            return 1;
+    return 0;
 }
 
 /* The packing state shared by the zone passes. */
@@ -187,7 +220,10 @@ static int grow_lists(packer *k, size_t need)
     return 0;
 }
 
-/* Volume zone z may fill and the solid already in it, by a 96³ lattice over the container. */
+/* Volume zone z may fill and the solid already in it, by a 96³ lattice over the container.
+ * The container's boundary layer AD_PACK_WALL_LAYER × R thick (R: the zone's largest radius)
+ * is left out of the hosting volume: spheres pack looser against a wall, and a bed filled to
+ * φ right up to its walls is over-full, so it jams before the radii reach full size. */
 static ad_status zone_budget(ad_bed *b, packer *k, int z, double *target)
 {
     const ad_pack_def *d = k->d;
@@ -215,7 +251,7 @@ static ad_status zone_budget(ad_bed *b, packer *k, int z, double *target)
             for (int e = 0; e < m; e++) {
                 ad_vec3 p = v3(lo.x + (hi.x - lo.x) * (a + 0.5) / m, lo.y + (hi.y - lo.y) * (c + 0.5) / m,
                                lo.z + (hi.z - lo.z) * (e + 0.5) / m);
-                if (!may_host(k, z, p, rz))
+                if (!may_host(k, z, p, rz) || !inside_inset(&d->container, p, AD_PACK_WALL_LAYER * rz))
                     continue;
                 host += cell;
                 int hit = 0;
@@ -301,7 +337,8 @@ static ad_status pack_zone(ad_bed *b, packer *k, int z, gsl_rng *rng)
         for (a = 0; a < max_attempts; a++) {
             ad_vec3 p = v3(gsl_ran_flat(rng, lo.x, hi.x), gsl_ran_flat(rng, lo.y, hi.y),
                            gsl_ran_flat(rng, lo.z, hi.z));
-            if (!inside_inset(&d->container, p, r) || !may_host(k, z, p, k->list[q].r))
+            if (!inside_inset(&d->container, p, r) || !may_host(k, z, p, k->list[q].r) ||
+                touches_bed_wall(b, p, r))
                 continue;
             int clash = 0;
             for (int gz = 0; gz < d->n_zones && !clash && st == AD_OK; gz++) {
@@ -398,6 +435,34 @@ static ad_status add_confinement(ad_bed *b, const ad_region *c, int material)
     return ad_bed_add_wall(b, &w, NULL);
 }
 
+/* Largest overlaps now: particle pairs over the smaller radius (the neighbour list holds
+ * every touching pair), particle–wall over the particle's radius (enabled walls). */
+static void largest_overlaps(const ad_bed *b, double *pair, double *wall)
+{
+    double op = 0, ow = 0;
+    const ad_nlist *l = &b->list;
+    if (b->list_valid)
+        for (size_t i = 0; i < b->n && i < l->n_rows; i++)
+            for (uint32_t p = l->row_start[i]; p < l->row_start[i + 1]; p++) {
+                const size_t j = l->partner[p];
+                const double dx = b->x[i] - b->x[j], dy = b->y[i] - b->y[j], dz = b->z[i] - b->z[j];
+                const double rs = b->r[i] + b->r[j], dd = dx * dx + dy * dy + dz * dz;
+                if (dd < rs * rs)
+                    op = fmax(op, (rs - sqrt(dd)) / fmin(b->r[i], b->r[j]));
+            }
+    for (size_t i = 0; i < b->n; i++)
+        for (int w = 0; w < b->n_wall; w++) {
+            if (!b->wall[w].enabled)
+                continue;
+            ad_wall_hit hits[6];
+            const int nh = ad_wall_contacts(&b->wall[w], v3(b->x[i], b->y[i], b->z[i]), b->r[i], hits);
+            for (int q = 0; q < nh; q++)
+                ow = fmax(ow, hits[q].overlap / b->r[i]);
+        }
+    *pair = op;
+    *wall = ow;
+}
+
 static void remove_walls_from(ad_bed *b, int first)
 {
     b->n_wall = first;
@@ -487,14 +552,31 @@ ad_status ad_bed_pack(ad_bed *b, const ad_pack_def *d, ad_pack_report *rep)
     }
     if (st == AD_OK)
         st = add_confinement(b, &d->container, d->zones[0].material);
+    long grow_steps = 0, relax_done = 0;
+    double ov_pair = 0, ov_wall = 0;
     if (st == AD_OK) {
+        const double damping_saved = b->local_damping;
         b->g = v3(0, 0, 0);
         b->friction_scale = d->growth_friction_scale;
+        b->local_damping = d->damping;
         b->def.allow_unsafe_time_step = 1; /* scaled radii: the guard was checked above */
         b->forces_valid = 0;
-        const double dr_step = (1.0 - s) * rmax / (double)d->growth_steps;
-        for (long k = 1; k <= d->growth_steps && st == AD_OK; k++) {
-            const double scale = s + (1.0 - s) * (double)k / (double)d->growth_steps;
+        /* growth schedule: the largest radius grows by at most max_growth_per_step × the
+         * smallest final radius per step, so no contact closes faster than the stiffest
+         * (smallest) one can push its particles apart (docs/model.md §11) */
+        double rmin = INFINITY;
+        for (size_t q = 0; q < n; q++)
+            rmin = fmin(rmin, target[q]);
+        const double grow_total = (1.0 - s) * rmax;
+        grow_steps = d->growth_steps;
+        if (n > 0 && grow_total > 0) {
+            const double need = ceil(grow_total / (d->max_growth_per_step * rmin));
+            if (need > (double)grow_steps)
+                grow_steps = need < 1e9 ? (long)need : 1000000000L;
+        }
+        const double dr_step = grow_total / (double)grow_steps;
+        for (long k = 1; k <= grow_steps && st == AD_OK; k++) {
+            const double scale = s + (1.0 - s) * (double)k / (double)grow_steps;
             for (size_t i = 0; i < b->n; i++) {
                 int64_t q = b->id[i] - id0;
                 b->r[i] = scale * target[q];
@@ -504,11 +586,33 @@ ad_status ad_bed_pack(ad_bed *b, const ad_pack_def *d, ad_pack_report *rep)
             b->tr_dirty = 1;
             st = ad_bed_step(b, 1);
         }
-        /* relaxation at full size, still at the growth friction: jammed pockets (a small
-         * particle wedged between large ones) slide apart instead of locking in */
-        if (st == AD_OK)
+        /* relaxation at full size, damped and still at the growth friction (jammed pockets, a
+         * small particle wedged between large ones, slide apart instead of locking in): at
+         * least relax_steps, then until the largest overlap is within the bound */
+        if (st == AD_OK) {
             st = ad_bed_step(b, d->relax_steps);
+            relax_done = d->relax_steps;
+        }
+        const long chunk = 200;
+        while (st == AD_OK) {
+            largest_overlaps(b, &ov_pair, &ov_wall);
+            if (fmax(ov_pair, ov_wall) <= d->max_overlap_ratio)
+                break;
+            if (relax_done >= d->relax_max_steps) {
+                st = ad_fail(&b->err, AD_ERR_NOT_CONVERGED,
+                             "pack: after %ld relaxation steps the largest overlap is %.3g of the smaller "
+                             "radius (particles) and %.3g of the radius (walls), above max_overlap_ratio = %g: "
+                             "the bed is jammed (over-full for its container, walls and shapes); lower "
+                             "solid_fraction, or raise relax_max_steps",
+                             relax_done, ov_pair, ov_wall, d->max_overlap_ratio);
+                break;
+            }
+            const long m = chunk < d->relax_max_steps - relax_done ? chunk : d->relax_max_steps - relax_done;
+            st = ad_bed_step(b, m);
+            relax_done += m;
+        }
         b->friction_scale = fs_saved;
+        b->local_damping = damping_saved;
         remove_walls_from(b, wall0);
         b->g = g_saved;
         b->def.allow_unsafe_time_step = unsafe_saved;
@@ -517,10 +621,14 @@ ad_status ad_bed_pack(ad_bed *b, const ad_pack_def *d, ad_pack_report *rep)
         b->tr_dirty = 1;
     }
     free(target);
-    if (st == AD_OK && rep) {
+    if ((st == AD_OK || st == AD_ERR_NOT_CONVERGED) && rep) {
         ad_bed_stats s2;
         ad_bed_stats_get(b, &s2);
         rep->max_overlap_ratio = s2.max_overlap_ratio;
+        largest_overlaps(b, &ov_pair, &ov_wall); /* the bed's own walls only, now */
+        rep->max_wall_overlap_ratio = ov_wall;
+        rep->growth_steps = grow_steps;
+        rep->relax_steps = relax_done;
     }
     return st;
 }
