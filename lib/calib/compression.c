@@ -221,10 +221,11 @@ static double lid_pressure(const ad_bed *b, double A0)
 }
 
 /* Specimen genesis after ad_bed_pack (physics.md §3.4, P&C 2004): the mould is put back
- * (side wall 0; bottom 1 and top 2, the later platens), then, frictionless, the lid rises
- * until the axial pressure falls to genesis_pressure_Pa, so that bonds lock in a small
- * isotropic stress rather than the packing's jamming pressure; friction is then restored
- * and the specimen rests in the mould. */
+ * (side wall 0; bottom 1 and top 2, the later platens), then, frictionless, the lid moves
+ * until the axial pressure reaches genesis_pressure_Pa — down onto a loose packing (the
+ * packer leaves no overlaps, so a packed specimen starts below it), up off an over-full one —
+ * so that the bonds lock in a small isotropic stress in a dense, frictionless-compacted
+ * specimen; friction is then restored and the specimen rests in the mould. */
 static ad_status genesis(ad_bed *b, const ad_ucs_def *d)
 {
     const double A0 = 0.25 * UCS_PI * d->diameter_m * d->diameter_m;
@@ -234,7 +235,7 @@ static ad_status genesis(ad_bed *b, const ad_ucs_def *d)
     w.point_m = (ad_vec3){0, 0, 0};
     w.normal = (ad_vec3){0, 0, 1};
     w.radius_m = 0.5 * d->diameter_m;
-    w.height_m = 2 * d->height_m; /* the lid rises inside it */
+    w.height_m = 2 * d->height_m; /* the lid moves inside it */
     AD_TRY(ad_bed_add_wall(b, &w, NULL));
     AD_TRY(add_disk(b, 0, d->diameter_m));
     AD_TRY(add_disk(b, d->height_m, d->diameter_m));
@@ -244,12 +245,26 @@ static ad_status genesis(ad_bed *b, const ad_ucs_def *d)
                                 : 0.005 * fmin(d->bond.critical_normal_stress_Pa, d->bond.critical_shear_stress_Pa);
     const double dt = ad_bed_time_step(b);
     const long chunk = 10;
-    AD_TRY(ad_bed_wall_set_velocity(b, TOP_WALL, (ad_vec3){0, 0, d->genesis_lid_speed_m_s}));
-    double lift = 0;
     AD_TRY(ad_bed_step(b, 1));
-    while (lid_pressure(b, A0) > p_target && lift < 0.1 * d->height_m) {
-        AD_TRY(ad_bed_step(b, chunk));
-        lift += chunk * dt * d->genesis_lid_speed_m_s;
+    /* over-full: rise until the pressure falls to the target */
+    if (lid_pressure(b, A0) > p_target) {
+        AD_TRY(ad_bed_wall_set_velocity(b, TOP_WALL, (ad_vec3){0, 0, d->genesis_lid_speed_m_s}));
+        double lift = 0;
+        while (lid_pressure(b, A0) > p_target && lift < 0.1 * d->height_m) {
+            AD_TRY(ad_bed_step(b, chunk));
+            lift += chunk * dt * d->genesis_lid_speed_m_s;
+        }
+    } else {
+        /* loose: press down until the target holds for 20 chunks running (not a single
+           grain's knock on the lid), at most a fifth of the height */
+        AD_TRY(ad_bed_wall_set_velocity(b, TOP_WALL, (ad_vec3){0, 0, -d->genesis_lid_speed_m_s}));
+        double drop = 0;
+        int held = 0;
+        while (held < 20 && drop < 0.2 * d->height_m) {
+            AD_TRY(ad_bed_step(b, chunk));
+            drop += chunk * dt * d->genesis_lid_speed_m_s;
+            held = lid_pressure(b, A0) >= p_target ? held + 1 : 0;
+        }
     }
     AD_TRY(ad_bed_wall_set_velocity(b, TOP_WALL, (ad_vec3){0, 0, 0}));
     AD_TRY(ad_bed_set_friction_scale(b, 1));
