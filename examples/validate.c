@@ -106,13 +106,18 @@ int main(int argc, char **argv)
             CHECK(ad_rig_def_init(&lab, scale, soil, 1e-3 * depth_mm));
             lab.threads = threads;
             lab.bed.seed = seed;
-            lab.probe.anchor_joint_stiffness_N_m *= 0.5;
-            lab.probe.anchor_joint_rot_stiffness_Nm_rad *= 0.5;
+            /* flexible drill connections: the builder's compliant defaults (2e5 N/m, 50 N m/rad,
+               damped) in place of the model's rigid mounts */
+            const ad_probe_def flex = ad_probe_def_default();
+            lab.probe.anchor_joint_stiffness_N_m = flex.anchor_joint_stiffness_N_m;
+            lab.probe.anchor_joint_damping_N_s_m = flex.anchor_joint_damping_N_s_m;
+            lab.probe.anchor_joint_rot_stiffness_Nm_rad = flex.anchor_joint_rot_stiffness_Nm_rad;
+            lab.probe.anchor_joint_rot_damping_Nm_s_rad = flex.anchor_joint_rot_damping_Nm_s_rad;
             ad_sensor_def sn = ad_sensor_def_default();
             sn.seed = seed * 1000 + (unsigned long)depth_mm;
             char note[256];
             snprintf(note, sizeof note, "made by: validate --make-recordings DIR --scale %s --seed %lu; "
-                     "lab = the model with packing seed %lu and anchor joints x0.5 stiffness", scale_name,
+                     "lab = the model with packing seed %lu and flexible drill connections (2e5 N/m, 50 N m/rad)", scale_name,
                      seed, seed);
             ad_recording *r;
             fprintf(stderr, "validate: recording depth %g mm ...\n", depth_mm);

@@ -43,7 +43,11 @@ typedef struct ad_rig_def {
     double rope_speed_m_s;          /* the loading device's far end; default per scale */
     double sample_rate_Hz;          /* force sensor; default 2000 */
     double max_time_s;              /* longest pull; default per scale */
-    ad_critical_def critical;       /* the step-force bracket (the paper's simulated range) */
+    ad_critical_def critical;       /* the step-force bracket (the paper's simulated range);
+                                       resolution 10 N (test scale: 40 N) */
+    double hold_after_s, hold_s;    /* a step load holds if the probe's speed stays below
+                                       1 mm/s for hold_s, hold_after_s after it is applied;
+                                       defaults 0.03 and 0.02 s (test: 0.015 and 0.01 s) */
     int threads;                    /* OpenMP threads per trial (0: all) */
 } ad_rig_def;
 

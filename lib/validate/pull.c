@@ -131,10 +131,10 @@ ad_status ad_rig_bracket(const ad_rig_def *d, const ad_bed *bed, const ad_probe 
         return ad_fail(NULL, AD_ERR_NULL, "ad_rig_bracket: NULL argument");
     ad_critical_def c = d->critical;
     c.trial = ad_rig_scenario(d);
-    /* the rig is stiff (the 5 kg body on its anchor joints rings at ~30 ms, half damped): a
-       held load is judged over tens of milliseconds, not the asteroid study's 0.1 s */
-    c.trial.stop.stable_after_s = 0.03;
-    c.trial.stop.stable_hold_s = 0.02;
+    /* the rig is stiff (the 1 kg body on its drill connections rings at ~15 ms, about
+       critically damped): a held load is judged over milliseconds, not the study's 0.1 s */
+    c.trial.stop.stable_after_s = d->hold_after_s;
+    c.trial.stop.stable_hold_s = d->hold_s;
     c.trial.stop.stable_speed_m_s = 1e-3;
     return ad_critical_force(&c, bed, probe, 0.0, 0.0, out);
 }

@@ -35,7 +35,7 @@ ad_status ad_rig_def_init(ad_rig_def *d, ad_scale scale, const ad_material_recor
        seconds per test. demo and paper: the study's fine zone (2 diameters + 2 fine radii) */
     double rc = 0.010, speed = 0.01, tmax = 0.5, zone = 2 * dia + 2 * rf, settle = 0.1;
     if (scale == AD_SCALE_TEST)
-        rc = 0.008, speed = 0.05, tmax = 0.1, zone = 0.5 * dia + 2 * rf, settle = 0.05;
+        rc = 0.008, speed = 0.1, tmax = 0.1, zone = 0.5 * dia + 2 * rf, settle = 0.05;
     else if (scale == AD_SCALE_DEMO)
         speed = 0.02, tmax = 0.25;
     ad_probe_def *p = &d->probe;
@@ -55,6 +55,10 @@ ad_status ad_rig_def_init(ad_rig_def *d, ad_scale scale, const ad_material_recor
     p->anchor_inclination_deg = incl;
     p->anchor_inward = 1;
     p->anchor_tip = AD_TIP_FLAT;
+    /* the paper's DEM probe is rigid (its test rig is not: the lab's compliance is one of the
+       effects the diagnosis looks for) */
+    p->anchor_joint_stiffness_N_m = 0.0;
+    p->anchor_joint_rot_stiffness_Nm_rad = 0.0;
     p->body_material = p->footpad_material = p->anchor_material = 1;
     ad_anchor_bed_def *b = &d->bed;
     *b = ad_anchor_bed_def_default();
@@ -68,11 +72,18 @@ ad_status ad_rig_def_init(ad_rig_def *d, ad_scale scale, const ad_material_recor
     b->depth_m = fmax(tip_depth + 4 * rc, 6 * rc);
     b->clearance_m = 0.0;
     b->settle_time_s = settle;
-    b->prep_gravity_m_s2 = v3(0, 0, -9.81); /* the wall is cast lying down, under 1 g */
-    /* the wall keeps the 1 g it was cast under while it rests bonded and during the test, so
-       that it does not spring back when a test starts (the direction of a 10 MPa cast's
-       self-weight does not matter to it; the platform's gravity acts on the probe alone) */
-    b->rest_gravity_m_s2 = b->prep_gravity_m_s2;
+    /* the wall's genesis, as the calibration specimen's (lib/calib/compression.c): its bonds
+       form in a packing compacted to the genesis pressure p_g = 0.005 min(σ_c, τ_c). Here
+       the compaction is by weight: prep gravity g_p = p_g / (ρ φ D/2) brings the vertical
+       stress at the wall's mid-depth D/2 to p_g (at least 1 g). Without it the grains only
+       touch the wished-in-place rods, a settled bed forms about one bond per grain, and the
+       rods slide out against nothing (docs/validation.md §5). The bonded wall then rests at
+       1 g, and keeps 1 g during a test (the direction of a 10 MPa cast's self-weight does not
+       matter to it; the platform's gravity acts on the probe alone). */
+    const double pg = 0.005 * fmin(soil->bond.critical_normal_stress_Pa, soil->bond.critical_shear_stress_Pa);
+    const double gp = pg / (soil->material.density_kg_m3 * b->solid_fraction * 0.5 * b->depth_m);
+    b->prep_gravity_m_s2 = v3(0, 0, -fmax(9.81, gp));
+    b->rest_gravity_m_s2 = v3(0, 0, -9.81);
     d->platform_gravity_m_s2 = 9.81;
     d->tilt_deg = 0.0;
     d->rope_stiffness_N_m = 2e5;
@@ -80,7 +91,9 @@ ad_status ad_rig_def_init(ad_rig_def *d, ad_scale scale, const ad_material_recor
     d->sample_rate_Hz = 2000.0;
     d->max_time_s = tmax;
     d->critical = ad_critical_def_default();
-    d->critical.resolution_N = 10.0;
+    d->critical.resolution_N = scale == AD_SCALE_TEST ? 40.0 : 10.0;
+    d->hold_after_s = scale == AD_SCALE_TEST ? 0.015 : 0.03;
+    d->hold_s = scale == AD_SCALE_TEST ? 0.01 : 0.02;
     d->critical.ramp_rate_N_s = 5000.0;
     d->critical.max_N = 5000.0;
     return AD_OK;
@@ -107,6 +120,9 @@ static ad_status check_def(const ad_rig_def *d)
         return ad_fail(NULL, AD_ERR_INVALID, "rig: rope_speed_m_s = %g; must be > 0", d->rope_speed_m_s);
     if (!(d->sample_rate_Hz > 0) || !isfinite(d->sample_rate_Hz))
         return ad_fail(NULL, AD_ERR_INVALID, "rig: sample_rate_Hz = %g; must be > 0", d->sample_rate_Hz);
+    if (!(d->hold_after_s >= 0) || !(d->hold_s > 0) || !isfinite(d->hold_after_s) || !isfinite(d->hold_s))
+        return ad_fail(NULL, AD_ERR_INVALID, "rig: hold_after_s = %g (>= 0), hold_s = %g (> 0)",
+                       d->hold_after_s, d->hold_s);
     if (!(d->max_time_s > 0) || !isfinite(d->max_time_s))
         return ad_fail(NULL, AD_ERR_INVALID, "rig: max_time_s = %g; must be > 0", d->max_time_s);
     return AD_OK;
@@ -181,7 +197,8 @@ ad_scenario_def ad_rig_scenario(const ad_rig_def *d)
 {
     ad_scenario_def s = ad_scenario_def_default();
     const double tilt = d->tilt_deg * AD_PI / 180.0, g = d->platform_gravity_m_s2;
-    s.gravity_m_s2 = d->bed.prep_gravity_m_s2; /* the wall, as cast (see ad_rig_def_init) */
+    /* the wall, as it rested bonded (see ad_rig_def_init) */
+    s.gravity_m_s2 = v3_norm(d->bed.rest_gravity_m_s2) > 0 ? d->bed.rest_gravity_m_s2 : d->bed.prep_gravity_m_s2;
     s.probe_gravity_own = 1;
     s.probe_gravity_m_s2 = v3(0, -g * cos(tilt), -g * sin(tilt));
     s.sample_interval_s = 1.0 / d->sample_rate_Hz;
