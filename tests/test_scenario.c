@@ -121,6 +121,9 @@ START_TEST(no_load_is_stable_and_copies_agree)
     sd.load.magnitude_N = 0;
     sd.stop.stable_after_s = 0.02; /* short holds: the rule, not the physics, is tested */
     sd.stop.stable_hold_s = 0.05;
+    /* the rigidly mounted probe rings on its pre-strained anchors at ~1 mm/s after its short
+       preparation here (suite budget: settle_time_s 0.15) */
+    sd.stop.stable_speed_m_s = 5e-3;
     ad_scenario_result r1, r2;
     ck_assert_int_eq(ad_scenario_run(&sd, g_bed, g_probe, &r1), AD_OK);
     ck_assert_int_eq(r1.outcome, AD_OUTCOME_STABLE);
@@ -187,6 +190,45 @@ START_TEST(misuse)
 }
 END_TEST
 
+/* Axial pull-out capacity of anchor 1 on a copy of the prepared bed whose grain–steel
+ * sliding friction is scaled by f (short pulls: the peak comes within a millimetre). */
+static double pullout_with_wall_friction(double f)
+{
+    ad_bed *b;
+    ad_probe *p;
+    ck_assert_int_eq(ad_probe_clone_attached(g_probe, &b, &p), AD_OK);
+    ad_contact_def c = g_def.soil.contact_wall;
+    c.sliding_friction *= f;
+    ck_assert_int_eq(ad_bed_set_contact(b, 0, 1, &c), AD_OK); /* materials: 0 soil, 1 steel */
+    ad_anchor_capacity cap;
+    ck_assert_msg(ad_anchor_capacity_measure(b, p, 0, 0.1, 0.0015, &cap) == AD_OK, "%s", ad_last_error());
+    ad_probe_destroy(p);
+    ad_bed_destroy(b);
+    return cap.pullout_N;
+}
+
+START_TEST(prestrained_anchor_grips_by_friction)
+{
+    prepare();
+    ck_assert_msg(g_def.bed.anchor_prestrain > 0, "the test scale pre-strains its anchors");
+    /* The pre-strained rod's grip is Coulomb friction on a locked-in radial pressure:
+     * P = μ_w Σ N. In microgravity (1e-4 g, a 2 kg probe) the overburden alone gives
+     * Σ N ≲ ρ g z π d L ~ 1e-4 N, so without pre-stress P is ~0 (0.4 N measured, from the
+     * grains merely touching); here it must be far above that, and proportional to μ_w:
+     * halving μ_w halves P, and a frictionless rod has no grip (the cone tip gives no end
+     * bearing when pulled out, and the pressure on it pushes the rod out). */
+    const double p1 = pullout_with_wall_friction(1.0);
+    const double p_half = pullout_with_wall_friction(0.5);
+    const double p0 = pullout_with_wall_friction(0.0);
+    const double min_grip_N = 2.0; /* ≥ 5 × the 0.4 N of wished-in-place anchors */
+    ck_assert_msg(p1 > min_grip_N, "pre-strained anchor: pull-out capacity %g N > %g N", p1, min_grip_N);
+    const double ratio_tol = 0.15; /* grains re-seat during the pull: not exactly Coulomb */
+    ck_assert_msg(fabs(p_half / p1 - 0.5) < ratio_tol, "P(μ/2)/P(μ) = %g/%g = %g; Coulomb: 0.5 ± %g", p_half,
+                  p1, p_half / p1, ratio_tol);
+    ck_assert_msg(p0 < 0.1 * p1, "frictionless rod: P = %g N; must be < 10 %% of %g N", p0, p1);
+}
+END_TEST
+
 static void teardown(void)
 {
     ad_probe_destroy(g_probe);
@@ -206,6 +248,7 @@ Suite *suite_scenario(void)
     tcase_add_test(t, no_load_is_stable_and_copies_agree);
     tcase_add_test(t, rope_tension_follows_the_pull);
     tcase_add_test(t, misuse);
+    tcase_add_test(t, prestrained_anchor_grips_by_friction);
     suite_add_tcase(s, t);
     return s;
 }

@@ -223,6 +223,7 @@ ad_status ad_probe_mass_centre(const ad_probe *probe, double *mass_kg, ad_vec3 *
  * strength factor) around each anchor; then the probe is released to rest on the bonded bed
  * under rest gravity, held (default) or released (rest_released). The probe is returned
  * held unless rest_released; ad_scenario_run releases its copy. */
+#define AD_PRESTRAIN_INCREMENTS 4
 typedef struct ad_anchor_bed_def {
     double half_width_m;            /* box half width in x and y about the footprint centre;
                                        default 0.30 */
@@ -255,6 +256,13 @@ typedef struct ad_anchor_bed_def {
     int rest_released;
     double settle_time_s;           /* longest settling of the loose bed, and the rest of the probe
                                        on the bonded bed (fixed, damped); default 0.3 */
+    /* radial pre-strain of the anchors, Δr/r: once the bed is bonded, each anchor rod grows
+       from its radius r to r (1 + anchor_prestrain) in AD_PRESTRAIN_INCREMENTS steps against
+       the bonded grains around it (a hole drilled undersized, or the cuttings packed around
+       the rod: a cavity expansion, docs/probe.md §10), so that the grains press on the rod and
+       its shaft friction resists pull-out; 0 (the default of this def): wished in place with
+       no contact pressure. The study scales set their own (lib/study/setup.c) */
+    double anchor_prestrain;
     const ad_bond_model_def *bond;  /* NULL: the bed is not bonded */
     ad_progress_fn progress;        /* may be NULL */
     void *user;
@@ -272,6 +280,7 @@ typedef struct ad_insert_report {
     ad_vec3 footpad_force_N;        /* total reaction on the footpads after settling */
     ad_vec3 anchor_force_N;         /* total reaction on the anchors after settling */
     ad_vec3 body_force_N;
+    size_t prestrain_bonds_broken;  /* bonds broken while the anchors grew (anchor_prestrain) */
 } ad_insert_report;
 
 /* Prepares bed and probe as above. The probe is attached to the bed on return, and the

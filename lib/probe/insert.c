@@ -106,6 +106,9 @@ static ad_status check(const ad_anchor_bed_def *b, const ad_probe_def *p)
     if (!(b->damaged_strength_factor > 0 && b->damaged_strength_factor <= 1))
         return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: damaged_strength_factor = %g; must be in (0, 1]",
                        b->damaged_strength_factor);
+    if (!(b->anchor_prestrain >= 0 && b->anchor_prestrain <= 0.5))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: anchor_prestrain = %g; must be in [0, 0.5]",
+                       b->anchor_prestrain);
     if (!(b->settle_time_s > 0))
         return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: settle_time_s = %g; must be > 0", b->settle_time_s);
     return AD_OK;
@@ -119,6 +122,45 @@ static ad_status fail_bed(ad_bed *bed, ad_status st, const char *what)
 static ad_status step_time(ad_bed *bed, double t)
 {
     return ad_bed_step(bed, (long)ceil(t / ad_bed_time_step(bed)));
+}
+
+static size_t bonds_broken(const ad_bed *bed)
+{
+    ad_bond_counts bc;
+    return ad_bed_bond_counts(bed, &bc) == AD_OK ? bc.broken_tension + bc.broken_shear : 0;
+}
+
+/* Radial pre-stress: each anchor rod grows from r to r (1 + strain) in AD_PRESTRAIN_INCREMENTS
+ * equal steps, each a new shape wall in the rod's pose (the former one disabled; a shape's
+ * geometry is fixed once added), each followed by a rest of rest_s, the probe held. The
+ * bonded grains around the rod are pushed outward and press back on it: a cylindrical cavity
+ * expansion (docs/probe.md §10). */
+static ad_status grow_anchors(ad_bed *bed, ad_probe *p, double strain, double rest_s)
+{
+    ad_probe_couple *c = ad_probe_couple_get(p);
+    if (!c)
+        return ad_fail(NULL, AD_ERR_NOMEM, "probe insert: no memory");
+    const ad_probe_parts *pt = &c->parts;
+    double r0[AD_MAX_LEGS];
+    for (int k = 0; k < pt->legs; k++)
+        r0[k] = c->shape[pt->anchor_shape[k]].def.radius_m;
+    for (int i = 1; i <= AD_PRESTRAIN_INCREMENTS; i++) {
+        for (int k = 0; k < pt->legs; k++) {
+            ad_probe_shape *sh = &c->shape[pt->anchor_shape[k]];
+            ad_shape_def d = sh->def;
+            d.radius_m = r0[k] * (1.0 + strain * i / AD_PRESTRAIN_INCREMENTS);
+            ad_vec3 pos;
+            ad_quat q;
+            int wall;
+            AD_TRY(ad_bed_shape_pose(bed, sh->wall, &pos, &q));
+            AD_TRY(ad_bed_add_shape(bed, &d, pos, q, &wall));
+            AD_TRY(ad_bed_wall_set_enabled(bed, sh->wall, 0));
+            sh->wall = wall;
+            sh->def = d;
+        }
+        AD_TRY(step_time(bed, rest_s));
+    }
+    return AD_OK;
 }
 
 ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_probe_def *pdef,
@@ -306,10 +348,35 @@ ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_pro
         st = ad_bed_set_gravity(bed, g);
         if (st == AD_OK)
             st = ad_probe_set_gravity(p, g);
-        if (st == AD_OK && bd->rest_released)
+        /* the anchors grow at rest gravity, held, so that no later change of gravity or of
+           the probe's support undoes the grip */
+        if (st == AD_OK && bd->anchor_prestrain > 0) {
+            const size_t b0 = bonds_broken(bed);
+            st = grow_anchors(bed, p, bd->anchor_prestrain, 0.05 * bd->settle_time_s);
+            r.prestrain_bonds_broken = bonds_broken(bed) - b0;
+            if (st != AD_OK) {
+                st = fail_bed(bed, st, "anchor pre-strain");
+                goto fail;
+            }
+        }
+        if (st == AD_OK && bd->anchor_prestrain > 0) {
+            /* the pressure on the anchors' tips pushes them out of their holes (docs/probe.md
+               §10): released for half the rest, the probe finds its equilibrium against the
+               anchors' grip, so that a trial does not start with it; then held again (unless
+               rest_released) while the bed comes to rest around it */
             st = ad_probe_set_held(p, 0);
-        if (st == AD_OK)
-            st = step_time(bed, bd->settle_time_s);
+            if (st == AD_OK)
+                st = step_time(bed, 0.5 * bd->settle_time_s);
+            if (st == AD_OK && !bd->rest_released)
+                st = ad_probe_set_held(p, 1);
+            if (st == AD_OK)
+                st = step_time(bed, 0.5 * bd->settle_time_s);
+        } else {
+            if (st == AD_OK && bd->rest_released)
+                st = ad_probe_set_held(p, 0);
+            if (st == AD_OK)
+                st = step_time(bed, bd->settle_time_s);
+        }
         if (st != AD_OK) {
             st = fail_bed(bed, st, "settling bed and probe");
             goto fail;

@@ -75,6 +75,15 @@ ad_status ad_anchoring_study_def_init(ad_anchoring_study_def *d, ad_scale scale,
        radii removes every grain that settled against the anchor, leaving it in a tunnel with
        no contact, so that it bears nothing until the probe has moved (docs/probe.md, §9) */
     d->bed.clearance_m = 0.0;
+    /* anchors that grip: a 2 % radial pre-strain after bonding (the drilled anchor presses on
+       the hole's wall: cavity expansion), without which the shaft friction in microgravity is
+       nil (0.4 N axial pull-out against 300 N laterally at test scale); docs/probe.md §10 */
+    d->bed.anchor_prestrain = 0.02;
+    /* "The probe is rigid" (the paper's DEM model): rigid anchor–body connections. With the
+       compliant drill mounts (2e5 N/m, 50 N m/rad) each anchor pivots at its root and slides
+       out along its hole under a straight pull; docs/study.md §9 */
+    d->probe.anchor_joint_stiffness_N_m = 0.0;
+    d->probe.anchor_joint_rot_stiffness_Nm_rad = 0.0;
     d->probe.anchor_depth_m = depth;
     d->probe.anchor_diameter_m = dia;
     d->probe.footprint_radius_m = foot;
