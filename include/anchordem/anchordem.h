@@ -14,4 +14,5 @@
 #include "record.h"
 #include "materials.h"
 #include "calib.h"
+#include "checkpoint.h"
 #endif

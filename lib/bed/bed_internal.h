@@ -197,4 +197,15 @@ ad_vec3 ad_wall_point_velocity(const ad_wall *w, ad_vec3 c);
 ad_status ad_bed_check_time_step(ad_bed *b);
 double ad_bed_min_rayleigh(const ad_bed *b);
 
+/* bed_checkpoint.c (docs/checkpoints.md). A field added to struct ad_bed (or to the
+ * per-particle array table of bed.c) that the step reads must be added there too. */
+struct ad_ck;
+/* Writes the bed's sections (and, through lib/bond, its bonds). AD_ERR_STATE from inside the
+ * step hook, AD_ERR_DIVERGED for a failed or non-finite bed. */
+ad_status ad_bed_ck_write(struct ad_ck *c, const ad_bed *b);
+/* Reads them into a new bed (*out; NULL on failure). */
+ad_status ad_bed_ck_read(struct ad_ck *c, ad_bed **out);
+/* Sets the bed's last-failure message (a checkpoint write failing on the bed's account). */
+void ad_bed_set_errmsg(const ad_bed *b, const char *msg);
+
 #endif

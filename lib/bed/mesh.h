@@ -23,5 +23,8 @@ ad_mesh *ad_mesh_copy(const ad_mesh *m);
  * in messages only. The reader behind ad_mesh_read_stl, exposed for the fuzz harness. */
 ad_status ad_mesh_parse_stl(const char *name, const unsigned char *data, size_t size, double scale,
                             ad_mesh **out);
+/* The bed's copy of the mesh of shape wall `wall`; NULL if that wall is not a mesh shape
+ * (bed_checkpoint.c; a probe read from a checkpoint points its mesh shapes' defs at it). */
+const ad_mesh *ad_bed_wall_mesh(const ad_bed *b, int wall);
 
 #endif

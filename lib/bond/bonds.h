@@ -44,6 +44,12 @@ typedef struct ad_bonds {
 } ad_bonds;
 
 void ad_bonds_free(ad_bonds *bs);
+/* bond_checkpoint.c (docs/checkpoints.md): the bonds section of a checkpoint. Reading
+ * validates it against a bed of n_particles and writes a new ad_bonds to *out (NULL on
+ * failure). */
+struct ad_ck;
+void ad_bonds_ck_write(struct ad_ck *c, const ad_bonds *bs);
+ad_status ad_bonds_ck_read(struct ad_ck *c, size_t n_particles, ad_bonds **out);
 ad_bonds *ad_bonds_clone(const ad_bonds *bs);
 /* After the bed reorders particles (new i ← old old_of_new[i], n_new entries out of n_old):
  * remap indices, drop bonds of removed particles, rebuild the incident index. */

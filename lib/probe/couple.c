@@ -186,6 +186,17 @@ ad_status ad_probe_attach(ad_probe *p, ad_bed *bed)
     return AD_OK;
 }
 
+ad_status ad_probe_reattach(ad_probe *p, ad_bed *bed)
+{
+    ad_probe_couple *c = ad_probe_couple_get(p);
+    if (!c)
+        return ad_fail(ad_probe_err(p), AD_ERR_NOMEM, "probe: no memory");
+    c->bed = bed;
+    AD_TRY(ad_bed_set_step_hook(bed, hook, p));
+    p->attached = 1;
+    return AD_OK;
+}
+
 ad_bed *ad_probe_bed(const ad_probe *p)
 {
     const ad_probe_couple *c = p ? ad_probe_couple_peek(p) : NULL;

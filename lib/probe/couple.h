@@ -27,5 +27,8 @@ typedef struct ad_probe_couple {
 /* The probe's coupling data, created on first use; NULL only when out of memory. */
 ad_probe_couple *ad_probe_couple_get(ad_probe *p);
 const ad_probe_couple *ad_probe_couple_peek(const ad_probe *p);
+/* Binds a probe whose shapes already are walls of bed (a probe read from a checkpoint with
+ * its bed) and installs its step hook, as ad_probe_attach does after adding the shapes. */
+ad_status ad_probe_reattach(ad_probe *p, ad_bed *bed);
 
 #endif

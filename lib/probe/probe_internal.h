@@ -92,6 +92,15 @@ void ad_probe_body_pose(const ad_probe *p, int body, ad_vec3 *com, ad_quat *q);
  * body moves at v + w × (r − com). */
 void ad_probe_body_velocity(const ad_probe *p, int body, ad_vec3 *v, ad_vec3 *w);
 
+/* ---- checkpoints (probe_checkpoint.c, docs/checkpoints.md) ---- */
+struct ad_ck;
+/* Writes the probe section: bodies, joints, constraint rows, shapes and coupling. The probe
+ * must be attached to the bed written with it. */
+ad_status ad_probe_ck_write(struct ad_ck *c, const ad_probe *p);
+/* Reads it into a new probe attached to bed (whose shape walls it refers to); *out is NULL
+ * on failure. The load function is not saved: NULL until set again. */
+ad_status ad_probe_ck_read(struct ad_ck *c, ad_bed *bed, ad_probe **out);
+
 /* ---- test hook ---- */
 /* Builds the joint system at the current state for a step dt, solves it with CHOLMOD and
  * with a dense GSL Cholesky solve of the same matrix, and writes max|λ_chol − λ_dense| /
