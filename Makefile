@@ -73,7 +73,7 @@ BENCH_SRC := $(sort $(wildcard bench/*.c))
 DEMO_SCALE ?= demo
 DEMO_OUT ?= demo_out
 
-.PHONY: all deps check demo examples bench install uninstall installcheck clean lib fuzz
+.PHONY: all deps check demo examples bench install uninstall installcheck clean lib fuzz fuzz-seeds check-valgrind
 
 all: deps lib
 
@@ -174,6 +174,25 @@ fuzz:
 	  clang $(CPPFLAGS_ALL) -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -fopenmp \
 	    -Wno-pass-failed -fsanitize=fuzzer,address,undefined $$s $(LIB_SRC) $(LIBS_DEP) \
 	    -o build/fuzz/$$(basename $$s .c) || exit 1; done
+
+# Seed checkpoints of fuzz/fuzz_checkpoint.c (small valid files covering every section; made
+# again whenever the checkpoint format changes): fuzz/seeds_checkpoint/*.adck
+fuzz-seeds: deps $(STATIC)
+	@mkdir -p $(BUILD)/fuzz-seeds
+	$(CC) $(CPPFLAGS_ALL) $(CFLAGS_ALL) fuzz/seeds_checkpoint/make_seeds.c $(STATIC) $(LDFLAGS_ALL) \
+	    $(LIBS_DEP) -o $(BUILD)/fuzz-seeds/make_seeds
+	$(BUILD)/fuzz-seeds/make_seeds fuzz/seeds_checkpoint
+
+# The whole Check binary under valgrind memcheck (apt-get install valgrind): no fork, so
+# valgrind sees the cases; definite and indirect leaks are errors; tests/valgrind.supp holds
+# the suppressions (libgomp's thread pool). About 30x slower than natively (the full suite:
+# some 40-60 min); select with CK_RUN_SUITE=<suite> and CK_RUN_CASE=<case>, as for make check.
+VALGRIND ?= valgrind
+VALGRIND_FLAGS ?= --tool=memcheck --leak-check=full --errors-for-leak-kinds=definite,indirect \
+    --error-exitcode=1 --num-callers=30 --suppressions=tests/valgrind.supp
+check-valgrind: deps $(TEST_BIN)
+	@command -v $(VALGRIND) >/dev/null || { echo "check-valgrind: $(VALGRIND) not found (apt-get install valgrind)" >&2; exit 1; }
+	CK_FORK=no OMP_NUM_THREADS=2 OMP_WAIT_POLICY=PASSIVE $(VALGRIND) $(VALGRIND_FLAGS) $(TEST_BIN)
 
 clean:
 	rm -rf build $(DEMO_OUT)

@@ -11,7 +11,7 @@
 #include "record/checkpoint_io.h"
 
 /* Bytes one bond and one log entry take at least in the section. */
-#define BOND_BYTES (4 + 4 + 8 * 8 + BS_COUNT * 8 + 1 + 1 + 4)
+#define BOND_BYTES (4 + 4 + 9 * 8 + BS_COUNT * 8 + 1 + 1 + 4)
 #define LOG_BYTES (8 + 3 * 8 + 8 + 8 + 4)
 
 static void io_const(ad_ck *c, ad_bond_const *k)

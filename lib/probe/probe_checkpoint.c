@@ -15,10 +15,10 @@
 #include "probe/probe_internal.h"
 #include "record/checkpoint_io.h"
 
-#define BODY_BYTES (2 * 8 + 3 * 8 + 3 * 24 + 24 + 32 + 5 * 24)
+#define BODY_BYTES (2 * 8 + 3 * 8 + 3 * 24 + 24 + 32 + 6 * 24)
 #define JOINT_BYTES (4 + 8 + 24 + 24 + 6 * 8 + 8 + 6 * 24 + 32 + 2 * 24)
 #define ROW_BYTES (12 + 24 * 8 + 7 * 8)
-#define SHAPE_BYTES (4 + 4 + 4 + 6 * 8 + 24 + 4 + 24 + 32 + 4)
+#define SHAPE_BYTES (4 + 4 + 4 + 8 + 8 + 4 + 8 + 8 + 8 + 24 + 24 + 32 + 4)
 
 static void io_body(ad_ck *c, ad_rbody *b)
 {
