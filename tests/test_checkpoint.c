@@ -684,6 +684,42 @@ START_TEST(failed_write_keeps_the_previous_checkpoint)
 }
 END_TEST
 
+/* Beds that never stepped: empty, materials only, particles without a time step. */
+START_TEST(unstepped_beds_round_trip)
+{
+    make_dir();
+    char path[128];
+    snprintf(path, sizeof path, "%s/empty.adck", g_dir);
+    ad_bed_def d = ad_bed_def_default();
+    ad_bed *b = NULL, *l = NULL;
+    ck_assert_int_eq(ad_bed_create(&d, &b), AD_OK);
+    for (int stage = 0; stage < 3; stage++) {
+        if (stage == 1) {
+            ad_material_def m = {.shear_modulus_Pa = 1e7, .poisson_ratio = 0.3, .density_kg_m3 = 2000};
+            ck_assert_int_eq(ad_bed_add_material(b, &m, NULL), AD_OK);
+        }
+        if (stage == 2)
+            for (int k = 0; k < 5; k++) {
+                ad_particle_def p = ad_particle_def_default();
+                p.radius_m = 0.001;
+                p.position_m = (ad_vec3){0.003 * k, 0, 0.001};
+                ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+            }
+        ck_assert_int_eq(ad_checkpoint_write(path, b, NULL), AD_OK);
+        ck_assert_msg(ad_checkpoint_read(path, &l, NULL) == AD_OK, "stage %d: %s", stage, ad_last_error());
+        ck_assert_uint_eq(ad_bed_count(l), ad_bed_count(b));
+        if (stage == 2) { /* both derive the same automatic time step and step alike */
+            ck_assert_int_eq(ad_bed_step(b, 50), AD_OK);
+            ck_assert_int_eq(ad_bed_step(l, 50), AD_OK);
+            ck_assert(state_hash(b, NULL) == state_hash(l, NULL));
+        }
+        ad_bed_destroy(l);
+    }
+    ad_bed_destroy(b);
+    remove_dir();
+}
+END_TEST
+
 /* ---- misuse ---- */
 static ad_status write_from_hook(ad_bed *b, void *user)
 {
@@ -727,6 +763,7 @@ Suite *suite_checkpoint(void)
     tcase_add_test(tc, bed_without_probe_restarts_bit_identically);
     tcase_add_test(tc, malformed_files_are_refused);
     tcase_add_test(tc, failed_write_keeps_the_previous_checkpoint);
+    tcase_add_test(tc, unstepped_beds_round_trip);
     tcase_add_test(tc, misuse);
     suite_add_tcase(s, tc);
     return s;

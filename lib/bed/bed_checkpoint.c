@@ -115,8 +115,8 @@ static void check_clock(ad_ck *c, const ad_bed *b)
     ad_ck_expect(c, b->local_damping >= 0 && b->local_damping < 1, "local damping = %g; must be in [0, 1)",
                  b->local_damping);
     ad_ck_expect(c, b->next_id >= 0, "next particle id = %lld; must be >= 0", (long long)b->next_id);
-    ad_ck_expect(c, !isnan(b->t_rayleigh) && b->t_rayleigh > 0, "Rayleigh step = %g s; must be > 0",
-                 b->t_rayleigh);
+    ad_ck_expect(c, !isnan(b->t_rayleigh) && b->t_rayleigh >= 0, "Rayleigh step = %g s; must be >= 0",
+                 b->t_rayleigh); /* 0 until first computed, +inf for a bed without particles */
     ad_ck_expect(c, is_flag(b->has_fext) && is_flag(b->tr_dirty) && is_flag(b->forces_valid) &&
                         is_flag(b->list_valid) && is_flag(b->list_dirty),
                  "a flag is neither 0 nor 1");
