@@ -1,6 +1,8 @@
 # libanchordem — one GNU Makefile.
 #   make               static + shared library (soname on the major) + anchordem.pc
 #   make check         unit and physics tests (Check);  make check SANITIZE=1 under ASan+UBSan
+#   make check-valgrind the Check binary under valgrind memcheck (slow; CK_RUN_SUITE selects)
+#   make fuzz          libFuzzer harnesses (clang);  make fuzz-seeds  the checkpoint seeds
 #   make demo          the main job at its embedded default scale
 #   make examples      example programs;  make bench  benchmarks (-O3 -march=native)
 #   make install PREFIX=/usr/local DESTDIR=   make uninstall   make installcheck
