@@ -187,8 +187,10 @@ fuzz-seeds: deps $(STATIC)
 
 # The whole Check binary under valgrind memcheck (apt-get install valgrind): no fork, so
 # valgrind sees the cases; definite and indirect leaks are errors; tests/valgrind.supp holds
-# the suppressions (libgomp's thread pool). About 30x slower than natively (the full suite:
-# some 40-60 min); select with CK_RUN_SUITE=<suite> and CK_RUN_CASE=<case>, as for make check.
+# the suppressions (libgomp's thread pool). Some 30-50x slower than natively: the full suite
+# takes hours on 2 cores (calib's compression and repose cases dominate; checkpoint ~8 min,
+# materials + shapes + probe + study ~5 min), so it is not part of .ci/run; select with
+# CK_RUN_SUITE=<suite> and CK_RUN_CASE=<case>, as for make check.
 VALGRIND ?= valgrind
 VALGRIND_FLAGS ?= --tool=memcheck --leak-check=full --errors-for-leak-kinds=definite,indirect \
     --error-exitcode=1 --num-callers=30 --suppressions=tests/valgrind.supp
