@@ -18,6 +18,7 @@ Suite *suite_study(void);
 Suite *suite_scenario(void);
 Suite *suite_validate(void);
 Suite *suite_recording(void);
+Suite *suite_checkpoint(void);
 TCase *tcase_repose(void); /* added to the calib suite */
 
 /* Per-case timeout in seconds (Check's default of 4 s is too short for physics cases);

@@ -16,4 +16,5 @@
 #include "materials.h"
 #include "calib.h"
 #include "validate.h"
+#include "checkpoint.h"
 #endif
