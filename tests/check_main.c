@@ -18,6 +18,7 @@ int main(void)
     srunner_add_suite(sr, suite_probe());
     srunner_add_suite(sr, suite_study());
     srunner_add_suite(sr, suite_scenario());
+    srunner_add_suite(sr, suite_journal());
     srunner_run_all(sr, CK_NORMAL);
     int failed = srunner_ntests_failed(sr);
     srunner_free(sr);

@@ -16,6 +16,7 @@ Suite *suite_shapes(void);
 Suite *suite_probe(void);
 Suite *suite_study(void);
 Suite *suite_scenario(void);
+Suite *suite_journal(void);
 TCase *tcase_repose(void); /* added to the calib suite */
 
 /* Per-case timeout in seconds (Check's default of 4 s is too short for physics cases);

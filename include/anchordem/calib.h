@@ -81,6 +81,13 @@ typedef struct ad_ucs_def {
     ad_progress_fn progress;       /* may be NULL; called per sample with strain/max_strain;
                                       non-zero return → AD_ERR_CANCELLED */
     void *user;
+    /* ad_ucs_calibrate_strength only (ad_ucs_run ignores it). NULL (default): no journal.
+       Else the journal of finished compression runs (created if absent): each run's σ_c and
+       UCS are appended as one line, and a σ_c found there is not run again (its UCS read
+       back bit for bit), so that a calibration killed half-way and started again with the
+       same arguments ends as an uninterrupted one (docs/study.md, "Resuming"). A journal
+       of another specimen def is refused (AD_ERR_INVALID). */
+    const char *journal_path;
 } ad_ucs_def;
 ad_ucs_def ad_ucs_def_default(void);
 
@@ -145,7 +152,8 @@ ad_status ad_ucs_write_vtk(const ad_ucs_result *r, const char *dir, const char *
 typedef struct ad_ucs_calibration {
     double critical_stress_Pa;     /* σ_c = τ_c found */
     double ucs_Pa;                 /* UCS of the specimen at it */
-    int runs;                      /* compression runs made */
+    int runs;                      /* compression runs made (with those from the journal) */
+    int journaled;                 /* of them, taken from the journal (not run) */
     ad_ucs_def def;                /* the def that reproduces it with ad_ucs_run (bond
                                       strengths and genesis_pressure_Pa filled in) */
 } ad_ucs_calibration;
@@ -297,6 +305,14 @@ typedef struct ad_repose_calibration_def {
     double restitution_lo, restitution_hi; /* 0 < lo < hi ≤ 1; default 0.1, 0.9 */
     ad_progress_fn progress;      /* may be NULL: called after each evaluation */
     void *user;
+    /* NULL (default): no journal. Else the journal of finished heaps (created if absent): each
+       seed's heap at each evaluated (μ_r, μ_s, e) is appended as one line, and a heap found
+       there is not run again (its angles read back bit for bit), so that a calibration
+       killed half-way and started again with the same arguments ends as an uninterrupted
+       one (docs/study.md, "Resuming"). A journal of another repose def (anything but the
+       three searched parameters and the seed, which are in each line's key) is refused
+       (AD_ERR_INVALID); the calibration settings are not part of that check. */
+    const char *journal_path;
 } ad_repose_calibration_def;
 ad_repose_calibration_def ad_repose_calibration_def_default(void);
 
@@ -306,6 +322,7 @@ typedef struct ad_repose_calibration {
     double restitution;           /* e used (the def's, or found with fit_restitution) */
     ad_repose_stats stats;        /* the angle over seeds at it */
     int evaluations;              /* seed-averaged evaluations made */
+    int journaled_runs;           /* heaps (one per seed and evaluation) taken from the journal */
     double eval_rolling[40], eval_sliding[40], eval_restitution[40], eval_angle_deg[40]; /* history */
     ad_repose_def def;            /* the def that reproduces it (contact.rolling_friction set) */
 } ad_repose_calibration;

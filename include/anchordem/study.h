@@ -37,9 +37,18 @@ typedef struct ad_critical_def {
     double max_N;                   /* default 1e4 */
     int ramp_estimate;              /* 1 (default): one ramp run first */
     double ramp_rate_N_s;           /* default 200 */
-    /* called after every trial (ramp and steps) with its load and result; may be NULL */
+    /* called after every trial run (ramp and steps) with its load and result (not for trials
+       taken from the journal); may be NULL */
     void (*on_trial)(double force_N, const ad_scenario_result *result, void *user);
     void *on_trial_user;
+    /* NULL (default): no journal. Else the path of the journal of finished trials (created if
+       absent): each finished trial (ramp, step) is appended as one line, and a trial found
+       there is not run again but its result read back, bit for bit, so that a search killed
+       half-way and started again with the same arguments ends as an uninterrupted one
+       (docs/study.md, "Resuming"). A journal written for another bed, probe or trial
+       template is refused (AD_ERR_INVALID); the search settings are not part of that check
+       (each trial's key holds its load, direction and, for the ramp, rate and duration). */
+    const char *journal_path;
 } ad_critical_def;
 ad_critical_def ad_critical_def_default(void);
 
@@ -48,7 +57,13 @@ typedef struct ad_critical_result {
     ad_bracket bracket;
     double ramp_estimate_N;         /* load when the ramp run failed (NaN if not run or held) */
     ad_scenario_result stable, failed; /* the two bracketing trials (no traces) */
+    int journaled;                  /* trials (ramp and steps) taken from the journal, not run */
 } ad_critical_result;
+/* Ramp estimate (if ramp_estimate), then the step-load bracket along (horizontal_deg,
+ * vertical_deg), every trial on a fresh copy of bed and probe. AD_ERR_NOT_CONVERGED when
+ * max_N still holds; errors of ad_scenario_run; with a journal also AD_ERR_INVALID (a
+ * journal of another study), AD_ERR_FORMAT (not a journal), AD_ERR_STATE (in use by
+ * another process) and AD_ERR_IO. */
 ad_status ad_critical_force(const ad_critical_def *def, const ad_bed *bed, const ad_probe *probe,
                             double horizontal_deg, double vertical_deg, ad_critical_result *out);
 
@@ -71,6 +86,8 @@ typedef struct ad_stable_region {
     int has_closure;                /* 1: closure_N and the capacities below are set */
     double pullout_N, lateral_N;    /* single-anchor capacities used by the closure model */
     double closure_ms;              /* wall time of the closure predictions, all directions */
+    long trials_run;                /* trials run (ramp and steps, all directions) */
+    long trials_journaled;          /* trials (and anchor capacity pulls) taken from the journal */
 } ad_stable_region;
 void ad_stable_region_free(ad_stable_region *r);
 
@@ -98,6 +115,12 @@ typedef struct ad_anchoring_study_def {
     double horizontal_deg[AD_MAX_DIRECTIONS], vertical_deg[AD_MAX_DIRECTIONS];
     int closure;                    /* 1: force-closure prediction per direction too */
     int threads;                    /* trials run in parallel on this many threads (0: all) */
+    /* NULL (default): critical.journal_path (usually NULL: no journal). Else the journal of
+       the sweep's finished trials (see ad_critical_def.journal_path), shared by all
+       directions, plus the closure's anchor capacity pulls. The list of directions is not
+       part of the journal's def check, so one journal serves any subset of the directions
+       (a process's share of a sweep spread over MPI ranks, docs/cluster.md). */
+    const char *journal_path;
 } ad_anchoring_study_def;
 /* The paper's three-leg study at a scale (docs/study.md gives every number and why): Table 4
  * directions, horizontal {0, 30, 60} × vertical {0, 30, 60, 90} (vertical 0 once). soil must
@@ -110,7 +133,9 @@ ad_status ad_anchoring_prepare(const ad_anchoring_study_def *def, ad_bed **bed, 
                                ad_insert_report *report);
 /* Critical force for every direction of def (trials spread over threads; results do not
  * depend on the thread count). progress (may be NULL) gets the fraction of directions
- * done. */
+ * done. With a journal (def->journal_path), journaled trials are not run again: the
+ * region equals that of an uninterrupted run bit for bit. Errors of ad_critical_force and
+ * of the journal (AD_ERR_INVALID: a journal of another study; AD_ERR_IO; AD_ERR_FORMAT). */
 ad_status ad_stable_region_run(const ad_anchoring_study_def *def, const ad_bed *bed,
                                const ad_probe *probe, ad_progress_fn progress, void *user,
                                ad_stable_region *out);

@@ -1,6 +1,9 @@
 /* Strength calibration: Brent root finding (GSL) on the bond strengths σ_c = τ_c so that
- * the uniaxial compression test gives a target UCS (domain.md §3.2, calibration loop 3). */
+ * the uniaxial compression test gives a target UCS (domain.md §3.2, calibration loop 3).
+ * With a journal, each finished run's UCS is journaled and a journaled σ_c is not run again
+ * (the specimen is packed only when a run is needed). */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include <gsl/gsl_errno.h>
@@ -9,9 +12,12 @@
 #include "anchordem/calib.h"
 #include "calib/calib_internal.h"
 #include "common/error.h"
+#include "study/journal.h"
 
 typedef struct evaluator {
-    const ad_bed *packed;
+    ad_bed *packed;           /* packed on the first run (NULL until then) */
+    ad_journal *journal;      /* may be NULL */
+    int journaled;
     ad_ucs_def def;
     double target;
     int runs, max_runs;
@@ -36,18 +42,31 @@ static double ucs_minus_target(double sc, void *p)
                         e->max_runs);
         return 0;
     }
-    ad_ucs_def d = e->def;
-    d.bond.critical_normal_stress_Pa = d.bond.critical_shear_stress_Pa = sc;
-    ad_bed *b = NULL;
-    ad_ucs_result r;
-    e->st = ad_bed_clone(e->packed, &b);
-    if (e->st == AD_OK)
-        e->st = ad_ucs_load(b, &d, &r);
-    if (e->st != AD_OK)
-        return 0;
+    static const char *const names[1] = {"ucs_Pa"};
+    char key[96], num[40];
+    ad_journal_fmt(num, sizeof num, sc);
+    snprintf(key, sizeof key, "ucs sigma_c=%s", num);
+    double u;
+    if (e->journal && ad_journal_get(e->journal, key, names, &u, 1)) {
+        e->journaled++;
+    } else {
+        ad_ucs_def d = e->def;
+        d.bond.critical_normal_stress_Pa = d.bond.critical_shear_stress_Pa = sc;
+        if (!e->packed && (e->st = ad_ucs_pack(&e->def, &e->packed, NULL)) != AD_OK)
+            return 0;
+        ad_bed *b = NULL;
+        ad_ucs_result r;
+        e->st = ad_bed_clone(e->packed, &b);
+        if (e->st == AD_OK)
+            e->st = ad_ucs_load(b, &d, &r);
+        if (e->st != AD_OK)
+            return 0;
+        u = r.ucs_Pa;
+        ad_ucs_result_free(&r);
+        if (e->journal && isfinite(u) && (e->st = ad_journal_put(e->journal, key, names, &u, 1)) != AD_OK)
+            return 0;
+    }
     e->runs++;
-    const double u = r.ucs_Pa;
-    ad_ucs_result_free(&r);
     if (!isfinite(u)) {
         e->st = ad_fail(NULL, AD_ERR_DIVERGED, "ucs calibration: UCS not finite at sigma_c = %g Pa", sc);
         return 0;
@@ -63,11 +82,47 @@ static double ucs_minus_target(double sc, void *p)
     return u - e->target;
 }
 
+/* What a run's UCS depends on besides σ_c = τ_c (the key): every field of the def but the
+ * bond strengths, threads, progress and the journal. */
+static uint64_t def_hash(const ad_ucs_def *d)
+{
+    ad_hash s = ad_hash_start("ucs-v1");
+    ad_hash_double(&s, d->diameter_m);
+    ad_hash_double(&s, d->height_m);
+    ad_hash_radius(&s, &d->radius);
+    ad_hash_double(&s, d->solid_fraction);
+    ad_hash_int(&s, (long long)d->seed);
+    ad_hash_int(&s, d->pack_growth_steps);
+    ad_hash_int(&s, d->pack_relax_steps);
+    ad_hash_double(&s, d->genesis_pressure_Pa);
+    ad_hash_double(&s, d->genesis_lid_speed_m_s);
+    ad_hash_int(&s, d->genesis_rest_steps);
+    ad_hash_material(&s, &d->particle);
+    ad_hash_material(&s, &d->platen);
+    ad_hash_contact(&s, &d->contact);
+    ad_hash_contact(&s, &d->platen_contact);
+    ad_hash_int(&s, d->frictionless_platens);
+    ad_bond_model_def b = d->bond;
+    b.critical_normal_stress_Pa = b.critical_shear_stress_Pa = 0;
+    ad_hash_bond(&s, &b);
+    ad_hash_double(&s, d->platen_speed_m_s);
+    ad_hash_double(&s, d->ramp_strain);
+    ad_hash_double(&s, d->max_strain);
+    ad_hash_double(&s, d->post_peak_fraction);
+    ad_hash_double(&s, d->unload_at_strain);
+    ad_hash_double(&s, d->gravity_m_s2);
+    ad_hash_double(&s, d->sample_interval_s);
+    ad_hash_double(&s, d->relax_max_time_s);
+    ad_hash_double(&s, d->time_step_s);
+    return s.h;
+}
+
 static void fill_out(const evaluator *e, ad_ucs_calibration *out)
 {
     out->critical_stress_Pa = e->best_sc;
     out->ucs_Pa = e->best_ucs;
     out->runs = e->runs;
+    out->journaled = e->journaled;
     out->def = e->def;
     out->def.bond.critical_normal_stress_Pa = out->def.bond.critical_shear_stress_Pa = e->best_sc;
 }
@@ -94,11 +149,11 @@ ad_status ad_ucs_calibrate_strength(const ad_ucs_def *def, double target, double
     e.def.unload_at_strain = 0;
     if (e.def.genesis_pressure_Pa == 0)
         e.def.genesis_pressure_Pa = 0.005 * target;
+    e.def.journal_path = NULL;
     e.target = target;
     e.max_runs = max_runs;
-    ad_bed *packed = NULL;
-    AD_TRY(ad_ucs_pack(&e.def, &packed, NULL));
-    e.packed = packed;
+    if (def->journal_path)
+        AD_TRY(ad_journal_open(def->journal_path, "ucs-calibration", def_hash(&e.def), &e.journal));
 
     /* bracket around the linear estimate σ_1 = σ_0 · target / UCS(σ_0) */
     const double s0 = def->bond.critical_normal_stress_Pa;
@@ -152,8 +207,10 @@ ad_status ad_ucs_calibrate_strength(const ad_ucs_def *def, double target, double
             gsl_root_fsolver_free(s);
         }
     }
-    ad_bed_destroy(packed);
+    ad_bed_destroy(e.packed);
+    ad_journal_close(e.journal);
     fill_out(&e, out);
+    out->def.journal_path = def->journal_path;
     if (e.st == AD_OK && !close_enough(&e, rel_tol))
         e.st = ad_fail(NULL, AD_ERR_NOT_CONVERGED,
                        "ucs calibration: closest UCS %g Pa for target %g Pa (rel_tol %g) after %d runs", e.best_ucs,

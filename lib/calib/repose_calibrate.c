@@ -1,7 +1,9 @@
 /* Angle of repose over seeds, and the calibration of the rolling friction to a target angle:
  * Brent root finding (GSL) on the seed-averaged angle (physics.md §7.1, domain.md §3.2
- * calibration loop 1). */
+ * calibration loop 1). With a journal, each finished heap is journaled and a journaled heap
+ * is not run again. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include <gsl/gsl_errno.h>
@@ -10,6 +12,101 @@
 
 #include "anchordem/calib.h"
 #include "common/error.h"
+#include "study/journal.h"
+
+/* What a heap depends on besides (μ_r, μ_s, e) and the seed (the key): every other field of
+ * the def but threads. */
+static uint64_t def_hash(const ad_repose_def *d)
+{
+    ad_hash s = ad_hash_start("repose-v1");
+    ad_hash_material(&s, &d->particle);
+    ad_hash_material(&s, &d->wall);
+    ad_contact_def c = d->contact;
+    c.rolling_friction = c.sliding_friction = c.restitution = 0;
+    ad_hash_contact(&s, &c);
+    ad_hash_contact(&s, &d->wall_contact);
+    ad_hash_contact(&s, &d->plate_contact);
+    ad_hash_radius(&s, &d->radius);
+    ad_hash_int(&s, d->count);
+    const double x[] = {d->orifice_radius_m, d->top_radius_m, d->funnel_height_m, d->orifice_height_m,
+                        d->gravity_m_s2, d->fill_time_s, d->max_flow_time_s, d->min_flow_time_s,
+                        d->rest_ke_ratio, d->rest_hold_s, d->check_interval_s, d->time_step_s,
+                        d->rayleigh_fraction};
+    ad_hash_doubles(&s, x, (int)(sizeof x / sizeof x[0]));
+    const ad_repose_measure_def *m = &d->measure;
+    ad_hash_double(&s, m->floor_z_m);
+    ad_hash_int(&s, m->auto_axis);
+    ad_hash_double(&s, m->axis_x_m);
+    ad_hash_double(&s, m->axis_y_m);
+    ad_hash_int(&s, m->n_azimuths);
+    ad_hash_double(&s, m->bin_m);
+    ad_hash_double(&s, m->fit_lo);
+    ad_hash_double(&s, m->fit_hi);
+    return s.h;
+}
+
+/* A heap's figures that the statistics read (in the journal's order). */
+static void figures_of(const ad_repose_result *r, double *v)
+{
+    v[0] = r->angle.angle_deg;
+    v[1] = r->angle.angle_spread_deg;
+    v[2] = r->angle.height_fit_angle_deg;
+    v[3] = r->at_rest;
+    v[4] = (double)r->heap_particles;
+}
+
+/* The heaps of n seeds through the journal (may be NULL); *journaled counts the heaps read
+ * back. first (may be NULL, only without a journal) keeps the first seed's result. */
+static ad_status run_seeds(const ad_repose_def *def, int n, ad_repose_stats *out, ad_repose_result *first,
+                           ad_journal *journal, int *journaled)
+{
+    static const char *const names[5] = {"angle_deg", "angle_spread_deg", "height_fit_angle_deg", "at_rest",
+                                         "heap_particles"};
+    double az[AD_REPOSE_MAX_SEEDS], hf[AD_REPOSE_MAX_SEEDS];
+    out->all_at_rest = 1;
+    for (int k = 0; k < n; k++) {
+        ad_repose_def d = *def;
+        d.seed = def->seed + (unsigned long)k;
+        char key[200], mr[40], ms[40], re[40];
+        ad_journal_fmt(mr, sizeof mr, d.contact.rolling_friction);
+        ad_journal_fmt(ms, sizeof ms, d.contact.sliding_friction);
+        ad_journal_fmt(re, sizeof re, d.contact.restitution);
+        snprintf(key, sizeof key, "heap seed=%lu mu_r=%s mu_s=%s e=%s", d.seed, mr, ms, re);
+        double v[5];
+        if (journal && ad_journal_get(journal, key, names, v, 5)) {
+            (*journaled)++;
+        } else {
+            ad_repose_result r;
+            ad_status st = ad_repose_run(&d, &r);
+            if (st == AD_OK) {
+                figures_of(&r, v);
+                if (journal && (st = ad_journal_put(journal, key, names, v, 5)) != AD_OK)
+                    ad_repose_result_free(&r);
+            }
+            if (st != AD_OK) {
+                if (first)
+                    ad_repose_result_free(first);
+                memset(out, 0, sizeof *out);
+                return st;
+            }
+            if (k == 0 && first)
+                *first = r;
+            else
+                ad_repose_result_free(&r);
+        }
+        out->seed_angle_deg[k] = v[0];
+        az[k] = v[1];
+        hf[k] = v[2];
+        out->all_at_rest &= (int)v[3];
+        out->heap_particles += v[4] / n;
+    }
+    out->seeds = n;
+    out->angle_deg = gsl_stats_mean(out->seed_angle_deg, 1, (size_t)n);
+    out->angle_spread_deg = n > 1 ? gsl_stats_sd(out->seed_angle_deg, 1, (size_t)n) : 0.0;
+    out->azimuth_spread_deg = gsl_stats_mean(az, 1, (size_t)n);
+    out->height_fit_angle_deg = gsl_stats_mean(hf, 1, (size_t)n);
+    return AD_OK;
+}
 
 ad_status ad_repose_run_seeds(const ad_repose_def *def, int n, ad_repose_stats *out, ad_repose_result *first)
 {
@@ -20,35 +117,8 @@ ad_status ad_repose_run_seeds(const ad_repose_def *def, int n, ad_repose_stats *
     memset(out, 0, sizeof *out);
     if (n < 1 || n > AD_REPOSE_MAX_SEEDS)
         return ad_fail(NULL, AD_ERR_INVALID, "repose: n_seeds = %d; must be in 1..%d", n, AD_REPOSE_MAX_SEEDS);
-    double az[AD_REPOSE_MAX_SEEDS], hf[AD_REPOSE_MAX_SEEDS];
-    out->all_at_rest = 1;
-    for (int k = 0; k < n; k++) {
-        ad_repose_def d = *def;
-        d.seed = def->seed + (unsigned long)k;
-        ad_repose_result r;
-        ad_status st = ad_repose_run(&d, &r);
-        if (st != AD_OK) {
-            if (first)
-                ad_repose_result_free(first);
-            memset(out, 0, sizeof *out);
-            return st;
-        }
-        out->seed_angle_deg[k] = r.angle.angle_deg;
-        az[k] = r.angle.angle_spread_deg;
-        hf[k] = r.angle.height_fit_angle_deg;
-        out->all_at_rest &= r.at_rest;
-        out->heap_particles += (double)r.heap_particles / n;
-        if (k == 0 && first)
-            *first = r;
-        else
-            ad_repose_result_free(&r);
-    }
-    out->seeds = n;
-    out->angle_deg = gsl_stats_mean(out->seed_angle_deg, 1, (size_t)n);
-    out->angle_spread_deg = n > 1 ? gsl_stats_sd(out->seed_angle_deg, 1, (size_t)n) : 0.0;
-    out->azimuth_spread_deg = gsl_stats_mean(az, 1, (size_t)n);
-    out->height_fit_angle_deg = gsl_stats_mean(hf, 1, (size_t)n);
-    return AD_OK;
+    int unused = 0;
+    return run_seeds(def, n, out, first, NULL, &unused);
 }
 
 ad_repose_calibration_def ad_repose_calibration_def_default(void)
@@ -74,6 +144,7 @@ typedef struct evaluator {
     ad_repose_calibration *out;
     ad_repose_stats best;
     double best_mur, best_mus, best_e;
+    ad_journal *journal;        /* may be NULL */
     ad_status st;
 } evaluator;
 
@@ -107,7 +178,8 @@ static double angle_minus_target(double x, void *p)
         return 0;
     }
     ad_repose_stats s;
-    e->st = ad_repose_run_seeds(&d, e->cal->seeds, &s, NULL);
+    memset(&s, 0, sizeof s);
+    e->st = run_seeds(&d, e->cal->seeds, &s, NULL, e->journal, &o->journaled_runs);
     if (e->st != AD_OK)
         return 0;
     o->eval_rolling[o->evaluations] = mur;
@@ -195,6 +267,8 @@ ad_status ad_repose_calibrate(const ad_repose_def *def, const ad_repose_calibrat
     e.def = *def;
     e.cal = cal;
     e.out = out;
+    if (cal->journal_path)
+        AD_TRY(ad_journal_open(cal->journal_path, "repose-calibration", def_hash(def), &e.journal));
     if (cal->fit_restitution) {
         /* e at the def's μ_r and μ_s */
         e.sliding = 2;
@@ -246,6 +320,7 @@ ad_status ad_repose_calibrate(const ad_repose_def *def, const ad_repose_calibrat
         }
     }
 finish:
+    ad_journal_close(e.journal);
     out->rolling_friction = e.best_mur;
     out->sliding_friction = e.best_mus;
     out->restitution = e.best_e;

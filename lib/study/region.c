@@ -12,6 +12,8 @@
 #include "common/error.h"
 #include "common/parallel.h"
 #include "common/vec3.h"
+#include "study/journal.h"
+#include "study/study_internal.h"
 
 typedef struct progress_ctx {
     ad_progress_fn fn;
@@ -43,15 +45,43 @@ static void on_trial(double force, const ad_scenario_result *r, void *user)
     }
 }
 
+/* The single-anchor capacity pulls through the journal. */
+static ad_status capacity(ad_journal *j, const ad_bed *bed, const ad_probe *probe, int anchor, double speed,
+                          double travel, ad_anchor_capacity *cap, int *journaled)
+{
+    static const char *const names[4] = {"pullout_N", "lateral_N", "pullout_travel_at_peak_m",
+                                         "lateral_travel_at_peak_m"};
+    char key[160], sp[40], tr[40];
+    ad_journal_fmt(sp, sizeof sp, speed);
+    ad_journal_fmt(tr, sizeof tr, travel);
+    snprintf(key, sizeof key, "capacity anchor=%d speed=%s travel=%s", anchor, sp, tr);
+    double v[4];
+    *journaled = 0;
+    if (j && ad_journal_get(j, key, names, v, 4)) {
+        *cap = (ad_anchor_capacity){v[0], v[1], v[2], v[3]};
+        *journaled = 1;
+        return AD_OK;
+    }
+    AD_TRY(ad_anchor_capacity_measure(bed, probe, anchor, speed, travel, cap));
+    if (j) {
+        const double w[4] = {cap->pullout_N, cap->lateral_N, cap->pullout_travel_at_peak_m,
+                             cap->lateral_travel_at_peak_m};
+        AD_TRY(ad_journal_put(j, key, names, w, 4));
+    }
+    return AD_OK;
+}
+
 /* Force-closure predictions from single-anchor DEM capacities (anchor 1; the others are alike
  * by symmetry). */
 static ad_status closure(const ad_anchoring_study_def *d, const ad_bed *bed, const ad_probe *probe,
-                         ad_stable_region *out)
+                         ad_journal *j, ad_stable_region *out)
 {
     ad_probe_parts pt;
     AD_TRY(ad_probe_parts_get(probe, &pt));
     ad_anchor_capacity cap;
-    AD_TRY(ad_anchor_capacity_measure(bed, probe, 0, 0.1, 0.2 * pt.anchor_depth_m, &cap));
+    int journaled;
+    AD_TRY(capacity(j, bed, probe, 0, 0.1, 0.2 * pt.anchor_depth_m, &cap, &journaled));
+    out->trials_journaled += journaled;
     ad_closure_def cd;
     AD_TRY(ad_closure_def_from_probe(probe, &cd));
     for (int k = 0; k < pt.legs; k++) {
@@ -78,6 +108,24 @@ static ad_status closure(const ad_anchoring_study_def *d, const ad_bed *bed, con
     return AD_OK;
 }
 
+/* The sweep journal's def hash: the critical-force hash and the soil and probe materials
+ * (the directions are not in it: any subset of them shares the journal). */
+static ad_status study_hash(const ad_anchoring_study_def *d, const ad_critical_def *cd, const ad_bed *bed,
+                            const ad_probe *probe, uint64_t *out)
+{
+    uint64_t ch;
+    AD_TRY(ad_critical_journal_hash(cd, bed, probe, &ch));
+    ad_hash s = ad_hash_start("stable-region-v1");
+    ad_hash_u64(&s, ch);
+    ad_hash_material(&s, &d->soil.material);
+    ad_hash_contact(&s, &d->soil.contact);
+    ad_hash_contact(&s, &d->soil.contact_wall);
+    ad_hash_bond(&s, &d->soil.bond);
+    ad_hash_material(&s, &d->steel);
+    *out = s.h;
+    return AD_OK;
+}
+
 ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *bed,
                                const ad_probe *probe, ad_progress_fn progress, void *user,
                                ad_stable_region *out)
@@ -90,12 +138,24 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
     out->n = 0;
     out->has_closure = 0;
     out->closure_ms = 0.0;
-    out->point = calloc((size_t)d->n_directions, sizeof *out->point);
-    if (!out->point)
-        return ad_fail(NULL, AD_ERR_NOMEM, "stable region: no memory");
-    out->n = d->n_directions;
+    out->trials_run = out->trials_journaled = 0;
+    out->point = NULL;
     ad_critical_def cd = d->critical;
     cd.trial.threads = 1;
+    cd.journal_path = NULL;
+    ad_journal *journal = NULL;
+    const char *jpath = d->journal_path ? d->journal_path : d->critical.journal_path;
+    if (jpath) {
+        uint64_t hash;
+        AD_TRY(study_hash(d, &cd, bed, probe, &hash));
+        AD_TRY(ad_journal_open(jpath, "stable-region", hash, &journal));
+    }
+    out->point = calloc((size_t)d->n_directions, sizeof *out->point);
+    if (!out->point) {
+        ad_journal_close(journal);
+        return ad_fail(NULL, AD_ERR_NOMEM, "stable region: no memory");
+    }
+    out->n = d->n_directions;
     progress_ctx pc = {progress, user, 0, 0.0, 5.0 * d->n_directions, 0, d->n_directions, 0};
     cd.on_trial = on_trial;
     cd.on_trial_user = &pc;
@@ -105,6 +165,7 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
         free(sts);
         free(msgs);
         ad_stable_region_free(out);
+        ad_journal_close(journal);
         return ad_fail(NULL, AD_ERR_NOMEM, "stable region: no memory");
     }
     const int nth = ad_threads(d->threads);
@@ -119,7 +180,8 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
             sts[i] = AD_ERR_CANCELLED;
             continue;
         }
-        sts[i] = ad_critical_force(&cd, bed, probe, p->horizontal_deg, p->vertical_deg, &p->critical);
+        sts[i] = ad_critical_force_journaled(&cd, bed, probe, p->horizontal_deg, p->vertical_deg, journal, NULL,
+                                             NULL, &p->critical);
 #pragma omp critical(ad_region_progress)
         {
             /* trials per finished direction so far, times all directions */
@@ -137,11 +199,13 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
                          d->horizontal_deg[i], d->vertical_deg[i], msgs[i]);
     free(sts);
     free(msgs);
+    out->trials_run = pc.trials;
+    for (int i = 0; i < out->n; i++)
+        out->trials_journaled += out->point[i].critical.journaled;
+    if (st == AD_OK && d->closure)
+        st = closure(d, bed, probe, journal, out);
+    ad_journal_close(journal);
     if (st != AD_OK) {
-        ad_stable_region_free(out);
-        return st;
-    }
-    if (d->closure && (st = closure(d, bed, probe, out)) != AD_OK) {
         ad_stable_region_free(out);
         return st;
     }

@@ -1,0 +1,556 @@
+/* Journals of finished trials (docs/study.md, "Resuming"): values read back bit for bit; a
+ * torn last line is ignored; a journal of another study is refused; a search killed with
+ * SIGKILL half-way and started again runs only what is missing and ends bit-identical to an
+ * uninterrupted one (a synthetic trial through the journaled search, then a real DEM
+ * critical-force search at test scale). */
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <anchordem/anchordem.h>
+
+#include "study/journal.h"
+#include "study/study_internal.h"
+#include "suites.h"
+
+/* A fresh directory for a case's files. */
+static void temp_dir(char *dir, size_t n)
+{
+    snprintf(dir, n, "/tmp/ad_journal_XXXXXX");
+    ck_assert_msg(mkdtemp(dir) != NULL, "mkdtemp: %s", strerror(errno));
+}
+
+static void remove_dir(const char *dir, const char *const *files, int n)
+{
+    char p[512];
+    for (int k = 0; k < n; k++) {
+        snprintf(p, sizeof p, "%s/%s", dir, files[k]);
+        remove(p);
+    }
+    rmdir(dir);
+}
+
+static int same_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+static long file_size(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0 ? (long)st.st_size : -1;
+}
+
+static int count_lines(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return 0;
+    int n = 0, c;
+    while ((c = fgetc(f)) != EOF)
+        n += c == '\n';
+    fclose(f);
+    return n;
+}
+
+static void append_bytes(const char *path, const char *bytes, size_t n)
+{
+    FILE *f = fopen(path, "ab");
+    ck_assert_ptr_nonnull(f);
+    ck_assert_uint_eq(fwrite(bytes, 1, n, f), n);
+    fclose(f);
+}
+
+/* ---- the journal file ---- */
+
+static const char *const NAMES[3] = {"a", "b", "c"};
+
+START_TEST(values_read_back_bit_for_bit)
+{
+    char dir[64], path[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/j.txt", dir);
+    const double tricky[][3] = {{3.14159265358979323846, -0.0, 1e-310},          {NAN, -INFINITY, INFINITY},
+                                {0.1 + 0.2, 1.0 / 3.0, -1e300}, {5e-324, 2.2250738585072014e-308, 123456789012345678.0},
+                                {-NAN, 0.0, 1.0}};
+    const int n = (int)(sizeof tricky / sizeof tricky[0]);
+    ad_journal *j;
+    ck_assert_int_eq(ad_journal_open(path, "test", 0x1234abcdULL, &j), AD_OK);
+    char key[32];
+    for (int k = 0; k < n; k++) {
+        snprintf(key, sizeof key, "row k=%d", k);
+        ck_assert_int_eq(ad_journal_put(j, key, NAMES, tricky[k], 3), AD_OK);
+    }
+    ad_journal_close(j);
+    ck_assert_int_eq(count_lines(path), 1 + n);
+    ck_assert_int_eq(ad_journal_open(path, "test", 0x1234abcdULL, &j), AD_OK);
+    ad_journal_stats s;
+    ad_journal_stats_get(j, &s);
+    ck_assert_int_eq(s.entries, n);
+    ck_assert_int_eq(s.ignored_lines, 0);
+    for (int k = 0; k < n; k++) {
+        double v[3];
+        snprintf(key, sizeof key, "row k=%d", k);
+        ck_assert_int_eq(ad_journal_get(j, key, NAMES, v, 3), 1);
+        for (int c = 0; c < 3; c++) {
+            if (isnan(tricky[k][c]))
+                ck_assert_msg(isnan(v[c]) && !signbit(v[c]) == !signbit(tricky[k][c]), "NaN and its sign");
+            else
+                ck_assert_msg(same_bits(v[c], tricky[k][c]), "row %d value %d: %.17g read back as %.17g", k, c,
+                              tricky[k][c], v[c]);
+        }
+    }
+    double v[3];
+    ck_assert_int_eq(ad_journal_get(j, "row k=99", NAMES, v, 3), 0);
+    const char *other[1] = {"missing"};
+    ck_assert_int_eq(ad_journal_get(j, "row k=0", other, v, 1), 0);
+    ck_assert_int_eq(ad_journal_put(j, "bad | key", NAMES, tricky[0], 3), AD_ERR_INVALID);
+    ad_journal_close(j);
+    const char *files[] = {"j.txt"};
+    remove_dir(dir, files, 1);
+}
+END_TEST
+
+START_TEST(torn_last_line_is_ignored)
+{
+    char dir[64], path[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/j.txt", dir);
+    ad_journal *j;
+    ck_assert_int_eq(ad_journal_open(path, "test", 7, &j), AD_OK);
+    const double v0[3] = {1, 2, 3}, v1[3] = {4, 5, 6}, v2[3] = {7, 8, 9};
+    ck_assert_int_eq(ad_journal_put(j, "t 0", NAMES, v0, 3), AD_OK);
+    ck_assert_int_eq(ad_journal_put(j, "t 1", NAMES, v1, 3), AD_OK);
+    const long before = file_size(path);
+    ck_assert_int_eq(ad_journal_put(j, "t 2", NAMES, v2, 3), AD_OK);
+    ad_journal_close(j);
+    /* killed while writing "t 2": only part of its line reached the file */
+    const long full = file_size(path);
+    FILE *f = fopen(path, "rb");
+    char *buf = malloc((size_t)full);
+    ck_assert_uint_eq(fread(buf, 1, (size_t)full, f), (size_t)full);
+    fclose(f);
+    for (long cut = before + 1; cut < full; cut += 7) {
+        ck_assert_int_eq(truncate(path, cut), 0);
+        ck_assert_int_eq(ad_journal_open(path, "test", 7, &j), AD_OK);
+        ad_journal_stats s;
+        ad_journal_stats_get(j, &s);
+        ck_assert_int_eq(s.entries, 2);
+        ck_assert_int_eq(s.torn_tail, 1);
+        ck_assert_int_eq(s.ignored_lines, 1);
+        double v[3];
+        ck_assert_int_eq(ad_journal_get(j, "t 2", NAMES, v, 3), 0);
+        ck_assert_int_eq(ad_journal_get(j, "t 1", NAMES, v, 3), 1);
+        ck_assert_msg(v[2] == 6, "an earlier line is intact");
+        ad_journal_close(j);
+        ck_assert_int_eq(file_size(path), before); /* the torn part is cut off */
+        /* restore the whole file for the next cut */
+        ck_assert_int_eq(truncate(path, 0), 0);
+        append_bytes(path, buf, (size_t)full);
+    }
+    /* a torn tail then a new entry: the new line starts on a line of its own */
+    ck_assert_int_eq(truncate(path, before + 12), 0);
+    ck_assert_int_eq(ad_journal_open(path, "test", 7, &j), AD_OK);
+    ck_assert_int_eq(ad_journal_put(j, "t 2", NAMES, v2, 3), AD_OK);
+    ad_journal_close(j);
+    ck_assert_int_eq(ad_journal_open(path, "test", 7, &j), AD_OK);
+    ad_journal_stats s;
+    ad_journal_stats_get(j, &s);
+    ck_assert_int_eq(s.entries, 3);
+    ck_assert_int_eq(s.ignored_lines, 0);
+    ad_journal_close(j);
+    /* a corrupt line inside (a flipped digit) fails its checksum and is skipped */
+    f = fopen(path, "r+b");
+    ck_assert_int_eq(fseek(f, before - 20, SEEK_SET), 0);
+    const int c = fgetc(f);
+    fseek(f, before - 20, SEEK_SET);
+    fputc(c == '0' ? '1' : '0', f);
+    fclose(f);
+    ck_assert_int_eq(ad_journal_open(path, "test", 7, &j), AD_OK);
+    ad_journal_stats_get(j, &s);
+    ck_assert_int_eq(s.entries, 2);
+    ck_assert_int_eq(s.ignored_lines, 1);
+    ad_journal_close(j);
+    /* concatenated journals of one study: the repeated header is accepted */
+    char path2[160];
+    snprintf(path2, sizeof path2, "%s/k.txt", dir);
+    ck_assert_int_eq(ad_journal_open(path2, "test", 7, &j), AD_OK);
+    const double v3[3] = {10, 11, 12};
+    ck_assert_int_eq(ad_journal_put(j, "t 3", NAMES, v3, 3), AD_OK);
+    ad_journal_close(j);
+    f = fopen(path2, "rb");
+    char more[512];
+    const size_t nm = fread(more, 1, sizeof more, f);
+    fclose(f);
+    append_bytes(path, more, nm);
+    ck_assert_int_eq(ad_journal_open(path, "test", 7, &j), AD_OK);
+    ad_journal_stats_get(j, &s);
+    ck_assert_int_eq(s.entries, 3);
+    ad_journal_close(j);
+    free(buf);
+    const char *files[] = {"j.txt", "k.txt"};
+    remove_dir(dir, files, 2);
+}
+END_TEST
+
+START_TEST(another_study_is_refused)
+{
+    char dir[64], path[128], csv[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/j.txt", dir);
+    ad_journal *j;
+    ck_assert_int_eq(ad_journal_open(path, "critical", 0x1111, &j), AD_OK);
+    const double v[3] = {1, 2, 3};
+    ck_assert_int_eq(ad_journal_put(j, "t 0", NAMES, v, 3), AD_OK);
+    ad_journal_close(j);
+    const long size = file_size(path);
+    ck_assert_int_eq(ad_journal_open(path, "critical", 0x2222, &j), AD_ERR_INVALID);
+    ck_assert_ptr_null(j);
+    ck_assert_msg(strstr(ad_last_error(), "different") && strstr(ad_last_error(), "0000000000001111") &&
+                      strstr(ad_last_error(), "0000000000002222"),
+                  "the message gives both hashes: %s", ad_last_error());
+    ck_assert_int_eq(ad_journal_open(path, "ucs-calibration", 0x1111, &j), AD_ERR_INVALID);
+    ck_assert_int_eq(file_size(path), size); /* untouched */
+    /* a line of another study inside a journal (two journals concatenated) */
+    char path2[160];
+    snprintf(path2, sizeof path2, "%s/k.txt", dir);
+    ck_assert_int_eq(ad_journal_open(path2, "critical", 0x2222, &j), AD_OK);
+    ck_assert_int_eq(ad_journal_put(j, "t 9", NAMES, v, 3), AD_OK);
+    ad_journal_close(j);
+    FILE *f = fopen(path2, "rb");
+    char buf[512];
+    const size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    const char *second = (const char *)memchr(buf, '\n', n) + 1; /* the entry line, without its header */
+    append_bytes(path, second, n - (size_t)(second - buf));
+    ck_assert_int_eq(ad_journal_open(path, "critical", 0x1111, &j), AD_ERR_INVALID);
+    /* not a journal at all: refused, and left as it was */
+    snprintf(csv, sizeof csv, "%s/data.csv", dir);
+    f = fopen(csv, "w");
+    fprintf(f, "time_s,force_N\n0,1\n0.1,2");
+    fclose(f);
+    ck_assert_int_eq(ad_journal_open(csv, "critical", 0x1111, &j), AD_ERR_FORMAT);
+    ck_assert_int_eq(file_size(csv), 24);
+    f = fopen(csv, "w");
+    fprintf(f, "no newline at all");
+    fclose(f);
+    ck_assert_int_eq(ad_journal_open(csv, "critical", 0x1111, &j), AD_ERR_FORMAT);
+    ck_assert_int_eq(file_size(csv), 17);
+    const char *files[] = {"j.txt", "k.txt", "data.csv"};
+    remove_dir(dir, files, 3);
+}
+END_TEST
+
+/* ---- a synthetic trial through the journaled critical-force search ---- */
+
+typedef struct synthetic {
+    long runs;
+    int sleep_ms;
+} synthetic;
+
+/* A probe that fails above 83.7 + h/2 + v/5 N; every result field depends on the load. */
+static ad_status synthetic_trial(const ad_scenario_def *sd, const ad_bed *bed, const ad_probe *probe,
+                                 ad_scenario_result *r, void *user)
+{
+    (void)bed;
+    (void)probe;
+    synthetic *s = user;
+    s->runs++;
+    if (s->sleep_ms > 0) {
+        struct timespec t = {0, s->sleep_ms * 1000000L};
+        nanosleep(&t, NULL);
+    }
+    const double thr = 83.7 + 0.5 * sd->load.horizontal_deg + 0.2 * sd->load.vertical_deg;
+    memset(r, 0, sizeof *r);
+    double F = sd->load.magnitude_N, t_fail = NAN;
+    if (sd->load.profile == AD_LOAD_RAMP) {
+        t_fail = thr / sd->load.rate_N_s;
+        if (t_fail > sd->stop.max_time_s)
+            t_fail = NAN;
+        F = isnan(t_fail) ? sd->load.rate_N_s * sd->stop.max_time_s : thr;
+    } else if (F > thr) {
+        t_fail = 0.3 * thr / F;
+    }
+    const int failed = !isnan(t_fail);
+    r->outcome = failed ? AD_OUTCOME_FAILED : (F < 0.9 * thr ? AD_OUTCOME_STABLE : AD_OUTCOME_TIME_LIMIT);
+    r->end_time_s = failed ? t_fail : sd->stop.max_time_s * sqrt(F / (F + thr));
+    r->failure_time_s = t_fail;
+    r->anchors_out = failed ? 3 : 0;
+    for (int k = 0; k < 3; k++) {
+        r->anchor_out_time_s[k] = failed ? t_fail * (1 - 0.1 * k / 3.0) : NAN;
+        r->pullout_order[k] = failed ? 2 - k : -1;
+    }
+    r->peak_anchoring_force_N = F * (1 + 1e-3 * sin(F));
+    r->peak_time_s = 0.7 * r->end_time_s;
+    r->max_displacement_m = failed ? 0.05 + 1e-4 * F : 1e-5 * F / 3;
+    r->bonds_broken = (size_t)(7 * F);
+    r->peak_rope_tension_N = -0.0;
+    return AD_OK;
+}
+
+#define SWEEP 4
+static const double SWEEP_H[SWEEP] = {0, 30, 60, 0}, SWEEP_V[SWEEP] = {0, 30, 60, 90};
+
+static ad_critical_def synthetic_def(void)
+{
+    ad_critical_def d = ad_critical_def_default();
+    d.trial.stop.max_time_s = 0.5;
+    return d;
+}
+
+static ad_status synthetic_sweep(ad_journal *j, synthetic *s, ad_critical_result *out)
+{
+    const ad_critical_def d = synthetic_def();
+    for (int i = 0; i < SWEEP; i++) {
+        const ad_status st =
+            ad_critical_force_journaled(&d, NULL, NULL, SWEEP_H[i], SWEEP_V[i], j, synthetic_trial, s, &out[i]);
+        if (st != AD_OK)
+            return st;
+    }
+    return AD_OK;
+}
+
+static void assert_same_result(const ad_scenario_result *a, const ad_scenario_result *b, const char *what)
+{
+    ck_assert_msg(a->outcome == b->outcome && a->anchors_out == b->anchors_out && a->bonds_broken == b->bonds_broken,
+                  "%s: outcome, anchors out, bonds", what);
+    const double x[] = {a->end_time_s,
+                        a->failure_time_s,
+                        a->anchor_out_time_s[0],
+                        a->anchor_out_time_s[1],
+                        a->anchor_out_time_s[2],
+                        a->peak_anchoring_force_N,
+                        a->peak_time_s,
+                        a->max_displacement_m,
+                        a->peak_rope_tension_N};
+    const double y[] = {b->end_time_s,
+                        b->failure_time_s,
+                        b->anchor_out_time_s[0],
+                        b->anchor_out_time_s[1],
+                        b->anchor_out_time_s[2],
+                        b->peak_anchoring_force_N,
+                        b->peak_time_s,
+                        b->max_displacement_m,
+                        b->peak_rope_tension_N};
+    for (int k = 0; k < (int)(sizeof x / sizeof x[0]); k++)
+        ck_assert_msg(same_bits(x[k], y[k]) || (isnan(x[k]) && isnan(y[k])), "%s: field %d: %.17g vs %.17g", what,
+                      k, x[k], y[k]);
+    for (int k = 0; k < 3; k++)
+        ck_assert_int_eq(a->pullout_order[k], b->pullout_order[k]);
+}
+
+static void assert_same_critical(const ad_critical_result *a, const ad_critical_result *b)
+{
+    ck_assert_msg(same_bits(a->bracket.stable_N, b->bracket.stable_N) &&
+                      same_bits(a->bracket.failed_N, b->bracket.failed_N) && a->bracket.trials == b->bracket.trials,
+                  "bracket %g–%g (%d trials) vs %g–%g (%d)", a->bracket.stable_N, a->bracket.failed_N, a->bracket.trials,
+                  b->bracket.stable_N, b->bracket.failed_N, b->bracket.trials);
+    ck_assert_msg(same_bits(a->ramp_estimate_N, b->ramp_estimate_N) || (isnan(a->ramp_estimate_N) && isnan(b->ramp_estimate_N)),
+                  "ramp estimate %.17g vs %.17g", a->ramp_estimate_N, b->ramp_estimate_N);
+    assert_same_result(&a->stable, &b->stable, "stable trial");
+    assert_same_result(&a->failed, &b->failed, "failed trial");
+}
+
+START_TEST(killed_search_resumes_bit_identical)
+{
+    char dir[64], path[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/sweep.journal", dir);
+    /* the uninterrupted run, without a journal */
+    synthetic ref_count = {0, 0};
+    ad_critical_result ref[SWEEP];
+    ck_assert_int_eq(synthetic_sweep(NULL, &ref_count, ref), AD_OK);
+    ck_assert_msg(ref_count.runs >= 4 * SWEEP, "a few trials per direction (%ld)", ref_count.runs);
+    /* a child runs the same sweep with the journal, slowly; it is killed half-way */
+    const int kill_after = (int)(ref_count.runs / 2);
+    fflush(NULL);
+    const pid_t child = fork();
+    ck_assert_int_ge(child, 0);
+    if (child == 0) {
+        synthetic s = {0, 20};
+        ad_journal *j;
+        if (ad_journal_open(path, "critical", 0xfeed, &j) != AD_OK)
+            _exit(3);
+        ad_critical_result out[SWEEP];
+        synthetic_sweep(j, &s, out);
+        _exit(4); /* not reached in time */
+    }
+    const struct timespec tick = {0, 1000000L};
+    for (int waited = 0; count_lines(path) < 1 + kill_after && waited < 20000; waited++)
+        nanosleep(&tick, NULL);
+    kill(child, SIGKILL);
+    int status;
+    ck_assert_int_eq(waitpid(child, &status, 0), child);
+    ck_assert_msg(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL, "the child was killed (status %d)", status);
+    /* started again with the same arguments and journal */
+    ad_journal *j;
+    ck_assert_int_eq(ad_journal_open(path, "critical", 0xfeed, &j), AD_OK);
+    ad_journal_stats js;
+    ad_journal_stats_get(j, &js);
+    ck_assert_msg(js.entries >= kill_after && js.entries < ref_count.runs, "killed mid-way: %ld of %ld trials journaled",
+                  js.entries, ref_count.runs);
+    synthetic again = {0, 0};
+    ad_critical_result res[SWEEP];
+    ck_assert_int_eq(synthetic_sweep(j, &again, res), AD_OK);
+    ad_journal_close(j);
+    ck_assert_msg(again.runs == ref_count.runs - js.entries, "runs only what is missing: %ld run, %ld journaled, %ld in all",
+                  again.runs, js.entries, ref_count.runs);
+    long journaled = 0;
+    for (int i = 0; i < SWEEP; i++) {
+        assert_same_critical(&res[i], &ref[i]);
+        journaled += res[i].journaled;
+    }
+    ck_assert_int_eq(journaled, js.entries);
+    /* a third start has nothing left to run */
+    ck_assert_int_eq(ad_journal_open(path, "critical", 0xfeed, &j), AD_OK);
+    synthetic none = {0, 0};
+    ck_assert_int_eq(synthetic_sweep(j, &none, res), AD_OK);
+    ad_journal_close(j);
+    ck_assert_int_eq(none.runs, 0);
+    for (int i = 0; i < SWEEP; i++)
+        assert_same_critical(&res[i], &ref[i]);
+    const char *files[] = {"sweep.journal"};
+    remove_dir(dir, files, 1);
+}
+END_TEST
+
+/* ---- a real DEM critical-force search at test scale ---- */
+
+static ad_bed *g_bed;
+static ad_probe *g_probe;
+static ad_anchoring_study_def g_def;
+static ad_status g_prep = AD_ERR_STATE;
+static char g_prep_msg[400];
+
+static void dem_setup(void)
+{
+    ad_material_record r = ad_material_record_default();
+    snprintf(r.name, sizeof r.name, "soil");
+    r.material = (ad_material_def){.shear_modulus_Pa = 1e8, .poisson_ratio = 0.3, .density_kg_m3 = 2600};
+    r.contact = ad_contact_def_default();
+    r.contact.restitution = 0.4;
+    r.contact.sliding_friction = 0.6;
+    r.contact_wall = r.contact;
+    r.has_bond = 1;
+    r.bond = ad_bond_model_def_default();
+    r.bond.normal_stiffness_N_m3 = 5e9;
+    r.bond.shear_stiffness_N_m3 = 2e9;
+    r.bond.critical_normal_stress_Pa = r.bond.critical_shear_stress_Pa = 3e5;
+    r.bond.damping_ratio = 0.1;
+    g_prep = ad_anchoring_study_def_init(&g_def, AD_SCALE_TEST, &r);
+    g_def.bed.prep_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
+    g_def.bed.settle_time_s = 0.1; /* the suite's budget: the journal, not the mechanics, is tested */
+    if (g_prep == AD_OK)
+        g_prep = ad_anchoring_prepare(&g_def, &g_bed, &g_probe, NULL);
+    snprintf(g_prep_msg, sizeof g_prep_msg, "%s", ad_last_error());
+}
+
+static void dem_teardown(void)
+{
+    ad_probe_destroy(g_probe);
+    ad_bed_destroy(g_bed);
+    g_probe = NULL;
+    g_bed = NULL;
+}
+
+static void count_trial(double force, const ad_scenario_result *r, void *user)
+{
+    (void)force;
+    (void)r;
+    ++*(long *)user;
+}
+
+/* Short trials (a ramp, then steps of a coarse grid) so that the search costs seconds. */
+static ad_critical_def dem_def(long *runs)
+{
+    ad_critical_def d = g_def.critical;
+    d.trial.stop.max_time_s = 0.02;
+    d.trial.stop.stable_after_s = 0.005;
+    d.trial.stop.stable_hold_s = 0.01;
+    d.ramp_rate_N_s = 2e5;
+    d.resolution_N = 400;
+    d.max_N = 1e4;
+    d.trial.threads = 1;
+    d.on_trial = count_trial;
+    d.on_trial_user = runs;
+    return d;
+}
+
+START_TEST(dem_search_resumes_bit_identical)
+{
+    ck_assert_msg(g_prep == AD_OK, "prepare: %s", g_prep_msg);
+    char dir[64], path[128], part[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/critical.journal", dir);
+    snprintf(part, sizeof part, "%s/part.journal", dir);
+    /* uninterrupted, journaled */
+    long runs = 0;
+    ad_critical_def d = dem_def(&runs);
+    d.journal_path = path;
+    ad_critical_result ref;
+    const ad_status st = ad_critical_force(&d, g_bed, g_probe, 0, 0, &ref);
+    ck_assert_msg(st == AD_OK || st == AD_ERR_NOT_CONVERGED, "%s", ad_last_error());
+    ck_assert_int_eq(runs, ref.bracket.trials + 1); /* the ramp and the steps */
+    ck_assert_int_eq(ref.journaled, 0);
+    ck_assert_int_eq(count_lines(path), 1 + runs);
+    ck_assert_msg(runs >= 3, "a ramp and at least two steps (%ld)", runs);
+    /* killed after two trials, while writing the third line: header, two lines, a torn part */
+    FILE *f = fopen(path, "rb"), *g = fopen(part, "wb");
+    int lines = 0, c;
+    long in_third = 0;
+    while ((c = fgetc(f)) != EOF && in_third < 40) {
+        fputc(c, g);
+        if (lines == 3)
+            in_third++;
+        lines += c == '\n';
+    }
+    fclose(f);
+    fclose(g);
+    long runs2 = 0;
+    d = dem_def(&runs2);
+    d.journal_path = part;
+    ad_critical_result res;
+    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &res), st);
+    ck_assert_int_eq(res.journaled, 2);
+    ck_assert_int_eq(runs2, runs - 2);
+    assert_same_critical(&res, &ref);
+    /* and once more: everything from the journal */
+    long runs3 = 0;
+    d = dem_def(&runs3);
+    d.journal_path = part;
+    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &res), st);
+    ck_assert_int_eq(runs3, 0);
+    ck_assert_int_eq(res.journaled, runs);
+    assert_same_critical(&res, &ref);
+    /* another trial template: the journal is refused, not mixed */
+    d = dem_def(&runs3);
+    d.journal_path = part;
+    d.trial.stop.max_time_s = 0.03;
+    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &res), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "different") != NULL, "%s", ad_last_error());
+    ck_assert_int_eq(runs3, 0);
+    const char *files[] = {"critical.journal", "part.journal"};
+    remove_dir(dir, files, 2);
+}
+END_TEST
+
+Suite *suite_journal(void)
+{
+    Suite *s = suite_create("journal");
+    TCase *t = tcase_create("journal file");
+    tcase_add_test(t, values_read_back_bit_for_bit);
+    tcase_add_test(t, torn_last_line_is_ignored);
+    tcase_add_test(t, another_study_is_refused);
+    tcase_add_test(t, killed_search_resumes_bit_identical);
+    suite_add_tcase(s, t);
+    TCase *dem = tcase_create("DEM search");
+    tcase_set_timeout(dem, AD_TEST_TIMEOUT_S);
+    tcase_add_unchecked_fixture(dem, dem_setup, dem_teardown);
+    tcase_add_test(dem, dem_search_resumes_bit_identical);
+    suite_add_tcase(s, dem);
+    return s;
+}
