@@ -95,7 +95,9 @@ static double urand(void)
  * fixed joint, rod carved into the bed) attached and released if probe is non-NULL. */
 static ad_bed *bonded_scene(long n, ad_probe **probe)
 {
-    const double L = 0.02 * cbrt((double)n / 300.0); /* container side: the same packing for any n */
+    /* container side: the same packing for any n (solid fraction ≈ 0.40, loose enough for the
+       packer's no-overlap guarantee, ad_pack_def.max_overlap_ratio) */
+    const double L = 0.022 * cbrt((double)n / 300.0);
     ad_bed_def d = ad_bed_def_default();
     d.parallel_min_particles = 0; /* a small bed, but the parallel loops really run */
     d.skin_m = g_skin;

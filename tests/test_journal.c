@@ -364,7 +364,9 @@ START_TEST(killed_search_resumes_bit_identical)
     synthetic ref_count = {0, 0};
     ad_critical_result ref[SWEEP];
     ck_assert_int_eq(synthetic_sweep(NULL, &ref_count, ref), AD_OK);
-    ck_assert_msg(ref_count.runs >= 4 * SWEEP, "a few trials per direction (%ld)", ref_count.runs);
+    /* enough trials that a kill half-way leaves some done and some to do in each run (the
+       bracket search needs only two or three per direction from a good first guess) */
+    ck_assert_msg(ref_count.runs >= 2 * SWEEP, "a few trials per direction (%ld)", ref_count.runs);
     /* a child runs the same sweep with the journal, slowly; it is killed half-way */
     const int kill_after = (int)(ref_count.runs / 2);
     fflush(NULL);
