@@ -5,6 +5,9 @@
 #   make examples      example programs;  make bench  benchmarks (-O3 -march=native)
 #   make install PREFIX=/usr/local DESTDIR=   make uninstall   make installcheck
 #   make deps          install missing Debian packages (apt-get; needs root)
+#   make MPI=1 examples   build with OpenMPI's mpicc into build/mpi: stable_region and calibrate
+#                      spread their directions/seeds over `mpirun` ranks (docs/cluster.md)
+#   make check-mpi     serial vs `mpirun -np 2` test-scale sweep: outputs byte for byte
 
 VERSION_MAJOR := $(shell sed -n 's/^\#define AD_VERSION_MAJOR \([0-9]*\).*/\1/p' include/anchordem/base.h)
 VERSION_MINOR := $(shell sed -n 's/^\#define AD_VERSION_MINOR \([0-9]*\).*/\1/p' include/anchordem/base.h)
@@ -39,6 +42,14 @@ CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
 PC_REQUIRES := gsl
 PC_CHOLMOD_LIBS := $(CHOLMOD_LIBS) -lglpk
 endif
+# MPI=1: the same sources through mpicc (Debian libopenmpi-dev); the examples see AD_MPI. The
+# library itself calls no MPI.
+MPI ?= 0
+ifeq ($(MPI),1)
+CC := mpicc
+BUILD ?= build/mpi
+MPI_CPPFLAGS := -DAD_MPI=1
+endif
 SANITIZE ?= 0
 ifeq ($(SANITIZE),1)
 BUILD ?= build/sanitize
@@ -49,7 +60,7 @@ BUILD ?= build
 SANLDFLAGS :=
 endif
 
-CPPFLAGS_ALL := -Iinclude -Ilib $(shell pkg-config --cflags $(DEP_PKGS) 2>/dev/null) $(CHOLMOD_CFLAGS)
+CPPFLAGS_ALL := $(MPI_CPPFLAGS) -Iinclude -Ilib $(shell pkg-config --cflags $(DEP_PKGS) 2>/dev/null) $(CHOLMOD_CFLAGS)
 CFLAGS_ALL := $(STD) $(WARN) $(OPT) -fopenmp -fPIC $(CFLAGS)
 LIBS_DEP := $(CHOLMOD_LIBS) -lglpk $(shell pkg-config --libs $(DEP_PKGS) 2>/dev/null || echo -lgsl -lgslcblas) -lm
 LDFLAGS_ALL := -fopenmp $(SANLDFLAGS) $(LDFLAGS)
@@ -73,7 +84,7 @@ BENCH_SRC := $(sort $(wildcard bench/*.c))
 DEMO_SCALE ?= demo
 DEMO_OUT ?= demo_out
 
-.PHONY: all deps check demo examples bench install uninstall installcheck clean lib fuzz
+.PHONY: all deps check demo examples bench install uninstall installcheck clean lib fuzz check-mpi
 
 all: deps lib
 
@@ -122,6 +133,12 @@ examples: deps $(EXAMPLE_BIN)
 
 demo: deps $(BUILD)/examples/stable_region
 	$(BUILD)/examples/stable_region --scale $(DEMO_SCALE) --out $(DEMO_OUT)
+
+# The MPI build's bit-identity check (needs libopenmpi-dev): CHECK_MPI_DIRECTIONS=10 for all
+# of Table 4 (minutes), default 3.
+check-mpi: deps examples
+	$(MAKE) --no-print-directory MPI=1 examples
+	sh tests/check_mpi.sh build/mpi/examples/stable_region
 
 # Benchmarks: a separate optimised build of the library and the bench programs.
 bench: deps

@@ -19,7 +19,18 @@
  * fitted flank lines and as VTK. Fixed: e, μ_s (domain reference), the particle–steel and
  * plate contacts, the heap grains' reduced stiffness (G 1e6 Pa; the angle barely depends on
  * it, see docs/calibration.md). Fitted: μ_r to the target angle. The materials file
- * OUT/materials.txt is read if present and the material's record updated (others kept). */
+ * OUT/materials.txt is read if present and the material's record updated (others kept).
+ *
+ * --journal-dir DIR keeps journals of the calibrations' finished runs there
+ * (DIR/MATERIAL_SCALE_compression.journal, …_repose.journal): killed and started again with
+ * the same arguments, a calibration skips every journaled run and ends as an uninterrupted
+ * one (docs/study.md, "Resuming").
+ *
+ * Built with `make MPI=1` and started with `mpirun -np R`, the compression test's seeds are
+ * spread over the ranks (seed s on rank (s − 1) mod R): rank 0 fits σ_c (a sequential Brent
+ * search) and sends the result, every rank runs its seeds, the seeds' figures go to every
+ * rank, and rank 0 writes the outputs; the figures equal the serial run's (docs/cluster.md).
+ * The repose and gravity tests run on rank 0. */
 #include <anchordem/anchordem.h>
 #include <errno.h>
 #include <math.h>
@@ -27,13 +38,28 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#ifdef AD_MPI
+#include <mpi.h>
+#endif
+
+static int g_rank = 0, g_ranks = 1;
+
+/* An error ends every rank (a rank alone would leave the others waiting). */
+static int fail_exit(void)
+{
+#ifdef AD_MPI
+    if (g_ranks > 1)
+        MPI_Abort(MPI_COMM_WORLD, 1);
+#endif
+    return 1;
+}
 
 #define CHECK(call)                                                                                 \
     do {                                                                                            \
         ad_status st_ = (call);                                                                     \
         if (st_ != AD_OK) {                                                                         \
             fprintf(stderr, "calibrate: %s: %s\n  %s\n", #call, ad_status_name(st_), ad_last_error()); \
-            return 1;                                                                               \
+            return fail_exit();                                                                     \
         }                                                                                           \
     } while (0)
 
@@ -44,11 +70,12 @@ static void usage(void)
     fprintf(stderr, "usage: calibrate --test compression|repose|gravity --material regolith|gypsum [--scale test|demo|large|paper]\n"
                     "                 [--out DIR] [--seeds N] [--target-Pa X] [--target-deg X] [--threads T]\n"
                     "                 [--fit-restitution] (repose: fit e instead of the rolling friction)\n"
+                    "                 [--journal-dir DIR] (journals of finished runs: a restart skips them)\n"
                     "       calibrate --all [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads T]\n");
 }
 
 typedef struct options {
-    const char *material, *scale, *out;
+    const char *material, *scale, *out, *journal_dir;
     int seeds, threads;
     double target_Pa, target_deg;
     int fit_restitution;
@@ -151,6 +178,18 @@ static int scale_setup(const char *name, ad_ucs_def *d)
 
 /* The compression test: fits σ_c = τ_c, runs the seeds, updates the record. Returns the
  * process status (0 ok, 3 missed the target). */
+/* The journal of a calibration in --journal-dir (NULL without). */
+static const char *journal_for(const options *o, const char *test, char *buf, size_t len)
+{
+    if (!o->journal_dir)
+        return NULL;
+    snprintf(buf, len, "%s/%s_%s_%s.journal", o->journal_dir, o->material, o->scale, test);
+    return buf;
+}
+
+/* A seed's figures, as every rank needs them. */
+enum { FIG_UCS, FIG_E50, FIG_INERTIAL, FIG_IMBALANCE, FIG_BONDS, FIG_PARTICLES, FIGS };
+
 static int run_compression(const options *o, ad_material_record *recs, int *nrec)
 {
     ad_ucs_def d = ad_ucs_def_default();
@@ -161,35 +200,52 @@ static int run_compression(const options *o, ad_material_record *recs, int *nrec
     scale_setup(o->scale, &d);
     if (target <= 0)
         target = mat_target;
+    char jpath[1200];
+    d.journal_path = journal_for(o, "compression", jpath, sizeof jpath);
     const int seeds = o->seeds;
-    fprintf(stderr, "calibrate: %s, %s scale, target UCS %.4g Pa: fitting sigma_c = tau_c (seed 1)…\n", o->material,
-            o->scale, target);
     ad_ucs_calibration cal;
-    ad_status st = ad_ucs_calibrate_strength(&d, target, 0.02, 16, &cal);
-    if (st != AD_OK && st != AD_ERR_NOT_CONVERGED)
-        CHECK(st);
+    memset(&cal, 0, sizeof cal);
+    if (g_rank == 0) { /* the fit is sequential: rank 0 */
+        fprintf(stderr, "calibrate: %s, %s scale, target UCS %.4g Pa: fitting sigma_c = tau_c (seed 1)…\n",
+                o->material, o->scale, target);
+        ad_status st = ad_ucs_calibrate_strength(&d, target, 0.02, 16, &cal);
+        if (st != AD_OK && st != AD_ERR_NOT_CONVERGED)
+            CHECK(st);
+        if (cal.journaled > 0)
+            fprintf(stderr, "calibrate: %d of %d runs from the journal %s\n", cal.journaled, cal.runs, jpath);
+    }
+#ifdef AD_MPI
+    /* the same binary on every rank: the def travels as bytes; its pointers stay behind */
+    MPI_Bcast(&cal, (int)sizeof cal, MPI_BYTE, 0, MPI_COMM_WORLD);
+    if (g_rank > 0) {
+        cal.def.progress = NULL;
+        cal.def.user = NULL;
+        cal.def.journal_path = NULL;
+    }
+#endif
     ad_ucs_def best = cal.def;
     double ucs[MAX_SEEDS], e50[MAX_SEEDS], inertial = 0, imbalance = 0, mean = 0, sd = 0, mean_e = 0;
     size_t bonds = 0, particles = 0;
     /* all seeds at the fitted strengths; one proportional correction if the mean misses */
     for (int pass = 0; pass < 2; pass++) {
         mean = mean_e = 0;
+        double fig[MAX_SEEDS][FIGS];
         for (int s = 0; s < seeds; s++) {
+            if (s % g_ranks != g_rank) /* another rank's seed */
+                continue;
             ad_ucs_def ds = best;
             ds.seed = (unsigned long)(s + 1);
             ad_ucs_result r;
             fprintf(stderr, "calibrate: seed %d (sigma_c = %.4g Pa)…\n", s + 1, ds.bond.critical_normal_stress_Pa);
             CHECK(ad_ucs_run(&ds, &r));
-            ucs[s] = r.ucs_Pa;
-            e50[s] = r.e50_Pa;
-            mean += r.ucs_Pa / seeds;
-            mean_e += r.e50_Pa / seeds;
-            inertial = fmax(inertial, r.inertial_number);
-            imbalance = fmax(imbalance, r.platen_imbalance);
+            fig[s][FIG_UCS] = r.ucs_Pa;
+            fig[s][FIG_E50] = r.e50_Pa;
+            fig[s][FIG_INERTIAL] = r.inertial_number;
+            fig[s][FIG_IMBALANCE] = r.platen_imbalance;
+            fig[s][FIG_BONDS] = (double)r.bonds_formed;
+            fig[s][FIG_PARTICLES] = (double)r.particles;
             if (s == 0) {
                 char path[1024], png[1024];
-                bonds = r.bonds_formed;
-                particles = r.particles;
                 snprintf(path, sizeof path, "%s/%s_ucs_seed1.csv", o->out, o->material);
                 snprintf(png, sizeof png, "%s/%s_ucs_seed1.png", o->out, o->material);
                 CHECK(ad_ucs_write_csv(&r, path));
@@ -200,6 +256,20 @@ static int run_compression(const options *o, ad_material_record *recs, int *nrec
             }
             ad_ucs_result_free(&r);
         }
+#ifdef AD_MPI
+        for (int s = 0; s < seeds; s++) /* each seed's figures from the rank that ran it */
+            MPI_Bcast(fig[s], FIGS, MPI_DOUBLE, s % g_ranks, MPI_COMM_WORLD);
+#endif
+        for (int s = 0; s < seeds; s++) { /* in seed order, as the serial run sums */
+            ucs[s] = fig[s][FIG_UCS];
+            e50[s] = fig[s][FIG_E50];
+            mean += ucs[s] / seeds;
+            mean_e += e50[s] / seeds;
+            inertial = fmax(inertial, fig[s][FIG_INERTIAL]);
+            imbalance = fmax(imbalance, fig[s][FIG_IMBALANCE]);
+        }
+        bonds = (size_t)fig[0][FIG_BONDS];
+        particles = (size_t)fig[0][FIG_PARTICLES];
         if (fabs(mean / target - 1) <= 0.03 || pass == 1)
             break;
         /* UCS ∝ σ_c to first order (P&C 2004) */
@@ -209,6 +279,8 @@ static int run_compression(const options *o, ad_material_record *recs, int *nrec
     for (int s = 0; s < seeds; s++)
         sd += (ucs[s] - mean) * (ucs[s] - mean);
     sd = seeds > 1 ? sqrt(sd / (seeds - 1)) : 0;
+    if (g_rank > 0) /* rank 0 writes */
+        return 0;
 
     ad_material_record *r = record_for(recs, nrec, o->material, &best.particle);
     if (!r) {
@@ -311,6 +383,8 @@ static int repose_progress(double fraction, const char *what, void *user)
 
 static int run_repose(const options *o, ad_material_record *recs, int *nrec)
 {
+    if (g_rank > 0) /* the repose calibration runs on rank 0 */
+        return 0;
     ad_ucs_def ud = ad_ucs_def_default();
     ad_material_record unused;
     double unused_target;
@@ -331,6 +405,8 @@ static int run_repose(const options *o, ad_material_record *recs, int *nrec)
     progress_ctx pc = {o->material};
     cd.progress = repose_progress;
     cd.user = &pc;
+    char jpath[1200];
+    cd.journal_path = journal_for(o, "repose", jpath, sizeof jpath);
     fprintf(stderr, "calibrate: %s, %s scale, target angle %.2f deg: fitting the rolling friction (%d seeds, %ld grains)…\n",
             o->material, o->scale, cd.target_deg, cd.seeds, d.count);
     ad_repose_calibration cal;
@@ -339,6 +415,8 @@ static int run_repose(const options *o, ad_material_record *recs, int *nrec)
         CHECK(st);
     if (st == AD_ERR_NOT_CONVERGED)
         fprintf(stderr, "calibrate: %s\n", ad_last_error());
+    if (cal.journaled_runs > 0)
+        fprintf(stderr, "calibrate: %d heaps from the journal %s\n", cal.journaled_runs, jpath);
     /* the heap of the first seed at the fitted value, for the pictures */
     ad_repose_result r;
     CHECK(ad_repose_run(&cal.def, &r));
@@ -406,6 +484,8 @@ static int run_repose(const options *o, ad_material_record *recs, int *nrec)
  * parameters from the materials file (or the defaults). */
 static int run_gravity(const options *o, ad_material_record *recs, int n)
 {
+    if (g_rank > 0)
+        return 0;
     ad_ucs_def ud = ad_ucs_def_default();
     ad_material_record unused;
     double unused_target;
@@ -445,11 +525,11 @@ static int run_gravity(const options *o, ad_material_record *recs, int n)
     return fabs(s10.angle_deg - s1.angle_deg) <= 1.0 ? 0 : 3;
 }
 
-int main(int argc, char **argv)
+static int calibrate_main(int argc, char **argv)
 {
     const char *test = NULL;
     int all = 0;
-    options o = {NULL, "test", "calib_out", 3, 0, 0, 0, 0};
+    options o = {NULL, "test", "calib_out", NULL, 3, 0, 0, 0, 0};
     for (int k = 1; k < argc; k++) {
         if (!strcmp(argv[k], "--test") && k + 1 < argc)
             test = argv[++k];
@@ -471,6 +551,8 @@ int main(int argc, char **argv)
             o.threads = atoi(argv[++k]);
         else if (!strcmp(argv[k], "--fit-restitution"))
             o.fit_restitution = 1;
+        else if (!strcmp(argv[k], "--journal-dir") && k + 1 < argc)
+            o.journal_dir = argv[++k];
         else {
             usage();
             return strcmp(argv[k], "--help") ? 2 : 0;
@@ -505,13 +587,18 @@ int main(int argc, char **argv)
         fprintf(stderr, "calibrate: cannot create %s: %s\n", o.out, strerror(errno));
         return 1;
     }
+    if (o.journal_dir && mkdir(o.journal_dir, 0777) != 0 && errno != EEXIST) {
+        fprintf(stderr, "calibrate: cannot create --journal-dir %s: %s\n", o.journal_dir, strerror(errno));
+        return fail_exit();
+    }
     char mpath[1024];
     snprintf(mpath, sizeof mpath, "%s/materials.txt", o.out);
     ad_material_record recs[MAX_RECORDS];
     int n = 0;
     if (load_records(mpath, recs, &n))
         return 1;
-    printf("materials_file: %s\n", mpath);
+    if (g_rank == 0)
+        printf("materials_file: %s\n", mpath);
     if (!all && !strcmp(test, "gravity"))
         return run_gravity(&o, recs, n);
     int rc = 0;
@@ -531,7 +618,23 @@ int main(int argc, char **argv)
         if (r2 == 1)
             return 1;
         rc = rc ? rc : (r1 ? r1 : r2);
-        CHECK(ad_materials_write(mpath, recs, n)); /* after each material: a partial run keeps its results */
+        if (g_rank == 0) /* after each material: a partial run keeps its results */
+            CHECK(ad_materials_write(mpath, recs, n));
     }
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+#ifdef AD_MPI
+    int provided;
+    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+    MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &g_ranks);
+#endif
+    const int rc = calibrate_main(argc, argv);
+#ifdef AD_MPI
+    MPI_Finalize();
+#endif
     return rc;
 }

@@ -1,8 +1,9 @@
 /* Journals of finished trials (docs/study.md, "Resuming"): values read back bit for bit; a
  * torn last line is ignored; a journal of another study is refused; a search killed with
  * SIGKILL half-way and started again runs only what is missing and ends bit-identical to an
- * uninterrupted one (a synthetic trial through the journaled search, then a real DEM
- * critical-force search at test scale). */
+ * uninterrupted one (a synthetic trial through the journaled critical-force search); then
+ * real DEM: a test-scale sweep and critical-force search, and the repose and strength
+ * calibrations, resumed from journals cut in the middle of a line. */
 #include <errno.h>
 #include <math.h>
 #include <signal.h>
@@ -443,7 +444,7 @@ static void dem_setup(void)
     r.bond.damping_ratio = 0.1;
     g_prep = ad_anchoring_study_def_init(&g_def, AD_SCALE_TEST, &r);
     g_def.bed.prep_gravity_m_s2 = (ad_vec3){0, 0, -9.81};
-    g_def.bed.settle_time_s = 0.1; /* the suite's budget: the journal, not the mechanics, is tested */
+    g_def.bed.settle_time_s = 0.05; /* the suite's budget: the journal, not the mechanics, is tested */
     if (g_prep == AD_OK)
         g_prep = ad_anchoring_prepare(&g_def, &g_bed, &g_probe, NULL);
     snprintf(g_prep_msg, sizeof g_prep_msg, "%s", ad_last_error());
@@ -480,61 +481,196 @@ static ad_critical_def dem_def(long *runs)
     return d;
 }
 
-START_TEST(dem_search_resumes_bit_identical)
+/* Copies the header and the first n entry lines of a journal, then a torn part of the next. */
+static void cut_journal(const char *from, const char *to, int n)
 {
-    ck_assert_msg(g_prep == AD_OK, "prepare: %s", g_prep_msg);
-    char dir[64], path[128], part[128];
-    temp_dir(dir, sizeof dir);
-    snprintf(path, sizeof path, "%s/critical.journal", dir);
-    snprintf(part, sizeof part, "%s/part.journal", dir);
-    /* uninterrupted, journaled */
-    long runs = 0;
-    ad_critical_def d = dem_def(&runs);
-    d.journal_path = path;
-    ad_critical_result ref;
-    const ad_status st = ad_critical_force(&d, g_bed, g_probe, 0, 0, &ref);
-    ck_assert_msg(st == AD_OK || st == AD_ERR_NOT_CONVERGED, "%s", ad_last_error());
-    ck_assert_int_eq(runs, ref.bracket.trials + 1); /* the ramp and the steps */
-    ck_assert_int_eq(ref.journaled, 0);
-    ck_assert_int_eq(count_lines(path), 1 + runs);
-    ck_assert_msg(runs >= 3, "a ramp and at least two steps (%ld)", runs);
-    /* killed after two trials, while writing the third line: header, two lines, a torn part */
-    FILE *f = fopen(path, "rb"), *g = fopen(part, "wb");
+    FILE *f = fopen(from, "rb"), *g = fopen(to, "wb");
+    ck_assert_msg(f && g, "cut_journal");
     int lines = 0, c;
-    long in_third = 0;
-    while ((c = fgetc(f)) != EOF && in_third < 40) {
+    long torn = 0;
+    while ((c = fgetc(f)) != EOF && torn < 40) {
         fputc(c, g);
-        if (lines == 3)
-            in_third++;
+        if (lines == 1 + n)
+            torn++;
         lines += c == '\n';
     }
     fclose(f);
     fclose(g);
+}
+
+START_TEST(dem_search_resumes_bit_identical)
+{
+    ck_assert_msg(g_prep == AD_OK, "prepare: %s", g_prep_msg);
+    char dir[64], path[128], part[128], crit[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/sweep.journal", dir);
+    snprintf(part, sizeof part, "%s/part.journal", dir);
+    snprintf(crit, sizeof crit, "%s/critical.journal", dir);
+    /* the sweep (one direction: a pull straight up), uninterrupted, journaled */
+    long unused = 0;
+    ad_anchoring_study_def sd = g_def;
+    sd.critical = dem_def(&unused);
+    sd.critical.on_trial = NULL;
+    sd.n_directions = 1;
+    sd.closure = 0;
+    sd.threads = 1;
+    sd.journal_path = path;
+    ad_stable_region ref;
+    ck_assert_msg(ad_stable_region_run(&sd, g_bed, g_probe, NULL, NULL, &ref) == AD_OK, "%s", ad_last_error());
+    const long runs = ref.trials_run;
+    ck_assert_int_eq(runs, ref.point[0].critical.bracket.trials + 1); /* the ramp and the steps */
+    ck_assert_int_eq(ref.trials_journaled, 0);
+    ck_assert_int_eq(count_lines(path), 1 + runs);
+    ck_assert_msg(runs >= 3, "a ramp and at least two steps (%ld)", runs);
+    /* killed after two trials, while writing the third line */
+    cut_journal(path, part, 2);
+    sd.journal_path = part;
+    ad_stable_region res;
+    ck_assert_msg(ad_stable_region_run(&sd, g_bed, g_probe, NULL, NULL, &res) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(res.trials_journaled, 2);
+    ck_assert_int_eq(res.trials_run, runs - 2);
+    assert_same_critical(&res.point[0].critical, &ref.point[0].critical);
+    ad_stable_region_free(&res);
+    /* the same search alone (ad_critical_force, its own journal): the same trials */
     long runs2 = 0;
-    d = dem_def(&runs2);
-    d.journal_path = part;
-    ad_critical_result res;
-    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &res), st);
-    ck_assert_int_eq(res.journaled, 2);
-    ck_assert_int_eq(runs2, runs - 2);
-    assert_same_critical(&res, &ref);
-    /* and once more: everything from the journal */
+    ad_critical_def d = dem_def(&runs2);
+    d.journal_path = crit;
+    ad_critical_result one;
+    ck_assert_msg(ad_critical_force(&d, g_bed, g_probe, 0, 0, &one) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(runs2, runs);
+    assert_same_critical(&one, &ref.point[0].critical);
+    /* again: everything from the journal */
     long runs3 = 0;
     d = dem_def(&runs3);
-    d.journal_path = part;
-    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &res), st);
+    d.journal_path = crit;
+    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &one), AD_OK);
     ck_assert_int_eq(runs3, 0);
-    ck_assert_int_eq(res.journaled, runs);
-    assert_same_critical(&res, &ref);
+    ck_assert_int_eq(one.journaled, runs);
+    assert_same_critical(&one, &ref.point[0].critical);
     /* another trial template: the journal is refused, not mixed */
-    d = dem_def(&runs3);
-    d.journal_path = part;
     d.trial.stop.max_time_s = 0.03;
-    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &res), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &one), AD_ERR_INVALID);
     ck_assert_msg(strstr(ad_last_error(), "different") != NULL, "%s", ad_last_error());
     ck_assert_int_eq(runs3, 0);
-    const char *files[] = {"critical.journal", "part.journal"};
+    /* a sweep journal is not a critical-force journal */
+    d = dem_def(&runs3);
+    d.journal_path = path;
+    ck_assert_int_eq(ad_critical_force(&d, g_bed, g_probe, 0, 0, &one), AD_ERR_INVALID);
+    ad_stable_region_free(&ref);
+    const char *files[] = {"sweep.journal", "part.journal", "critical.journal"};
+    remove_dir(dir, files, 3);
+}
+END_TEST
+
+/* ---- the calibrations ---- */
+
+/* A tiny, short funnel (as tests/test_repose.c's API cases: not a meaningful angle). */
+static ad_repose_def tiny_funnel(void)
+{
+    ad_repose_def d = ad_repose_def_default();
+    d.particle.shear_modulus_Pa = 1e6;
+    d.rayleigh_fraction = 0.3;
+    d.count = 300;
+    d.orifice_radius_m = 0.012;
+    d.orifice_height_m = 0.02;
+    d.top_radius_m = 0.03;
+    d.funnel_height_m = 0.03;
+    d.fill_time_s = 0.05;
+    d.max_flow_time_s = 0.4;
+    d.min_flow_time_s = 0.1;
+    return d;
+}
+
+static void assert_same_repose(const ad_repose_calibration *a, const ad_repose_calibration *b)
+{
+    ck_assert_int_eq(a->evaluations, b->evaluations);
+    for (int k = 0; k < a->evaluations; k++)
+        ck_assert_msg(same_bits(a->eval_rolling[k], b->eval_rolling[k]) &&
+                          same_bits(a->eval_sliding[k], b->eval_sliding[k]) &&
+                          same_bits(a->eval_angle_deg[k], b->eval_angle_deg[k]),
+                      "evaluation %d: (%.17g, %.17g) %.17g deg vs (%.17g, %.17g) %.17g deg", k, a->eval_rolling[k],
+                      a->eval_sliding[k], a->eval_angle_deg[k], b->eval_rolling[k], b->eval_sliding[k],
+                      b->eval_angle_deg[k]);
+    const double x[] = {a->rolling_friction, a->sliding_friction, a->restitution, a->stats.angle_deg,
+                        a->stats.angle_spread_deg, a->stats.azimuth_spread_deg, a->stats.height_fit_angle_deg,
+                        a->stats.heap_particles};
+    const double y[] = {b->rolling_friction, b->sliding_friction, b->restitution, b->stats.angle_deg,
+                        b->stats.angle_spread_deg, b->stats.azimuth_spread_deg, b->stats.height_fit_angle_deg,
+                        b->stats.heap_particles};
+    for (int k = 0; k < (int)(sizeof x / sizeof x[0]); k++)
+        ck_assert_msg(same_bits(x[k], y[k]), "figure %d: %.17g vs %.17g", k, x[k], y[k]);
+    ck_assert_int_eq(a->stats.all_at_rest, b->stats.all_at_rest);
+}
+
+START_TEST(repose_calibration_resumes_bit_identical)
+{
+    char dir[64], path[128], part[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/repose.journal", dir);
+    snprintf(part, sizeof part, "%s/part.journal", dir);
+    const ad_repose_def d = tiny_funnel();
+    ad_repose_calibration_def c = ad_repose_calibration_def_default();
+    c.seeds = 2;
+    c.max_evaluations = 3;
+    c.tolerance_deg = 4.9;
+    c.target_deg = 20;
+    c.journal_path = path;
+    ad_repose_calibration ref, res;
+    const ad_status st = ad_repose_calibrate(&d, &c, &ref);
+    ck_assert_msg(st == AD_OK || st == AD_ERR_NOT_CONVERGED || st == AD_ERR_INVALID, "%s", ad_last_error());
+    ck_assert_int_eq(ref.journaled_runs, 0);
+    const int heaps = ref.evaluations * c.seeds;
+    ck_assert_msg(heaps >= 2, "at least one evaluation (%d heaps)", heaps);
+    ck_assert_int_eq(count_lines(path), 1 + heaps);
+    /* killed while writing the last heap's line */
+    cut_journal(path, part, heaps - 1);
+    c.journal_path = part;
+    ck_assert_int_eq(ad_repose_calibrate(&d, &c, &res), st);
+    ck_assert_int_eq(res.journaled_runs, heaps - 1);
+    assert_same_repose(&res, &ref);
+    /* everything from the journal */
+    ck_assert_int_eq(ad_repose_calibrate(&d, &c, &res), st);
+    ck_assert_int_eq(res.journaled_runs, heaps);
+    assert_same_repose(&res, &ref);
+    /* another funnel: refused */
+    ad_repose_def other = d;
+    other.count = 301;
+    ck_assert_int_eq(ad_repose_calibrate(&other, &c, &res), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "different") != NULL, "%s", ad_last_error());
+    const char *files[] = {"repose.journal", "part.journal"};
     remove_dir(dir, files, 2);
+}
+END_TEST
+
+START_TEST(ucs_calibration_resumes_bit_identical)
+{
+    char dir[64], path[128];
+    temp_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/ucs.journal", dir);
+    /* examples/calibrate's test-scale specimen: φ20 × 40 mm of 1.5–2 mm grains */
+    ad_ucs_def d = ad_ucs_def_default();
+    d.diameter_m = 0.02;
+    d.height_m = 0.04;
+    d.radius = ad_radius_uniform(0.0015, 0.002);
+    d.platen_speed_m_s = 0.25 * d.height_m;
+    d.journal_path = path;
+    ad_ucs_calibration ref, res;
+    /* a loose tolerance: one or two runs (the journal, not the fit, is tested) */
+    const ad_status st = ad_ucs_calibrate_strength(&d, 1e5, 0.2, 3, &ref);
+    ck_assert_msg(st == AD_OK || st == AD_ERR_NOT_CONVERGED, "%s", ad_last_error());
+    ck_assert_int_eq(ref.journaled, 0);
+    ck_assert_int_eq(count_lines(path), 1 + ref.runs);
+    ck_assert_int_eq(ad_ucs_calibrate_strength(&d, 1e5, 0.2, 3, &res), st);
+    ck_assert_int_eq(res.journaled, ref.runs); /* nothing run, not even the packing */
+    ck_assert_int_eq(res.runs, ref.runs);
+    ck_assert_msg(same_bits(res.critical_stress_Pa, ref.critical_stress_Pa) && same_bits(res.ucs_Pa, ref.ucs_Pa),
+                  "sigma_c %.17g vs %.17g, UCS %.17g vs %.17g", res.critical_stress_Pa, ref.critical_stress_Pa,
+                  res.ucs_Pa, ref.ucs_Pa);
+    ad_ucs_def other = d;
+    other.solid_fraction = 0.57;
+    ck_assert_int_eq(ad_ucs_calibrate_strength(&other, 1e5, 0.2, 3, &res), AD_ERR_INVALID);
+    const char *files[] = {"ucs.journal"};
+    remove_dir(dir, files, 1);
 }
 END_TEST
 
@@ -552,5 +688,10 @@ Suite *suite_journal(void)
     tcase_add_unchecked_fixture(dem, dem_setup, dem_teardown);
     tcase_add_test(dem, dem_search_resumes_bit_identical);
     suite_add_tcase(s, dem);
+    TCase *cal = tcase_create("calibrations");
+    tcase_set_timeout(cal, AD_TEST_TIMEOUT_S);
+    tcase_add_test(cal, repose_calibration_resumes_bit_identical);
+    tcase_add_test(cal, ucs_calibration_resumes_bit_identical);
+    suite_add_tcase(s, cal);
     return s;
 }

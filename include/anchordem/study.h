@@ -114,7 +114,9 @@ typedef struct ad_anchoring_study_def {
     int n_directions;
     double horizontal_deg[AD_MAX_DIRECTIONS], vertical_deg[AD_MAX_DIRECTIONS];
     int closure;                    /* 1: force-closure prediction per direction too */
-    int threads;                    /* trials run in parallel on this many threads (0: all) */
+    int threads;                    /* threads (0: all): directions run in parallel on
+                                       min(threads, n_directions) of them, and the rest go into
+                                       each trial (nested OpenMP over particles) */
     /* NULL (default): critical.journal_path (usually NULL: no journal). Else the journal of
        the sweep's finished trials (see ad_critical_def.journal_path), shared by all
        directions, plus the closure's anchor capacity pulls. The list of directions is not

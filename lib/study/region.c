@@ -1,7 +1,8 @@
 /* The stable anchoring region: the critical force for every direction of a study, the
- * directions spread over threads (each trial on its own copy of the prepared bed and probe,
- * single-threaded inside, so results do not depend on the thread count), then the
- * force-closure prediction per direction. */
+ * directions spread over threads (each trial on its own copy of the prepared bed and probe;
+ * threads beyond the number of directions go into the trials; results do not depend on the
+ * thread count), then the force-closure prediction per direction. Journaled trials are read
+ * back, not run. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -141,7 +142,7 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
     out->trials_run = out->trials_journaled = 0;
     out->point = NULL;
     ad_critical_def cd = d->critical;
-    cd.trial.threads = 1;
+    cd.trial.threads = 1; /* set below */
     cd.journal_path = NULL;
     ad_journal *journal = NULL;
     const char *jpath = d->journal_path ? d->journal_path : d->critical.journal_path;
@@ -168,8 +169,17 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
         ad_journal_close(journal);
         return ad_fail(NULL, AD_ERR_NOMEM, "stable region: no memory");
     }
+    /* directions on min(threads, directions) threads; the threads left over go into each trial
+       (particle-parallel, nested): a rank with few directions and many cores uses them all */
     const int nth = ad_threads(d->threads);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(nth)
+    const int outer = nth < d->n_directions ? nth : d->n_directions;
+    cd.trial.threads = nth / outer;
+#ifdef _OPENMP
+    const int levels = omp_get_max_active_levels();
+    if (cd.trial.threads > 1 && levels < 2)
+        omp_set_max_active_levels(2);
+#endif
+#pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
     for (int i = 0; i < d->n_directions; i++) {
         ad_region_point *p = &out->point[i];
         p->horizontal_deg = d->horizontal_deg[i];
@@ -192,6 +202,10 @@ ad_status ad_stable_region_run(const ad_anchoring_study_def *d, const ad_bed *be
         if (sts[i] != AD_OK)
             snprintf(msgs[i], AD_ERRMSG_LEN, "%s", ad_last_error());
     }
+#ifdef _OPENMP
+    if (omp_get_max_active_levels() != levels)
+        omp_set_max_active_levels(levels);
+#endif
     ad_status st = AD_OK;
     for (int i = 0; i < d->n_directions && st == AD_OK; i++)
         if (sts[i] != AD_OK && sts[i] != AD_ERR_NOT_CONVERGED)
