@@ -110,24 +110,26 @@ ad_status ad_critical_journal_hash(const ad_critical_def *d, const ad_bed *bed, 
     AD_TRY(ad_bed_stats_get(bed, &bs));
     ad_hash_int(&s, (long long)bs.particles);
     ad_hash_double(&s, bs.time_step_s);
+    /* the probe: its parts (a built probe) and the state of every body */
     ad_probe_parts pt;
-    AD_TRY(ad_probe_parts_get(probe, &pt));
-    ad_hash_int(&s, pt.legs);
-    ad_hash_double(&s, pt.total_mass_kg);
-    ad_hash_double(&s, pt.anchor_depth_m);
-    ad_hash_double(&s, pt.surface_z_m);
-    int bodies[1 + 2 * AD_MAX_LEGS], nb = 0;
-    bodies[nb++] = pt.body;
-    for (int k = 0; k < pt.legs && k < AD_MAX_LEGS; k++) {
-        bodies[nb++] = pt.footpad_body[k];
-        bodies[nb++] = pt.anchor_body[k];
-        hash_vec(&s, pt.anchor_entry_m[k]);
-        hash_vec(&s, pt.anchor_axis[k]);
-        hash_vec(&s, pt.leg_direction[k]);
+    if (ad_probe_parts_get(probe, &pt) == AD_OK) {
+        ad_hash_int(&s, pt.legs);
+        ad_hash_double(&s, pt.total_mass_kg);
+        ad_hash_double(&s, pt.anchor_depth_m);
+        ad_hash_double(&s, pt.surface_z_m);
+        for (int k = 0; k < pt.legs && k < AD_MAX_LEGS; k++) {
+            hash_vec(&s, pt.anchor_entry_m[k]);
+            hash_vec(&s, pt.anchor_axis[k]);
+            hash_vec(&s, pt.leg_direction[k]);
+        }
     }
-    for (int k = 0; k < nb; k++) {
-        ad_body_state b;
-        AD_TRY(ad_probe_body_state(probe, bodies[k], &b));
+    double mass;
+    ad_vec3 com;
+    AD_TRY(ad_probe_mass_centre(probe, &mass, &com));
+    ad_hash_double(&s, mass);
+    hash_vec(&s, com);
+    ad_body_state b;
+    for (int k = 0; ad_probe_body_state(probe, k, &b) == AD_OK; k++) {
         hash_vec(&s, b.position_m);
         ad_hash_double(&s, b.orientation.w);
         ad_hash_double(&s, b.orientation.x);
