@@ -131,6 +131,11 @@ ad_status ad_anchoring_study_def_init(ad_anchoring_study_def *def, ad_scale scal
                                       const ad_material_record *soil);
 /* Creates the bed (materials: 0 soil, 1 steel), packs it, inserts the probe (see
  * ad_probe_insert). */
+/* An empty bed for an anchoring set-up: material 0 the soil of a materials record, material 1
+ * steel (probe, anchors, container), with the record's particle–particle and particle–steel
+ * contacts; threads as ad_bed_def.threads. */
+ad_status ad_soil_bed_create(const ad_material_record *soil, const ad_material_def *steel, int threads,
+                             ad_bed **out);
 ad_status ad_anchoring_prepare(const ad_anchoring_study_def *def, ad_bed **bed, ad_probe **probe,
                                ad_insert_report *report);
 /* Critical force for every direction of def (trials spread over threads; results do not

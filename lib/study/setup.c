@@ -105,6 +105,33 @@ ad_status ad_anchoring_study_def_init(ad_anchoring_study_def *d, ad_scale scale,
     return AD_OK;
 }
 
+ad_status ad_soil_bed_create(const ad_material_record *soil_rec, const ad_material_def *steel_def,
+                             int threads, ad_bed **out)
+{
+    if (!soil_rec || !steel_def || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_soil_bed_create: NULL argument");
+    *out = NULL;
+    ad_bed_def bd = ad_bed_def_default();
+    bd.threads = threads;
+    ad_bed *bed;
+    AD_TRY(ad_bed_create(&bd, &bed));
+    int soil, steel;
+    ad_status st = ad_bed_add_material(bed, &soil_rec->material, &soil);
+    if (st == AD_OK)
+        st = ad_bed_add_material(bed, steel_def, &steel);
+    if (st == AD_OK)
+        st = ad_bed_set_contact(bed, soil, soil, &soil_rec->contact);
+    if (st == AD_OK)
+        st = ad_bed_set_contact(bed, soil, steel, &soil_rec->contact_wall);
+    if (st != AD_OK) {
+        st = ad_fail(NULL, st, "soil bed: %s", ad_bed_errmsg(bed));
+        ad_bed_destroy(bed);
+        return st;
+    }
+    *out = bed;
+    return AD_OK;
+}
+
 ad_status ad_anchoring_prepare(const ad_anchoring_study_def *d, ad_bed **bed_out, ad_probe **probe_out,
                                ad_insert_report *rep)
 {
@@ -112,23 +139,9 @@ ad_status ad_anchoring_prepare(const ad_anchoring_study_def *d, ad_bed **bed_out
         return ad_fail(NULL, AD_ERR_NULL, "ad_anchoring_prepare: NULL argument");
     *bed_out = NULL;
     *probe_out = NULL;
-    ad_bed_def bd = ad_bed_def_default();
-    bd.threads = d->threads;
     ad_bed *bed;
-    AD_TRY(ad_bed_create(&bd, &bed));
-    int soil, steel;
-    ad_status st = ad_bed_add_material(bed, &d->soil.material, &soil);
-    if (st == AD_OK)
-        st = ad_bed_add_material(bed, &d->steel, &steel);
-    if (st == AD_OK)
-        st = ad_bed_set_contact(bed, soil, soil, &d->soil.contact);
-    if (st == AD_OK)
-        st = ad_bed_set_contact(bed, soil, steel, &d->soil.contact_wall);
-    if (st != AD_OK) {
-        st = ad_fail(NULL, st, "study: %s", ad_bed_errmsg(bed));
-        ad_bed_destroy(bed);
-        return st;
-    }
+    AD_TRY(ad_soil_bed_create(&d->soil, &d->steel, d->threads, &bed));
+    ad_status st;
     ad_anchor_bed_def b = d->bed;
     b.bond = &d->soil.bond;
     if (!(v3_norm(b.rest_gravity_m_s2) > 0))

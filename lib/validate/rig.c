@@ -136,23 +136,9 @@ ad_status ad_rig_prepare(const ad_rig_def *d, ad_bed **bed_out, ad_probe **probe
     *bed_out = NULL;
     *probe_out = NULL;
     AD_TRY(check_def(d));
-    ad_bed_def bd = ad_bed_def_default();
-    bd.threads = d->threads;
     ad_bed *bed;
-    AD_TRY(ad_bed_create(&bd, &bed));
-    int soil, steel;
-    ad_status st = ad_bed_add_material(bed, &d->soil.material, &soil);
-    if (st == AD_OK)
-        st = ad_bed_add_material(bed, &d->steel, &steel);
-    if (st == AD_OK)
-        st = ad_bed_set_contact(bed, soil, soil, &d->soil.contact);
-    if (st == AD_OK)
-        st = ad_bed_set_contact(bed, soil, steel, &d->soil.contact_wall);
-    if (st != AD_OK) {
-        st = ad_fail(NULL, st, "rig: %s", ad_bed_errmsg(bed));
-        ad_bed_destroy(bed);
-        return st;
-    }
+    AD_TRY(ad_soil_bed_create(&d->soil, &d->steel, d->threads, &bed));
+    ad_status st;
     ad_anchor_bed_def b = d->bed;
     b.bond = &d->soil.bond;
     ad_probe *p0 = NULL, *p = NULL;
