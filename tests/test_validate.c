@@ -205,6 +205,78 @@ START_TEST(bearing_friction_law)
 }
 END_TEST
 
+/* ---- the sensor model on an analytic simulated curve ---- */
+static ad_recording *ramp_recording(size_t n, double dt, double slope)
+{
+    static const char *const cols[] = {"time_s", "force_N", "displacement_m", "anchor1_force_N",
+                                       "anchor2_force_N"};
+    ad_recording *r;
+    ck_assert_int_eq(ad_recording_create(cols, 5, &r), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(r, "depth_m", 0.01), AD_OK);
+    for (size_t i = 0; i < n; i++) {
+        const double t = i * dt, row[5] = {t, slope * t, 1e-3 * t, 0.5 * slope * t, 0.25 * slope * t};
+        ck_assert_int_eq(ad_recording_append(r, row), AD_OK);
+    }
+    return r;
+}
+
+START_TEST(sensor_reads_gain_offset_delay_and_correlated_noise)
+{
+    ad_recording *sim = ramp_recording(1001, 1e-4, 1000.0); /* F = 1000 N/s · t over 0.1 s */
+    ad_sensor_def sn = ad_sensor_def_default();
+    sn.gain = 1.5, sn.offset_N = 2.0, sn.delay_s = 0.01, sn.noise_sd_N = 0.0, sn.sample_rate_Hz = 2000;
+    sn.anchor_channels = 1;
+    ad_recording *r;
+    ck_assert_int_eq(ad_sensor_read(&sn, sim, "test", &r), AD_OK);
+    ck_assert_str_eq(ad_recording_meta(r, "depth_m"), ad_recording_meta(sim, "depth_m"));
+    const size_t n = ad_recording_row_count(r);
+    ck_assert_uint_eq(n, 201);
+    const double *t = ad_recording_column_named(r, "time_s"), *f = ad_recording_column_named(r, "force_N");
+    const double *x = ad_recording_column_named(r, "displacement_m");
+    const double *a2 = ad_recording_column_named(r, "anchor2_force_N");
+    ck_assert_ptr_nonnull(a2);
+    for (size_t i = 0; i < n; i++) {
+        const double want = 1.5 * 1000.0 * fmax(0.0, t[i] - 0.01) + 2.0;
+        ck_assert_close(f[i], want, 1e-9, "gain · F(t − delay) + offset (N)");
+        ck_assert_close(x[i], 1e-3 * t[i], 1e-15, "displacement read exactly (m)");
+        ck_assert_close(a2[i], 1.5 * 250.0 * fmax(0.0, t[i] - 0.01), 1e-9, "anchor channel (N)");
+    }
+    ad_recording_destroy(r);
+    /* AR(1) noise: sd and lag-1 correlation recovered from 20001 samples (sd of the
+       estimates ~ 1 % and 0.01) */
+    ad_recording *flat = ramp_recording(20001, 1e-4, 0.0);
+    sn = ad_sensor_def_default();
+    sn.noise_sd_N = 0.5, sn.noise_ar1 = 0.6, sn.sample_rate_Hz = 1e4;
+    ck_assert_int_eq(ad_sensor_read(&sn, flat, NULL, &r), AD_OK);
+    f = ad_recording_column_named(r, "force_N");
+    const size_t m = ad_recording_row_count(r);
+    double s2 = 0, c1 = 0;
+    for (size_t i = 0; i < m; i++) {
+        s2 += f[i] * f[i];
+        if (i)
+            c1 += f[i] * f[i - 1];
+    }
+    ck_assert_rel(sqrt(s2 / m), 0.5, 0.05, "noise sd (N)");
+    ck_assert_close(c1 / s2, 0.6, 0.04, "lag-1 correlation");
+    ad_recording_destroy(r);
+    /* clipping bounds every reading; a bad field is named */
+    sn = ad_sensor_def_default();
+    sn.clip_N = 30.0;
+    ck_assert_int_eq(ad_sensor_read(&sn, sim, NULL, &r), AD_OK);
+    f = ad_recording_column_named(r, "force_N");
+    double top = 0;
+    for (size_t i = 0; i < ad_recording_row_count(r); i++)
+        top = fmax(top, f[i]);
+    ck_assert_close(top, 30.0, 1e-12, "clipped at clip_N (N)");
+    ad_recording_destroy(r);
+    sn.noise_ar1 = 1.0;
+    ck_assert_int_eq(ad_sensor_read(&sn, sim, NULL, &r), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "noise_ar1"));
+    ad_recording_destroy(flat);
+    ad_recording_destroy(sim);
+}
+END_TEST
+
 START_TEST(rig_misuse)
 {
     ad_material_record g = ad_material_record_default();
@@ -232,6 +304,13 @@ START_TEST(rig_misuse)
     bad = d;
     bad.tilt_deg = 45;
     ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
+    bad = d;
+    bad.soil.bond.normal_stiffness_N_m3 = bad.soil.bond.shear_stiffness_N_m3 = 1e12;
+    bad.soil.bond.critical_normal_stress_Pa = bad.soil.bond.critical_shear_stress_Pa = 1e7;
+    bad.soil.material = (ad_material_def){.shear_modulus_Pa = 1e9, .poisson_ratio = 0.25, .density_kg_m3 = 2300};
+    bad.bed.site_strength_factor[1] = -0.5; /* refused before anything is packed */
+    ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "site_strength_factor[1]") != NULL, "message names the parameter: %s", ad_last_error());
 }
 END_TEST
 
@@ -242,6 +321,7 @@ Suite *suite_validate(void)
     tcase_add_test(t, failure_surface_counts_cells_and_depth);
     tcase_add_test(t, rig_misuse);
     tcase_add_test(t, bearing_friction_law);
+    tcase_add_test(t, sensor_reads_gain_offset_delay_and_correlated_noise);
     suite_add_tcase(s, t);
     TCase *r = tcase_create("rig");
     tcase_set_timeout(r, AD_TEST_TIMEOUT_S);

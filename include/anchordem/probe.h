@@ -248,6 +248,11 @@ typedef struct ad_anchor_bed_def {
     double carve_tolerance;
     double damaged_annulus_m;       /* width of a weakened annulus around each anchor (0: none) */
     double damaged_strength_factor; /* bond strength factor inside it, (0, 1]; default 1 */
+    /* a strength difference between anchor sites (two casts, moisture, curing): the bond
+       strength factor of the medium within site_radius_m of anchor k's axis, (0, 10];
+       0 (the default) or 1: none. site_radius_m: 0 = the fine zone's radius */
+    double site_strength_factor[AD_MAX_LEGS];
+    double site_radius_m;
     ad_vec3 prep_gravity_m_s2;      /* settling gravity; default (0, 0, −9.81) */
     /* gravity while the probe comes to rest on the bonded bed (use the trial's, so that a
        trial does not start with the bed springing back); all zero: prep_gravity_m_s2 */

@@ -96,6 +96,7 @@ typedef struct ad_rig_pull {
     double initial_stiffness_N_m;   /* slope of tension vs displacement, 10–50 % of the peak */
     double inertial_swing_N;        /* v sqrt(k m): the most the probe's inertia can add to the
                                        rope force (quasi-static while ≪ peak_N) */
+    double probe_mass_kg;           /* the floating probe's mass m */
     ad_failure_surface surface;
 } ad_rig_pull;
 
@@ -115,25 +116,54 @@ ad_status ad_rig_bracket(const ad_rig_def *def, const ad_bed *bed, const ad_prob
 /* Columns time_s, force_N (the rope tension: the force sensor), displacement_m (the probe's
  * centre of mass along the rope), anchor1_force_N and anchor2_force_N (magnitudes of the bed's
  * reaction on each anchor); metadata source, depth_m, inclination_deg, anchor_diameter_m,
- * sample_rate_Hz, rope_stiffness_N_m, rope_speed_m_s, scale. The caller destroys *out. */
+ * sample_rate_Hz, rope_stiffness_N_m, rope_speed_m_s, rope_slack_m, probe_mass_kg,
+ * platform_gravity_m_s2, scale. The caller destroys *out. */
 ad_status ad_rig_pull_recording(const ad_rig_def *def, const ad_rig_pull *pull, const char *source,
                                 ad_recording **out);
 
+/* Prepares the rig (ad_rig_prepare), pulls it (ad_rig_pull_run) and returns the pull as a
+ * recording (ad_rig_pull_recording, labelled source): one simulated rig test. pull_out (may
+ * be NULL) receives the pull's numbers (its trace is freed). */
+ad_status ad_rig_simulate(const ad_rig_def *def, const char *source, ad_recording **out,
+                          ad_rig_pull *pull_out);
+
 /* ---- synthetic recordings (no lab recordings of this rig are public) ---- */
-/* A force sensor: gain, offset, a delay, white Gaussian noise, read at sample_rate_Hz
- * (linear interpolation of the simulated tension). */
+/* A force sensor: gain, offset, a delay, Gaussian noise (white, or AR(1)-correlated from
+ * sample to sample), read at sample_rate_Hz by linear interpolation of the simulated curves.
+ * The last group are disturbances that no simulator option models, for testing a diagnosis
+ * on effects outside its catalogue (docs/diagnosis.md): a reading clipped at ±clip_N (a
+ * saturated amplifier), a stick-slip sawtooth while the rope is loaded, and creep (the
+ * loaded reading relaxing toward (1 − creep_fraction) of the force with time constant
+ * creep_time_s). */
 typedef struct ad_sensor_def {
     double gain;                    /* default 1 */
     double offset_N;                /* default 0 */
     double delay_s;                 /* default 0 */
     double noise_sd_N;              /* default 0.2 */
+    double noise_ar1;               /* correlation of successive noise samples, [0, 1); default 0 */
     double sample_rate_Hz;          /* default 5000 (the rig's pull is sped up, its sampling too) */
+    int anchor_channels;            /* 1: also anchor1_force_N and anchor2_force_N (strain gauges
+                                       on the drill connections, same noise); default 0 */
     unsigned long seed;             /* default 1 */
+    double clip_N;                  /* > 0: readings limited to ±clip_N; default 0 (none) */
+    double stick_slip_N;            /* sawtooth amplitude, >= 0; default 0 */
+    double stick_slip_period_s;     /* > 0 when stick_slip_N > 0 */
+    double creep_fraction;          /* [0, 1); default 0 */
+    double creep_time_s;            /* > 0 when creep_fraction > 0 */
 } ad_sensor_def;
 ad_sensor_def ad_sensor_def_default(void);
 
+/* Reads a simulated recording (ad_rig_pull_recording's columns) through the sensor: a new
+ * recording with time_s, force_N, displacement_m (the displacement is read exactly, without
+ * noise or delay) and, with anchor_channels, the two anchor forces; sim's metadata are kept,
+ * plus sensor (its settings) and note (when given). AD_ERR_INVALID names a sensor field out
+ * of range, or a missing column. */
+ad_status ad_sensor_read(const ad_sensor_def *sensor, const ad_recording *sim, const char *note,
+                         ad_recording **out);
+
 /* Runs the rig def as the "laboratory" (prepare, rope pull) and reads the rope tension
- * through the sensor: a recording labelled synthetic in its metadata (source, note). */
+ * through the sensor (ad_sensor_read): a recording labelled synthetic in its metadata
+ * (source, note). */
 ad_status ad_rig_record_synthetic(const ad_rig_def *lab, const ad_sensor_def *sensor,
                                   const char *note, ad_recording **out);
 

@@ -106,6 +106,13 @@ static ad_status check(const ad_anchor_bed_def *b, const ad_probe_def *p)
     if (!(b->damaged_strength_factor > 0 && b->damaged_strength_factor <= 1))
         return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: damaged_strength_factor = %g; must be in (0, 1]",
                        b->damaged_strength_factor);
+    for (int k = 0; k < AD_MAX_LEGS; k++)
+        if (!(b->site_strength_factor[k] >= 0 && b->site_strength_factor[k] <= 10))
+            return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: site_strength_factor[%d] = %g; must be in "
+                           "[0, 10] (0: none)", k, b->site_strength_factor[k]);
+    if (!(b->site_radius_m >= 0) || !isfinite(b->site_radius_m))
+        return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: site_radius_m = %g; must be >= 0 (0: the fine "
+                       "zone radius)", b->site_radius_m);
     if (!(b->anchor_prestrain >= 0 && b->anchor_prestrain <= 0.5))
         return ad_fail(NULL, AD_ERR_INVALID, "anchor bed: anchor_prestrain = %g; must be in [0, 0.5]",
                        b->anchor_prestrain);
@@ -345,6 +352,23 @@ ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_pro
                 g->strength_factor = bd->damaged_strength_factor;
                 g->stiffness_factor = 1.0;
             }
+        }
+        for (int k = 0; k < pt->legs; k++) {
+            const double f = bd->site_strength_factor[k];
+            if (f == 0 || f == 1)
+                continue;
+            if (bm.n_regions >= AD_MAX_BOND_REGIONS) {
+                st = ad_fail(NULL, AD_ERR_CAPACITY, "probe insert: no bond region left for the site "
+                             "strength of anchor %d (at most %d)", k, AD_MAX_BOND_REGIONS);
+                goto fail;
+            }
+            ad_bond_region *g = &bm.regions[bm.n_regions++];
+            const ad_vec3 a = pt->anchor_axis[k];
+            const double up = 4 * rc, radius = bd->site_radius_m > 0 ? bd->site_radius_m : zone_r;
+            g->region = ad_region_cylinder(v3_sub(pt->anchor_entry_m[k], v3_scale(a, up)), a, radius,
+                                           up + pdef->anchor_depth_m + radius);
+            g->strength_factor = f;
+            g->stiffness_factor = 1.0;
         }
         ad_bond_model *model;
         if ((st = ad_bond_model_create(&bm, &model)) != AD_OK)

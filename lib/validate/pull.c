@@ -121,6 +121,7 @@ ad_status ad_rig_pull_run(const ad_rig_def *d, const ad_bed *bed, const ad_probe
     ad_vec3 com;
     AD_TRY(ad_probe_mass_centre(probe, &mass, &com));
     out->inertial_swing_N = d->rope_speed_m_s * sqrt(d->rope_stiffness_N_m * mass);
+    out->probe_mass_kg = mass;
     return AD_OK;
 }
 
