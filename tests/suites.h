@@ -20,6 +20,7 @@ Suite *suite_validate(void);
 Suite *suite_recording(void);
 Suite *suite_checkpoint(void);
 Suite *suite_journal(void);
+Suite *suite_diagnose(void);
 TCase *tcase_repose(void); /* added to the calib suite */
 
 /* Per-case timeout in seconds (Check's default of 4 s is too short for physics cases);

@@ -1,0 +1,373 @@
+/* libanchordem — diagnosis (Step 7): given recorded pull-out curves and simulated (DEM)
+ * curves of the same tests, locate where they differ, name the left-out physics from a
+ * catalogue, fit it, select it by a calibrated criterion and report (docs/diagnosis.md).
+ *
+ * Curves are ad_recording handles with the rig's columns (ad_rig_pull_recording): time_s,
+ * force_N (rope tension), displacement_m (probe centre of mass along the rope),
+ * anchor1_force_N, anchor2_force_N; only time_s and force_N are required, the other
+ * channels are used when both the recording and the simulation have them. Rig quantities
+ * come from metadata (rope_stiffness_N_m, rope_speed_m_s, depth_m, probe_mass_kg) or from
+ * ad_diag_rig.
+ *
+ * Use:
+ *   ad_diagnosis_def def = ad_diagnosis_def_default();
+ *   ad_diagnosis *d; ad_diagnosis_create(&def, &d);
+ *   for each test: ad_diagnosis_add_condition(d, name, recorded, seeds, n_seeds);
+ *                  ad_diagnosis_add_bank(d, cond, AD_EFFECT_CLEARANCE, runs, values, K);
+ *   ad_diagnosis_run(d);          locate, fit every candidate, bootstrap threshold, verdict
+ *   ad_diagnosis_summary(d, &s);  ad_diagnosis_candidate(d, i, &c); ad_diagnosis_map_entry(...)
+ *   ad_diagnosis_rescore(d, ...)  a DEM re-run at the fitted value of an R effect
+ *   ad_diagnosis_write(d, dir);   diagnosis.md, curve CSVs, PNG overlays
+ *   ad_diagnosis_destroy(d);
+ *
+ * Copyright (C) 2026 the libanchordem authors. GPL-3.0-or-later. */
+#ifndef ANCHORDEM_DIAGNOSE_H
+#define ANCHORDEM_DIAGNOSE_H
+
+#include <stddef.h>
+
+#include "base.h"
+#include "recording.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- the catalogue of candidate effects ---- */
+typedef enum ad_effect {
+    AD_EFFECT_SENSOR = 0,         /* T: offset_N, gain — force sensor offset and gain */
+    AD_EFFECT_DELAY = 1,          /* T: delay_s — the force channel lags */
+    AD_EFFECT_ROPE = 2,           /* T: stiffness_factor, slack_m — loading line in series */
+    AD_EFFECT_ANCHOR_COMPLIANCE = 3, /* T: compliance_m_N — series spring at the anchor
+                                        joints, seen in displacement_m too */
+    AD_EFFECT_BEARING = 4,        /* T: coulomb, viscous_N_s_m — air-bearing friction, drag */
+    AD_EFFECT_TILT = 5,           /* T: tilt_deg — platform tilt toward the wall */
+    AD_EFFECT_RATE = 6,           /* R: damping_factor — bond damping (loading rate) */
+    AD_EFFECT_CLEARANCE = 7,      /* R: clearance_m — drilled-hole clearance */
+    AD_EFFECT_SITE_STRENGTH = 8,  /* R: anchor2_factor — strength factor at anchor 2 */
+    AD_EFFECT_COUNT = 9
+} ad_effect;
+#define AD_EFFECT_NONE (-1)             /* no effect: the null model / "no mismatch" */
+#define AD_EFFECT_OUT_OF_CATALOGUE (-2) /* a truth label for ad_score_add */
+#define AD_EFFECT_MAX_PARAMS 2
+#define AD_EFFECT_ALL ((1u << AD_EFFECT_COUNT) - 1u)
+
+typedef enum ad_effect_kind {
+    AD_EFFECT_TRANSFORM = 0, /* T: an exact transform of a baseline trace */
+    AD_EFFECT_RERUN = 1      /* R: changes the granular mechanics; fitted through an
+                                emulator built from a bank of DEM runs */
+} ad_effect_kind;
+
+/* One parameter of an effect. Bounds are lo·reference .. hi·reference, the reference being a
+ * quantity of the condition's baseline (its peak force, the time and displacement of the
+ * peak, its initial stiffness) so that one catalogue serves every scale. */
+typedef struct ad_effect_param {
+    const char *name;      /* "offset_N" */
+    const char *unit;      /* "N" ("1" for a ratio) */
+    const char *reference; /* "1" (absolute), "peak_N", "peak_time_s", "peak_displacement_m",
+                              "1/stiffness_N_m", "peak_N/rope_speed_m_s" */
+    double lo, hi;         /* default bounds, in units of the reference */
+    double null_value;     /* the value at which the effect is absent (absolute) */
+    int log_scale;         /* 1: a positive factor, fitted on a log scale */
+} ad_effect_param;
+
+/* "sensor", "delay", "rope", "anchor_compliance", "bearing", "tilt", "rate", "clearance",
+ * "site_strength"; "none" for AD_EFFECT_NONE, "out_of_catalogue", "?" otherwise. */
+const char *ad_effect_name(int effect);
+/* The effect's kind; AD_EFFECT_TRANSFORM for an unknown effect. */
+ad_effect_kind ad_effect_kind_of(int effect);
+/* Number of parameters (1 or 2); 0 for an unknown effect. */
+int ad_effect_param_count(int effect);
+/* Parameter k of effect. AD_ERR_INVALID naming the range for a bad effect or k; AD_ERR_NULL. */
+ad_status ad_effect_param_info(int effect, int k, ad_effect_param *out);
+/* One line each: the effect's signature in the record, its main confound, and the channel
+ * or test that tells it from its confound. Static strings; "" for an unknown effect. */
+const char *ad_effect_signature(int effect);
+const char *ad_effect_confound(int effect);
+const char *ad_effect_discriminator(int effect);
+
+/* ---- known rig quantities ---- */
+typedef struct ad_diag_rig {
+    double probe_mass_kg;      /* platform + probe mass (tilt force, bearing normal load); 0:
+                                  the recording's probe_mass_kg metadata */
+    double gravity_m_s2;       /* gravity normal to the platform; default 9.81 */
+    double rope_stiffness_N_m; /* rope, sensor, loading device; 0: rope_stiffness_N_m metadata */
+    double rope_speed_m_s;     /* the loading device's far end; 0: rope_speed_m_s metadata */
+    double bearing_v0_m_s;     /* tanh regularisation of Coulomb friction; default 1e-4 (as
+                                  ad_scenario_def) */
+} ad_diag_rig;
+ad_diag_rig ad_diag_rig_default(void);
+
+/* Applies a T effect with its parameters (absolute values, ad_effect_param_info order) to a
+ * baseline curve, as the fitter does (formulas in lib/diagnose/transform.c and
+ * docs/diagnosis.md). The result has the baseline's columns and sample times; past the end of
+ * the baseline's states a channel holds its last value. baseline needs time_s and force_N;
+ * displacement_m for ANCHOR_COMPLIANCE and BEARING. Rope quantities and the probe mass come
+ * from rig, else from the baseline's metadata. AD_ERR_NULL, AD_ERR_INVALID (an R effect, a
+ * parameter outside its physical range, a missing column or rig quantity; the message names
+ * it), AD_ERR_NOMEM. The caller destroys *out. */
+ad_status ad_effect_apply(int effect, const double *params, const ad_diag_rig *rig,
+                          const ad_recording *baseline, ad_recording **out);
+
+/* ---- statistical building blocks (also used by the pipeline) ---- */
+/* Noise of a series y[0..n) sampled at equal steps, from second differences (Gasser, Sroka
+ * & Jennen-Steinmetz 1986) at lags 1 and 2, which cancel a smooth signal; the two lags give
+ * the AR(1) coefficient as well. Points whose second difference exceeds 5 robust standard
+ * deviations (a snap, a kink) are left out. n >= 8. sigma: marginal standard deviation of
+ * the noise; rho (may be NULL): its AR(1) coefficient in [0, 0.95]. */
+ad_status ad_noise_estimate(const double *y, size_t n, double *sigma, double *rho);
+/* Lag-1 autocorrelation of r[0..n) about its mean (the AR(1) Yule–Walker estimate). n >= 3. */
+ad_status ad_ar1_estimate(const double *r, size_t n, double *rho);
+/* Ljung–Box portmanteau test of r[0..n) for autocorrelation up to lag h (1 <= h < n/2):
+ * Q = n(n+2) Σ ρ_k²/(n−k), p = P(χ²_h > Q). */
+ad_status ad_ljung_box(const double *r, size_t n, int h, double *q, double *p);
+
+typedef enum ad_pelt_cost {
+    AD_PELT_MEAN = 0,      /* segments of constant mean */
+    AD_PELT_MEAN_SLOPE = 1 /* segments of a straight line */
+} ad_pelt_cost;
+/* Optimal segmentation of y[0..n) (noise sd sigma > 0) by PELT (Killick, Fearnhead &
+ * Eckley 2012): minimises Σ cost(segment)/σ² + β·(segments − 1) with β = penalty, or the BIC
+ * penalty (q + 1)·ln n (q parameters per segment) when penalty <= 0; segments at least
+ * min_len (>= 2 for a slope) points. Writes the change points (index of each segment's first
+ * point, ascending, 0 excluded) into cp[0..cap) and their number into *n_cp; AD_ERR_CAPACITY
+ * if more than cap (*n_cp then says how many). */
+ad_status ad_pelt(const double *y, size_t n, double sigma, ad_pelt_cost cost, double penalty,
+                  size_t min_len, size_t *cp, size_t cap, size_t *n_cp);
+
+/* ---- the diagnosis ---- */
+typedef enum ad_verdict {
+    AD_VERDICT_NO_MISMATCH = 0, /* residual at the noise level; nothing accepted */
+    AD_VERDICT_EXPLAINED = 1,   /* one effect accepted, residual unstructured after it */
+    AD_VERDICT_AMBIGUOUS = 2,   /* top candidates within ambiguity_delta_bic, or the accepted
+                                   one is not identifiable with these channels */
+    AD_VERDICT_UNEXPLAINED = 3  /* residual structured, and no effect accounts for it */
+} ad_verdict;
+/* "no_mismatch", "explained", "ambiguous", "unexplained" ("?" otherwise). */
+const char *ad_verdict_name(int verdict);
+
+typedef enum ad_phase {
+    AD_PHASE_TOE = 0,       /* before the force reaches onset_fraction of its peak (slack) */
+    AD_PHASE_LOADING = 1,   /* onset to 90 % of the peak */
+    AD_PHASE_PEAK = 2,      /* above 90 % of the peak, around it */
+    AD_PHASE_SOFTENING = 3, /* after the peak, down to the residual level */
+    AD_PHASE_RESIDUAL = 4,  /* within 10 % of the peak of the final level */
+    AD_PHASE_COUNT = 5
+} ad_phase;
+const char *ad_phase_name(int phase); /* "toe", "loading", "peak", "softening", "residual" */
+
+typedef struct ad_diagnosis_def {
+    ad_diag_rig rig;
+    unsigned effects;           /* bit (1u << e) enables candidate e; default AD_EFFECT_ALL
+                                   (an R effect without a bank is skipped) */
+    double strength_prior_sd;   /* sd of the baseline's strength scale from the calibration,
+                                   relative; default 0.05; in (0, 0.5] */
+    int bootstrap_sets;         /* null datasets for the threshold; default 200; >= 10 */
+    unsigned long seed;         /* bootstrap generator seed (gsl_rng_mt19937); default 1 */
+    int starts;                 /* fit starts per candidate: the null point + Sobol points;
+                                   default 4; 1..64 */
+    size_t max_points;          /* grid points per condition (the recording decimated);
+                                   default 1000; >= 50 */
+    double min_threshold;       /* the threshold is at least this ΔBIC; default 2 (Kass &
+                                   Raftery "positive"); >= 0 */
+    double feature_sigma;       /* an accepted effect moves a feature by > this many σ;
+                                   default 2 */
+    double ljung_box_p;         /* structured residual: Ljung–Box p below this; default 0.01 */
+    double segment_sigma;       /* structured residual: a PELT segment whose mean is beyond
+                                   this many noise σ; default 3 */
+    double ambiguity_delta_bic; /* candidates within this ΔBIC of the best tie; default 2 */
+    double corr_limit;          /* |corr| with the strength scale beyond → not identifiable;
+                                   default 0.95 */
+    double cond_limit;          /* condition number of the scaled Jacobian beyond → not
+                                   identifiable; default 1e8 */
+    double sigma_floor_rel;     /* noise sd at least this fraction of a channel's range;
+                                   default 1e-3 */
+    double onset_fraction;      /* loading onset: force reaches this fraction of its peak;
+                                   default 0.05 */
+    double bound_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS]; /* absolute bounds replacing the
+                                   catalogue's; NaN (the default) keeps the catalogue's */
+    double bound_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
+} ad_diagnosis_def;
+ad_diagnosis_def ad_diagnosis_def_default(void);
+
+typedef struct ad_diagnosis ad_diagnosis;
+
+/* Checks and copies the def. AD_ERR_NULL, AD_ERR_INVALID (the message names the field, its
+ * value and the valid range), AD_ERR_NOMEM. */
+ad_status ad_diagnosis_create(const ad_diagnosis_def *def, ad_diagnosis **out);
+void ad_diagnosis_destroy(ad_diagnosis *d); /* accepts NULL */
+/* The last failing call's message on this handle ("" if none). */
+const char *ad_diagnosis_errmsg(const ad_diagnosis *d);
+
+/* Adds one test (a condition, e.g. one depth): the recorded curve and n_seeds >= 1 simulated
+ * curves of it at the calibrated parameters (packing seeds). Copies what it needs: the
+ * recording decimated onto at most max_points of its own times within the span of the
+ * simulations, the mean simulated curve, the seed scatter. Needs time_s and force_N in all;
+ * the simulations must share their columns. AD_ERR_NULL, AD_ERR_INVALID (a missing column, a
+ * flat or non-positive force, fewer than 50 recorded points in the simulated span, a rope
+ * quantity missing from rig and metadata), AD_ERR_STATE (after ad_diagnosis_run),
+ * AD_ERR_CAPACITY (more than 64 conditions), AD_ERR_NOMEM. */
+ad_status ad_diagnosis_add_condition(ad_diagnosis *d, const char *name, const ad_recording *recorded,
+                                     const ad_recording *const *baseline, int n_seeds);
+int ad_diagnosis_condition_count(const ad_diagnosis *d);
+
+/* Adds the bank of an R effect for condition (0-based, in order of adding): k >= 2 DEM runs
+ * at parameter values values[0..k) (distinct, within the catalogue's bounds), with the
+ * baseline's columns. The baseline itself stands for the null value when no run has it. The
+ * emulator interpolates the curves in the parameter (gsl_interp_steffen with >= 3 values,
+ * linear otherwise) at each point of a grid in time normalised by each run's peak time, and
+ * the peak time itself; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (a T
+ * effect, k < 2, a value out of bounds or repeated, a missing column), AD_ERR_STATE (a bank
+ * for this effect and condition exists; after run), AD_ERR_NULL, AD_ERR_NOMEM. */
+ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
+                                const ad_recording *const *runs, const double *values, int k);
+
+/* Runs the pipeline (docs/diagnosis.md): noise and AR(1) ρ per channel from the residual's
+ * second differences (plus seed scatter), the mismatch map (phases, feature deltas / σ, PELT
+ * change points of the residual), the null fit (strength scale s with its Gaussian prior)
+ * and every enabled candidate fitted jointly with s over all conditions (gsl_multifit_nlinear
+ * trust region, Sobol multi-start, bounded by logit transforms), ΔBIC against the null with
+ * n_eff = n(1−ρ)/(1+ρ), the threshold from bootstrap_sets null datasets (95th percentile of
+ * max ΔBIC), the verdict and, with >= 2 conditions, a leave-one-condition-out check of the
+ * chosen effect. Deterministic for a given def. AD_ERR_STATE (no condition; run twice),
+ * AD_ERR_NUMERIC, AD_ERR_NOMEM. */
+ad_status ad_diagnosis_run(ad_diagnosis *d);
+
+typedef struct ad_diagnosis_summary {
+    ad_verdict verdict;
+    int effect;                  /* EXPLAINED: the effect; AMBIGUOUS: the best ranked;
+                                    else AD_EFFECT_NONE */
+    int n_tied;                  /* AMBIGUOUS: candidates listed in tied[] (effect first) */
+    int tied[AD_EFFECT_COUNT];
+    double params[AD_EFFECT_MAX_PARAMS], ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS];
+    int n_params;                /* of effect (0 for none) */
+    double threshold;            /* ΔBIC an effect must exceed */
+    double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data */
+    int bootstrap_sets;
+    double strength_scale;       /* the null fit's s */
+    double rms_before_N;         /* force_N RMS of rec − baseline over all conditions, N */
+    double rms_null_N;           /* after the null fit (re-tuned baseline), N */
+    double rms_after_N;          /* after the final model, N */
+    double ljung_box_p;          /* whitened residual of the final model */
+    double max_segment_sigma;    /* largest |mean| / σ of its PELT segments */
+    int residual_structured;     /* ljung_box_p < def or max_segment_sigma > def */
+    int loco_conditions;         /* conditions held out (0: fewer than 2 conditions or none
+                                    chosen) */
+    double loco_rms_null_N;      /* held-out force RMS: re-tuned baseline fitted without it */
+    double loco_rms_effect_N;    /* held-out force RMS: the effect fitted without it */
+    char message[320];           /* one sentence: the verdict and why */
+    char advice[320];            /* AMBIGUOUS / warnings: the measurement that would resolve */
+} ad_diagnosis_summary;
+ad_status ad_diagnosis_summary_get(const ad_diagnosis *d, ad_diagnosis_summary *out);
+
+typedef struct ad_candidate {
+    int effect;                  /* ad_effect; AD_EFFECT_NONE for the null */
+    int n_params;
+    double params[AD_EFFECT_MAX_PARAMS];  /* fitted, absolute units */
+    double ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS]; /* 95 % Wald CI, mapped
+                                    through the bounded transform */
+    double strength_scale, strength_scale_sd;
+    double chi2;                 /* Σ whitened residual² + prior term */
+    double bic, delta_bic;       /* delta_bic = BIC(null) − BIC(candidate) */
+    double max_corr;             /* largest |corr| of an effect parameter with s */
+    double condition_number;     /* of the scaled Jacobian, 1/rcond */
+    int identifiable;
+    int ci_excludes_null;        /* some parameter's CI excludes its null value */
+    int in_bounds;               /* estimates within the physical (not the fit) bounds */
+    double feature_sigma;        /* largest feature shift vs the null fit, in σ */
+    char feature[48];            /* that feature ("peak_N@cond0") */
+    int accepted;
+    double rms_after_N;          /* force RMS over all conditions after this candidate */
+    char warning[320];           /* identifiability warning, naming the resolving channel */
+} ad_candidate;
+/* Candidates are the null (index 0) then each fitted effect in catalogue order. */
+int ad_diagnosis_candidate_count(const ad_diagnosis *d);
+ad_status ad_diagnosis_candidate_get(const ad_diagnosis *d, int index, ad_candidate *out);
+
+/* One line of the mismatch map. */
+typedef struct ad_mismatch {
+    int condition;
+    char channel[AD_RECORDING_NAME_MAX];
+    ad_phase phase;
+    char kind[40];       /* "peak_N", "stiffness_N_m", "peak_displacement_m", "peak_time_s",
+                            "offset_before_contact", "onset_delay_s", "anchor_asymmetry",
+                            "residual_segment", "depth_trend_peak" */
+    double delta;        /* recorded − simulated, in the feature's unit */
+    double sigma;        /* its standard error */
+    double size_sigma;   /* delta / sigma */
+    double t_start_s, t_end_s; /* where on the curve (time) */
+} ad_mismatch;
+size_t ad_diagnosis_map_count(const ad_diagnosis *d);
+ad_status ad_diagnosis_map_get(const ad_diagnosis *d, size_t index, ad_mismatch *out);
+
+/* Noise model of one channel of a condition: sigma (total, N or m), rho, and the seed
+ * scatter included in sigma. AD_ERR_INVALID if the channel is not used. */
+ad_status ad_diagnosis_noise(const ad_diagnosis *d, int condition, const char *channel,
+                             double *sigma, double *rho, double *seed_sigma);
+/* Force RMS of one phase of a condition before (rec − baseline) and after the final model;
+ * NaN for an empty phase. */
+ad_status ad_diagnosis_phase_rms(const ad_diagnosis *d, int condition, int phase,
+                                 double *before_N, double *after_N);
+
+/* Re-scores an R candidate on real DEM re-runs at its fitted value: runs[i] replaces the
+ * emulator for condition i (n = the condition count); the re-tuned strength scale is fitted
+ * again. Fills the delta_bic against the null and rms_after_N on the re-runs (not the
+ * emulator), which ad_diagnosis_write reports too. AD_ERR_STATE before run; AD_ERR_INVALID
+ * (n, a missing column, a T or unfitted effect). */
+typedef struct ad_rescore {
+    int effect;
+    double chi2, delta_bic;
+    double strength_scale;
+    double rms_emulator_N;   /* the candidate's force RMS through the emulator */
+    double rms_rerun_N;      /* on the re-runs */
+    double rms_null_N;       /* the re-tuned baseline */
+} ad_rescore;
+ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs,
+                               int n, ad_rescore *out);
+
+/* Writes into dir (created if missing): diagnosis.md (noise model, mismatch map, candidate
+ * table with ΔBIC and parameters ± CI, verdict, warnings, per-phase RMS, leave-one-out, the
+ * re-score), per condition <name>_curves.csv (time_s, recorded, baseline, null fit, final
+ * model and residual of force_N) and, if gnuplot is on PATH, <name>_overlay.png and
+ * <name>_residual.png (ad_plot_csv). AD_ERR_STATE before run, AD_ERR_IO, AD_ERR_NULL. */
+ad_status ad_diagnosis_write(const ad_diagnosis *d, const char *dir);
+
+/* ---- scoring a proof run: truth label against verdict ---- */
+typedef struct ad_score ad_score;
+ad_status ad_score_create(ad_score **out);
+void ad_score_destroy(ad_score *s); /* accepts NULL */
+/* Adds one case. truth: an ad_effect, AD_EFFECT_NONE (null data) or AD_EFFECT_OUT_OF_CATALOGUE;
+ * strength: planted strength / detection floor (ignored for none and out-of-catalogue);
+ * verdict and named effect from the diagnosis summary; n_params true values and estimates
+ * with CIs (may be NULL when n_params = 0; used when the named effect is the truth). */
+ad_status ad_score_add(ad_score *s, int truth, double strength, ad_verdict verdict, int effect,
+                       int n_params, const double *true_params, const double *null_params,
+                       const double *est, const double *ci_lo, const double *ci_hi);
+typedef struct ad_score_result {
+    size_t cases;
+    size_t confusion[AD_EFFECT_COUNT + 2][AD_EFFECT_COUNT + 4]; /* rows: truth (none, E0..,
+                        out_of_catalogue); columns: verdict (no_mismatch, explained as E0..,
+                        ambiguous, unexplained, explained as none) */
+    double attribution_at_2x_floor_pct;  /* EXPLAINED as the truth, strength >= 2 */
+    size_t attribution_cases;
+    double null_false_positive_pct;      /* null cases EXPLAINED or AMBIGUOUS */
+    double null_fp_ci_lo_pct, null_fp_ci_hi_pct; /* Clopper–Pearson 95 % */
+    size_t null_cases;
+    double misattribution_pct;           /* in-catalogue EXPLAINED as another effect */
+    double out_of_catalogue_flagged_pct; /* UNEXPLAINED or AMBIGUOUS */
+    size_t out_of_catalogue_cases;
+    double median_param_error_pct;       /* 100 |est − true| / |true − null|, correct ones */
+    double ci_coverage_pct;              /* CIs covering the truth, correct ones */
+    size_t param_cases;
+} ad_score_result;
+ad_status ad_score_result_get(const ad_score *s, ad_score_result *out);
+/* The headline as `key: value` lines (attribution_at_2x_floor_pct, null_false_positive_pct,
+ * null_false_positive_ci95_pct, out_of_catalogue_flagged_pct, misattribution_pct,
+ * median_param_error_pct, ci_coverage_pct, cases) into buf (cap bytes, NUL-terminated).
+ * AD_ERR_CAPACITY if it does not fit. NaN where a class has no case. */
+ad_status ad_score_format(const ad_score *s, char *buf, size_t cap);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

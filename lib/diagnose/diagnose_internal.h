@@ -1,0 +1,199 @@
+/* Internal: the diagnosis module's shared types (curves as arrays, the state transform, the
+ * emulator, the fitter) and the handle. */
+#ifndef AD_DIAGNOSE_INTERNAL_H
+#define AD_DIAGNOSE_INTERNAL_H
+
+#include <stddef.h>
+
+#include "anchordem/diagnose.h"
+#include "common/error.h"
+
+#define DG_MAX_CONDITIONS 64
+#define DG_MAXP (AD_EFFECT_MAX_PARAMS + 1) /* fitted parameters: s + the effect's */
+#define DG_Z95 1.959963984540054          /* two-sided 95 % normal quantile */
+#define DG_EMU_MAX_POINTS 2000            /* points of an emulated curve */
+
+/* channels, in this order everywhere */
+enum { DG_F = 0, DG_X = 1, DG_A1 = 2, DG_A2 = 3, DG_NCH = 4 };
+extern const char *const dg_channel_names[DG_NCH];
+
+/* A curve at its own sample times; ch[c] is NULL for an absent channel. */
+typedef struct dg_trace {
+    size_t n;
+    double *t;
+    double *ch[DG_NCH];
+} dg_trace;
+ad_status dg_trace_alloc(dg_trace *tr, size_t n, const int *has);
+void dg_trace_free(dg_trace *tr);
+/* Copies time_s and the channels present (force_N required). */
+ad_status dg_trace_from_recording(const ad_recording *rec, const char *what, dg_trace *tr);
+/* Linear interpolation of y(t) at q (clamped to the ends); t increasing. j: a search hint. */
+double dg_interp_at(const double *t, const double *y, size_t n, double q, size_t *j);
+
+/* Rig quantities of one condition. */
+typedef struct dg_rig {
+    double k_rope, v_rope;  /* N/m, m/s */
+    double mass_kg, g;      /* probe mass (0 if unknown), gravity */
+    double v0;              /* bearing regularisation, m/s */
+} dg_rig;
+ad_status dg_rig_resolve(const ad_diag_rig *def, const ad_recording *a, const ad_recording *b,
+                         dg_rig *out);
+
+/* Reference quantities of a curve (bounds are relative to them). */
+typedef struct dg_ref {
+    double peak_N, peak_time_s, peak_x_m, k0_N_m;
+    size_t i_onset, i_peak;
+} dg_ref;
+/* Peak, its time and displacement, onset index (force >= frac·peak) and initial stiffness
+ * (force against displacement, else time, least squares between 10 and 50 % of the peak). */
+void dg_reference(const dg_trace *tr, double onset_frac, dg_ref *out);
+
+/* What the state transform does: the union of every T effect and the strength scale. */
+typedef struct dg_tparams {
+    double strength;       /* s: the soil law (and the anchor reactions) scaled */
+    double rope_factor;    /* k_rope' = factor·k_rope */
+    double slack_m;        /* extra slack */
+    double compliance_m_N; /* 1/k_a */
+    double coulomb, viscous_N_s_m;
+    double tilt_N;         /* m g sin(tilt) */
+    double gain, offset_N, delay_s;
+} dg_tparams;
+void dg_tparams_null(dg_tparams *p);
+/* Adds effect's parameters theta to p (T effects; R effects leave p alone). AD_ERR_INVALID
+ * if the effect needs the probe mass and it is unknown. */
+ad_status dg_tparams_set(int effect, const double *theta, const dg_rig *rig, dg_tparams *p);
+
+/* Scratch of the transform (grown on demand). */
+typedef struct dg_work {
+    size_t cap;
+    double *tn, *f, *x, *a1, *a2, *xdot;
+} dg_work;
+void dg_work_free(dg_work *w);
+/* Transforms src (whose loading starts at i_onset) and samples it at the grid times
+ * tg[0..n): out[c] (NULL to skip) receives channel c. */
+ad_status dg_transform(const dg_trace *src, size_t i_onset, const dg_tparams *p, const dg_rig *rig,
+                       const double *tg, size_t n, double *const out[DG_NCH], dg_work *w);
+
+/* The catalogue row of an effect, and the fit range of its parameters. */
+typedef struct dg_effect_row {
+    const char *name;
+    ad_effect_kind kind;
+    int np;
+    ad_effect_param p[AD_EFFECT_MAX_PARAMS];
+    const char *signature, *confound, *discriminator;
+} dg_effect_row;
+const dg_effect_row *dg_effect(int effect);
+/* Value of a parameter's reference quantity ("peak_N" → ref->peak_N ...). */
+double dg_reference_value(const char *reference, const dg_ref *ref, const dg_rig *rig);
+
+/* Emulator of an R effect over a bank of runs. */
+typedef struct dg_emulator dg_emulator;
+ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value,
+                             const dg_trace *runs, const double *values, int k, double onset_frac,
+                             dg_emulator **out);
+void dg_emulator_destroy(dg_emulator *e);
+void dg_emulator_span(const dg_emulator *e, double *lo, double *hi);
+/* The emulated curve at p into out (allocated by the emulator's size, see _points). */
+size_t dg_emulator_points(const dg_emulator *e);
+const int *dg_emulator_has(const dg_emulator *e);
+ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out);
+
+/* ---- noise, features ---- */
+/* Whitened, standardised residual: e0 = r0/σ, e_i = (r_i − ρ r_{i−1})/(σ√(1−ρ²)). */
+void dg_whiten(const double *r, size_t n, double sigma, double rho, double *e);
+
+/* Features of one curve on a grid, and their standard errors. */
+typedef struct dg_features {
+    double peak_N, peak_time_s, peak_x_m, k0, onset_s, offset_N, asym;
+    double residual_N; /* mean force over the last 10 % of the rows (the plateau) */
+    int has_x, has_asym, has_offset;
+} dg_features;
+void dg_features_of(const double *t, const double *const ch[DG_NCH], size_t n, double onset_frac,
+                    dg_features *out);
+struct dg_cond;
+/* Standard errors of the features of condition c's recorded curve (noise, seed scatter). */
+void dg_feature_sigma(const struct dg_cond *c, double onset_frac, dg_features *sig);
+/* The largest |feature(a) − feature(b)| / σ over the features; its name into name. */
+double dg_feature_shift(const dg_features *a, const dg_features *b, const dg_features *sig,
+                        const char **name);
+
+/* ---- the handle ---- */
+typedef struct dg_phases {
+    size_t start[AD_PHASE_COUNT], end[AD_PHASE_COUNT]; /* [start, end) grid indices */
+} dg_phases;
+void dg_phases_find(const double *f, size_t n, double onset_frac, dg_phases *out);
+
+typedef struct dg_cond {
+    char name[64];
+    double depth_m;
+    int has_depth;
+    dg_rig rig;
+    dg_trace base;            /* mean simulated curve (at seed 0's times) */
+    dg_ref ref;
+    int n_seeds;
+    double seed_peak_sd_N;    /* scatter of the seeds' peaks */
+    size_t n;                 /* grid points */
+    double *tg;               /* grid: recorded times */
+    double *y[DG_NCH];        /* recorded channels on the grid */
+    double *base_g[DG_NCH];   /* baseline on the grid */
+    int has[DG_NCH];
+    double sigma[DG_NCH], rho[DG_NCH], seed_sigma[DG_NCH];
+    dg_phases phases;
+    dg_emulator *emu[AD_EFFECT_COUNT];
+    double *null_g[DG_NCH], *final_g[DG_NCH]; /* model curves on the grid after run */
+    double *scratch[DG_NCH];  /* model evaluation */
+    dg_trace emu_tr;          /* emulator output */
+    dg_work work;
+} dg_cond;
+
+/* One fit. */
+typedef struct dg_fit {
+    int effect, np, ok;
+    double theta[AD_EFFECT_MAX_PARAMS], ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS];
+    double s, s_sd, chi2, max_corr, cond;
+} dg_fit;
+
+struct ad_diagnosis {
+    ad_errbuf err;
+    ad_diagnosis_def def;
+    int n_cond;
+    dg_cond cond[DG_MAX_CONDITIONS];
+    int ran;
+    double n_eff;
+    /* fit ranges of each effect's parameters (absolute), and their physical bounds */
+    double fit_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], fit_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
+    double phys_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], phys_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
+    int n_cand;
+    ad_candidate cand[AD_EFFECT_COUNT + 1];
+    dg_fit fits[AD_EFFECT_COUNT + 1];
+    ad_diagnosis_summary summary;
+    ad_mismatch *map;
+    size_t map_n, map_cap;
+    int rescored;
+    ad_rescore rescore;
+};
+
+/* The model of effect with parameters (theta, s) on condition c's grid into out[c]. */
+ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, int effect, const double *theta, double s,
+                        double *const out[DG_NCH]);
+/* Fits effect (AD_EFFECT_NONE: the null) on the conditions with use[i] != 0 (NULL: all), to
+ * data[i·DG_NCH + ch] (NULL: the recordings), from `starts` starting points. */
+ad_status dg_fit_run(ad_diagnosis *d, int effect, const int *use, double *const *data, int starts,
+                     dg_fit *out);
+/* Fit ranges for the def and the conditions added. */
+ad_status dg_ranges(ad_diagnosis *d);
+/* The mismatch map and the structure of a residual. */
+ad_status dg_map_build(ad_diagnosis *d);
+ad_status dg_map_push(ad_diagnosis *d, const ad_mismatch *m);
+/* Structure of the force residual of model curves g (per condition): Ljung–Box p (min over
+ * conditions, Bonferroni-corrected) and the largest PELT segment |mean|/σ. */
+ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, double *seg_sigma);
+/* Model curves of a fit on every condition into g[i·DG_NCH + ch]. */
+ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, double **g);
+/* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */
+void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c);
+/* Selection: bootstrap threshold, acceptance and verdict. */
+ad_status dg_select(ad_diagnosis *d);
+double dg_rms(const double *a, const double *b, size_t lo, size_t hi);
+
+#endif

@@ -1,0 +1,199 @@
+/* The mismatch map (mismatch.md B3): feature deltas of the recorded against the simulated
+ * curve standardised by their σ, change points of the residual (PELT) with their level, the
+ * trend of the peak error with depth; and the structure test of a residual. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "diagnose/diagnose_internal.h"
+
+#define MAP_MAX_CP 256
+
+ad_status dg_map_push(ad_diagnosis *d, const ad_mismatch *m)
+{
+    if (d->map_n == d->map_cap) {
+        size_t cap = d->map_cap ? 2 * d->map_cap : 32;
+        ad_mismatch *p = realloc(d->map, cap * sizeof *p);
+        if (!p)
+            return ad_fail(&d->err, AD_ERR_NOMEM, "diagnosis: out of memory for the map");
+        d->map = p;
+        d->map_cap = cap;
+    }
+    d->map[d->map_n++] = *m;
+    return AD_OK;
+}
+
+static int phase_of(const dg_cond *c, size_t i)
+{
+    for (int p = AD_PHASE_COUNT - 1; p >= 0; p--)
+        if (i >= c->phases.start[p] && c->phases.end[p] > c->phases.start[p])
+            return p;
+    return AD_PHASE_TOE;
+}
+
+static ad_status push(ad_diagnosis *d, int cond, int ch, int phase, const char *kind, double delta,
+                      double sigma, double t0, double t1)
+{
+    ad_mismatch m;
+    memset(&m, 0, sizeof m);
+    m.condition = cond;
+    snprintf(m.channel, sizeof m.channel, "%s", dg_channel_names[ch]);
+    m.phase = (ad_phase)phase;
+    snprintf(m.kind, sizeof m.kind, "%s", kind);
+    m.delta = delta;
+    m.sigma = sigma;
+    m.size_sigma = sigma > 0 ? delta / sigma : NAN;
+    m.t_start_s = t0;
+    m.t_end_s = t1;
+    return dg_map_push(d, &m);
+}
+
+/* PELT segments (mean cost) of the residual r of one channel; the σ of a segment mean of AR(1)
+ * noise is σ√((1+ρ)/(1−ρ)/len), so PELT sees that inflated σ. Calls back per segment. */
+typedef ad_status (*segment_fn)(void *u, size_t a, size_t b, double mean);
+static ad_status segments(const double *r, size_t n, double sigma, double rho, segment_fn fn, void *u)
+{
+    size_t cp[MAP_MAX_CP], ncp;
+    const size_t min_len = n / 100 > 5 ? n / 100 : 5;
+    const double s_eff = sigma * sqrt((1 + rho) / (1 - rho));
+    ad_status st = ad_pelt(r, n, s_eff, AD_PELT_MEAN, 0.0, min_len, cp, MAP_MAX_CP, &ncp);
+    if (st == AD_ERR_CAPACITY)
+        ncp = 0; /* more than MAP_MAX_CP changes (none written): one segment stands for them */
+    else if (st != AD_OK)
+        return st;
+    size_t a = 0;
+    for (size_t k = 0; k <= ncp; k++) {
+        const size_t b = k < ncp ? cp[k] : n;
+        double s = 0;
+        for (size_t i = a; i < b; i++)
+            s += r[i];
+        AD_TRY(fn(u, a, b, s / (double)(b - a)));
+        a = b;
+    }
+    return AD_OK;
+}
+
+typedef struct seg_map {
+    ad_diagnosis *d;
+    int cond, ch;
+} seg_map;
+
+static ad_status seg_to_map(void *u, size_t a, size_t b, double mean)
+{
+    seg_map *s = u;
+    const dg_cond *c = &s->d->cond[s->cond];
+    const double sg = c->sigma[s->ch];
+    if (!(fabs(mean) > s->d->def.segment_sigma * sg))
+        return AD_OK;
+    return push(s->d, s->cond, s->ch, phase_of(c, (a + b) / 2), "residual_segment", mean, sg, c->tg[a],
+                c->tg[b - 1]);
+}
+
+ad_status dg_map_build(ad_diagnosis *d)
+{
+    const double of = d->def.onset_fraction;
+    double depth[DG_MAX_CONDITIONS], dpk[DG_MAX_CONDITIONS];
+    int nd = 0;
+    for (int i = 0; i < d->n_cond; i++) {
+        dg_cond *c = &d->cond[i];
+        const double *yr[DG_NCH], *yb[DG_NCH];
+        for (int ch = 0; ch < DG_NCH; ch++) {
+            yr[ch] = c->has[ch] ? c->y[ch] : NULL;
+            yb[ch] = c->has[ch] ? c->base_g[ch] : NULL;
+        }
+        dg_features fr, fb, sg;
+        dg_features_of(c->tg, yr, c->n, of, &fr);
+        dg_features_of(c->tg, yb, c->n, of, &fb);
+        dg_feature_sigma(c, of, &sg);
+        const double t0 = c->tg[0], t1 = c->tg[c->n - 1];
+        const size_t *ps = c->phases.start, *pe = c->phases.end;
+#define SPAN(p) (pe[p] > ps[p] ? c->tg[ps[p]] : t0), (pe[p] > ps[p] ? c->tg[pe[p] - 1] : t1)
+        AD_TRY(push(d, i, DG_F, AD_PHASE_PEAK, "peak_N", fr.peak_N - fb.peak_N, sg.peak_N, SPAN(AD_PHASE_PEAK)));
+        AD_TRY(push(d, i, DG_F, AD_PHASE_PEAK, "peak_time_s", fr.peak_time_s - fb.peak_time_s,
+                    sg.peak_time_s, SPAN(AD_PHASE_PEAK)));
+        if (c->has[DG_X])
+            AD_TRY(push(d, i, DG_X, AD_PHASE_PEAK, "peak_displacement_m", fr.peak_x_m - fb.peak_x_m,
+                        sg.peak_x_m, SPAN(AD_PHASE_PEAK)));
+        AD_TRY(push(d, i, c->has[DG_X] ? DG_X : DG_F, AD_PHASE_LOADING,
+                    c->has[DG_X] ? "stiffness_N_m" : "stiffness_N_s", fr.k0 - fb.k0, sg.k0,
+                    SPAN(AD_PHASE_LOADING)));
+        AD_TRY(push(d, i, DG_F, AD_PHASE_TOE, "onset_delay_s", fr.onset_s - fb.onset_s, sg.onset_s,
+                    SPAN(AD_PHASE_TOE)));
+        AD_TRY(push(d, i, DG_F, AD_PHASE_RESIDUAL, "residual_N", fr.residual_N - fb.residual_N,
+                    sg.residual_N, SPAN(AD_PHASE_RESIDUAL)));
+        if (fr.has_offset && fb.has_offset && sg.has_offset)
+            AD_TRY(push(d, i, DG_F, AD_PHASE_TOE, "offset_before_contact", fr.offset_N - fb.offset_N,
+                        sg.offset_N, SPAN(AD_PHASE_TOE)));
+        if (fr.has_asym && fb.has_asym && sg.has_asym)
+            AD_TRY(push(d, i, DG_A2, AD_PHASE_PEAK, "anchor_asymmetry", fr.asym - fb.asym, sg.asym,
+                        SPAN(AD_PHASE_PEAK)));
+#undef SPAN
+        if (c->has_depth) {
+            depth[nd] = c->depth_m;
+            dpk[nd++] = fr.peak_N - fb.peak_N;
+        }
+        double *r = malloc(c->n * sizeof *r);
+        if (!r)
+            return ad_fail(&d->err, AD_ERR_NOMEM, "diagnosis: out of memory");
+        ad_status st = AD_OK;
+        for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++) {
+            if (!c->has[ch])
+                continue;
+            for (size_t k = 0; k < c->n; k++)
+                r[k] = c->y[ch][k] - c->base_g[ch][k];
+            seg_map u = {d, i, ch};
+            st = segments(r, c->n, c->sigma[ch], c->rho[ch], seg_to_map, &u);
+        }
+        free(r);
+        AD_TRY(st);
+    }
+    if (nd >= 3) {
+        ad_trend tr;
+        if (ad_trend_fit(depth, dpk, (size_t)nd, 0.05, &tr) == AD_OK)
+            AD_TRY(push(d, -1, DG_F, AD_PHASE_PEAK, "depth_trend_peak", tr.slope, tr.slope_stderr, NAN, NAN));
+    }
+    return AD_OK;
+}
+
+typedef struct seg_max {
+    double sigma, max;
+} seg_max;
+static ad_status seg_track(void *u, size_t a, size_t b, double mean)
+{
+    (void)a;
+    (void)b;
+    seg_max *s = u;
+    const double z = fabs(mean) / s->sigma;
+    s->max = z > s->max ? z : s->max;
+    return AD_OK;
+}
+
+ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, double *seg_sigma)
+{
+    double pmin = 1.0, smax = 0.0;
+    for (int i = 0; i < d->n_cond; i++) {
+        const dg_cond *c = &d->cond[i];
+        double *r = malloc(2 * c->n * sizeof *r);
+        if (!r)
+            return ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
+        double *e = r + c->n;
+        for (size_t k = 0; k < c->n; k++)
+            r[k] = c->y[DG_F][k] - g[i][k];
+        dg_whiten(r, c->n, c->sigma[DG_F], c->rho[DG_F], e);
+        const int h = c->n / 10 < 20 ? (int)(c->n / 10) : 20;
+        double q, p;
+        ad_status st = ad_ljung_box(e, c->n, h, &q, &p);
+        seg_max sm = {c->sigma[DG_F], 0.0};
+        if (st == AD_OK)
+            st = segments(r, c->n, c->sigma[DG_F], c->rho[DG_F], seg_track, &sm);
+        free(r);
+        AD_TRY(st);
+        pmin = p < pmin ? p : pmin;
+        smax = sm.max > smax ? sm.max : smax;
+    }
+    /* Bonferroni over the conditions */
+    *lb_p = fmin(1.0, pmin * d->n_cond);
+    *seg_sigma = smax;
+    return AD_OK;
+}

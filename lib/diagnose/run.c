@@ -1,0 +1,213 @@
+/* ad_diagnosis_run: fit ranges, the null fit, the mismatch map, every candidate's fit; then
+ * the selection (select.c). */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "diagnose/diagnose_internal.h"
+
+ad_status dg_ranges(ad_diagnosis *d)
+{
+    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
+        const dg_effect_row *row = dg_effect(e);
+        for (int k = 0; k < row->np; k++) {
+            const ad_effect_param *p = &row->p[k];
+            /* the widest reference over the conditions */
+            double ref = 0;
+            for (int i = 0; i < d->n_cond; i++) {
+                const double v = dg_reference_value(p->reference, &d->cond[i].ref, &d->cond[i].rig);
+                if (isfinite(v) && fabs(v) > ref)
+                    ref = fabs(v);
+            }
+            if (strcmp(p->reference, "1") && !(ref > 0))
+                ref = NAN; /* e.g. no stiffness: the effect cannot be bounded */
+            double lo = strcmp(p->reference, "1") ? p->lo * ref : p->lo;
+            double hi = strcmp(p->reference, "1") ? p->hi * ref : p->hi;
+            if (!isnan(d->def.bound_lo[e][k])) {
+                lo = d->def.bound_lo[e][k];
+                hi = d->def.bound_hi[e][k];
+            }
+            d->phys_lo[e][k] = lo;
+            d->phys_hi[e][k] = hi;
+            if (row->kind == AD_EFFECT_RERUN) {
+                /* the banks' common span, 10 % beyond on each side */
+                double a = -INFINITY, b = INFINITY;
+                for (int i = 0; i < d->n_cond; i++)
+                    if (d->cond[i].emu[e]) {
+                        double l, h;
+                        dg_emulator_span(d->cond[i].emu[e], &l, &h);
+                        a = fmax(a, l);
+                        b = fmin(b, h);
+                    }
+                if (isfinite(a) && isfinite(b) && b > a) {
+                    lo = a - 0.1 * (b - a);
+                    hi = b + 0.1 * (b - a);
+                    if (p->log_scale && !(lo > 0))
+                        lo = 0.5 * a;
+                }
+            }
+            /* a null value on a bound: extend the fit range past it by 10 %, so that the null
+             * is interior and the Wald interval regular (estimates there are not accepted) */
+            const double w = hi - lo;
+            if (!p->log_scale && p->null_value <= lo)
+                lo = p->null_value - 0.1 * w;
+            if (!p->log_scale && p->null_value >= hi)
+                hi = p->null_value + 0.1 * w;
+            d->fit_lo[e][k] = lo;
+            d->fit_hi[e][k] = hi;
+        }
+    }
+    return AD_OK;
+}
+
+/* Whether effect e can be fitted here. */
+static int eligible(const ad_diagnosis *d, int e)
+{
+    if (!(d->def.effects & (1u << e)))
+        return 0;
+    for (int k = 0; k < ad_effect_param_count(e); k++)
+        if (!isfinite(d->fit_lo[e][k]) || !isfinite(d->fit_hi[e][k]) || !(d->fit_hi[e][k] > d->fit_lo[e][k]))
+            return 0;
+    for (int i = 0; i < d->n_cond; i++) {
+        if (ad_effect_kind_of(e) == AD_EFFECT_RERUN && !d->cond[i].emu[e])
+            return 0;
+        if ((e == AD_EFFECT_BEARING || e == AD_EFFECT_TILT) && !(d->cond[i].rig.mass_kg > 0))
+            return 0;
+    }
+    return 1;
+}
+
+/* Model curves of fit f on every condition into g (per condition arrays, channel ch). */
+ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, double **g_per_cond_ch)
+{
+    for (int i = 0; i < d->n_cond; i++) {
+        dg_cond *c = &d->cond[i];
+        double *out[DG_NCH];
+        for (int ch = 0; ch < DG_NCH; ch++)
+            out[ch] = c->has[ch] ? g_per_cond_ch[i * DG_NCH + ch] : NULL;
+        AD_TRY(dg_model_eval(d, c, f->effect, f->theta, f->s, out));
+    }
+    return AD_OK;
+}
+
+void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c)
+{
+    memset(c, 0, sizeof *c);
+    c->effect = f->effect;
+    c->n_params = f->np;
+    for (int k = 0; k < f->np; k++) {
+        c->params[k] = f->theta[k];
+        c->ci_lo[k] = f->ci_lo[k];
+        c->ci_hi[k] = f->ci_hi[k];
+    }
+    c->strength_scale = f->s;
+    c->strength_scale_sd = f->s_sd;
+    c->chi2 = f->chi2;
+    c->bic = f->chi2 + (f->np + 1.0) * log(d->n_eff);
+    c->max_corr = f->max_corr;
+    c->condition_number = f->cond;
+    c->identifiable = f->np == 0 || (f->max_corr <= d->def.corr_limit && f->cond <= d->def.cond_limit);
+    c->in_bounds = 1;
+    for (int k = 0; k < f->np; k++) {
+        const double nv = dg_effect(f->effect)->p[k].null_value;
+        if (nv < f->ci_lo[k] || nv > f->ci_hi[k])
+            c->ci_excludes_null = 1;
+        /* out of bounds only if the whole interval is: an estimate just past a bound that its
+         * interval covers is consistent with the bound */
+        if (f->ci_hi[k] < d->phys_lo[f->effect][k] || f->ci_lo[k] > d->phys_hi[f->effect][k])
+            c->in_bounds = 0;
+    }
+    if (!c->identifiable)
+        snprintf(c->warning, sizeof c->warning,
+                 "%s is not identifiable with these channels (|corr| with the strength scale %.3f, "
+                 "condition number %.3g); would resolve it: %s", ad_effect_name(f->effect), f->max_corr,
+                 f->cond, ad_effect_discriminator(f->effect));
+}
+
+/* Feature shift of candidate f against the null curves, and its force RMS. */
+static ad_status candidate_features(ad_diagnosis *d, const dg_fit *f, ad_candidate *cand)
+{
+    double ss = 0;
+    size_t nn = 0;
+    for (int i = 0; i < d->n_cond; i++) {
+        dg_cond *c = &d->cond[i];
+        double *out[DG_NCH];
+        const double *cm[DG_NCH], *cn[DG_NCH];
+        for (int ch = 0; ch < DG_NCH; ch++) {
+            out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
+            cm[ch] = out[ch];
+            cn[ch] = c->has[ch] ? c->null_g[ch] : NULL;
+        }
+        AD_TRY(dg_model_eval(d, c, f->effect, f->theta, f->s, out));
+        dg_features fm, fnull, sg;
+        dg_features_of(c->tg, cm, c->n, d->def.onset_fraction, &fm);
+        dg_features_of(c->tg, cn, c->n, d->def.onset_fraction, &fnull);
+        dg_feature_sigma(c, d->def.onset_fraction, &sg);
+        const char *name;
+        const double z = dg_feature_shift(&fm, &fnull, &sg, &name);
+        if (z > cand->feature_sigma) {
+            cand->feature_sigma = z;
+            snprintf(cand->feature, sizeof cand->feature, "%s@%s", name, c->name);
+        }
+        for (size_t k = 0; k < c->n; k++) {
+            const double r = c->y[DG_F][k] - c->scratch[DG_F][k];
+            ss += r * r;
+        }
+        nn += c->n;
+    }
+    cand->rms_after_N = sqrt(ss / (double)nn);
+    return AD_OK;
+}
+
+static ad_status run(ad_diagnosis *d)
+{
+    AD_TRY(dg_ranges(d));
+    d->n_eff = 0;
+    for (int i = 0; i < d->n_cond; i++)
+        for (int ch = 0; ch < DG_NCH; ch++)
+            if (d->cond[i].has[ch]) {
+                const double r = d->cond[i].rho[ch];
+                d->n_eff += d->cond[i].n * (1 - r) / (1 + r); /* n_eff = n(1−ρ)/(1+ρ) */
+            }
+    /* the null: the re-tuned baseline */
+    AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, 1, &d->fits[0]));
+    double *g[DG_MAX_CONDITIONS * DG_NCH];
+    for (int i = 0; i < d->n_cond; i++)
+        for (int ch = 0; ch < DG_NCH; ch++)
+            g[i * DG_NCH + ch] = d->cond[i].null_g[ch];
+    AD_TRY(dg_fit_curves(d, &d->fits[0], g));
+    AD_TRY(dg_map_build(d));
+    d->n_cand = 1;
+    dg_candidate_fill(d, &d->fits[0], &d->cand[0]);
+    AD_TRY(candidate_features(d, &d->fits[0], &d->cand[0]));
+    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
+        if (!eligible(d, e))
+            continue;
+        dg_fit *f = &d->fits[d->n_cand];
+        AD_TRY(dg_fit_run(d, e, NULL, NULL, d->def.starts, f));
+        ad_candidate *c = &d->cand[d->n_cand];
+        dg_candidate_fill(d, f, c);
+        c->delta_bic = d->cand[0].bic - c->bic;
+        AD_TRY(candidate_features(d, f, c));
+        d->n_cand++;
+    }
+    return dg_select(d);
+}
+
+ad_status ad_diagnosis_run(ad_diagnosis *d)
+{
+    if (!d)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_run: d is NULL");
+    if (d->ran)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_run: already run; create a new diagnosis");
+    if (d->n_cond == 0)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_run: no condition; call ad_diagnosis_add_condition");
+    ad_status st = run(d);
+    if (st != AD_OK) {
+        d->map_n = 0;
+        d->n_cand = 0;
+        return ad_fail_keep(&d->err, st);
+    }
+    d->ran = 1;
+    return AD_OK;
+}

@@ -1,0 +1,204 @@
+/* Selection (mismatch.md B6): the acceptance threshold from a parametric bootstrap on null
+ * data, the three acceptance tests, the verdict, the final model's residual structure and the
+ * leave-one-condition-out check.
+ *
+ * Threshold: B null datasets y* = re-tuned baseline + AR(1) noise at the estimated (σ, ρ) of
+ * each channel; every candidate and the null are fitted to each (from the null point); the
+ * threshold is the 95th percentile of max_k ΔBIC_k, at least min_threshold. This calibrates
+ * the family-wise false-positive rate over the catalogue and sidesteps the boundary problem of
+ * one-sided strengths, whose likelihood ratio is a χ̄² mixture (Self & Liang, JASA 82, 1987). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <gsl/gsl_sort.h>
+#include <gsl/gsl_statistics_double.h>
+
+#include "diagnose/diagnose_internal.h"
+
+static ad_status bootstrap(ad_diagnosis *d, double *q95)
+{
+    const int B = d->def.bootstrap_sets;
+    double *data[DG_MAX_CONDITIONS * DG_NCH] = {0};
+    double *maxima = malloc((size_t)B * sizeof *maxima);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    ad_status st = maxima && rng ? AD_OK : ad_fail(&d->err, AD_ERR_NOMEM, "diagnosis: out of memory");
+    for (int i = 0; st == AD_OK && i < d->n_cond; i++)
+        for (int ch = 0; ch < DG_NCH; ch++)
+            if (d->cond[i].has[ch] && !(data[i * DG_NCH + ch] = malloc(d->cond[i].n * sizeof(double))))
+                st = ad_fail(&d->err, AD_ERR_NOMEM, "diagnosis: out of memory");
+    if (rng)
+        gsl_rng_set(rng, d->def.seed);
+    const double ln_neff = log(d->n_eff);
+    for (int b = 0; st == AD_OK && b < B; b++) {
+        for (int i = 0; i < d->n_cond; i++) {
+            const dg_cond *c = &d->cond[i];
+            for (int ch = 0; ch < DG_NCH; ch++) {
+                if (!c->has[ch])
+                    continue;
+                const double sg = c->sigma[ch], rho = c->rho[ch], si = sg * sqrt(1 - rho * rho);
+                double e = gsl_ran_gaussian(rng, sg);
+                for (size_t k = 0; k < c->n; k++) {
+                    if (k > 0)
+                        e = rho * e + gsl_ran_gaussian(rng, si);
+                    data[i * DG_NCH + ch][k] = c->null_g[ch][k] + e;
+                }
+            }
+        }
+        dg_fit f0, fk;
+        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, data, 1, &f0);
+        double mx = -INFINITY;
+        for (int k = 1; st == AD_OK && k < d->n_cand; k++) {
+            st = dg_fit_run(d, d->cand[k].effect, NULL, data, 1, &fk);
+            const double delta = f0.chi2 - fk.chi2 - fk.np * ln_neff;
+            mx = delta > mx ? delta : mx;
+        }
+        maxima[b] = mx;
+    }
+    if (st == AD_OK) {
+        gsl_sort(maxima, 1, (size_t)B);
+        *q95 = d->n_cand > 1 ? gsl_stats_quantile_from_sorted_data(maxima, 1, (size_t)B, 0.95) : 0.0;
+    }
+    for (int i = 0; i < DG_MAX_CONDITIONS * DG_NCH; i++)
+        free(data[i]);
+    free(maxima);
+    gsl_rng_free(rng);
+    return st;
+}
+
+/* Leave one condition out: fit the null and effect on the others, predict the one left out. */
+static ad_status loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s)
+{
+    int use[DG_MAX_CONDITIONS];
+    double ss0 = 0, ss1 = 0;
+    size_t nn = 0;
+    for (int h = 0; h < d->n_cond; h++) {
+        for (int i = 0; i < d->n_cond; i++)
+            use[i] = i != h;
+        dg_fit f0, f1;
+        AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, use, NULL, 1, &f0));
+        AD_TRY(dg_fit_run(d, effect, use, NULL, d->def.starts, &f1));
+        dg_cond *c = &d->cond[h];
+        double *out[DG_NCH];
+        for (int ch = 0; ch < DG_NCH; ch++)
+            out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
+        AD_TRY(dg_model_eval(d, c, AD_EFFECT_NONE, f0.theta, f0.s, out));
+        for (size_t k = 0; k < c->n; k++)
+            ss0 += (c->y[DG_F][k] - out[DG_F][k]) * (c->y[DG_F][k] - out[DG_F][k]);
+        AD_TRY(dg_model_eval(d, c, effect, f1.theta, f1.s, out));
+        for (size_t k = 0; k < c->n; k++)
+            ss1 += (c->y[DG_F][k] - out[DG_F][k]) * (c->y[DG_F][k] - out[DG_F][k]);
+        nn += c->n;
+    }
+    s->loco_conditions = d->n_cond;
+    s->loco_rms_null_N = sqrt(ss0 / (double)nn);
+    s->loco_rms_effect_N = sqrt(ss1 / (double)nn);
+    return AD_OK;
+}
+
+static double force_rms(const ad_diagnosis *d, int which)
+{
+    double ss = 0;
+    size_t nn = 0;
+    for (int i = 0; i < d->n_cond; i++) {
+        const dg_cond *c = &d->cond[i];
+        const double *g = which == 0 ? c->base_g[DG_F] : which == 1 ? c->null_g[DG_F] : c->final_g[DG_F];
+        for (size_t k = 0; k < c->n; k++)
+            ss += (c->y[DG_F][k] - g[k]) * (c->y[DG_F][k] - g[k]);
+        nn += c->n;
+    }
+    return sqrt(ss / (double)nn);
+}
+
+ad_status dg_select(ad_diagnosis *d)
+{
+    ad_diagnosis_summary *s = &d->summary;
+    memset(s, 0, sizeof *s);
+    double q95 = 0;
+    if (d->n_cand > 1)
+        AD_TRY(bootstrap(d, &q95));
+    s->bootstrap_q95 = q95;
+    s->bootstrap_sets = d->def.bootstrap_sets;
+    s->threshold = fmax(q95, d->def.min_threshold);
+    s->strength_scale = d->fits[0].s;
+    /* acceptance */
+    int best = -1;
+    for (int k = 1; k < d->n_cand; k++) {
+        ad_candidate *c = &d->cand[k];
+        c->accepted = c->delta_bic > s->threshold && c->ci_excludes_null && c->in_bounds &&
+                      c->feature_sigma > d->def.feature_sigma;
+        if (c->accepted && (best < 0 || c->delta_bic > d->cand[best].delta_bic))
+            best = k;
+    }
+    /* the final model's curves */
+    const dg_fit *ff = best >= 0 ? &d->fits[best] : &d->fits[0];
+    double *g[DG_MAX_CONDITIONS * DG_NCH];
+    double *gf[DG_MAX_CONDITIONS];
+    for (int i = 0; i < d->n_cond; i++) {
+        for (int ch = 0; ch < DG_NCH; ch++)
+            g[i * DG_NCH + ch] = d->cond[i].final_g[ch];
+        gf[i] = d->cond[i].final_g[DG_F];
+    }
+    AD_TRY(dg_fit_curves(d, ff, g));
+    AD_TRY(dg_structure(d, gf, &s->ljung_box_p, &s->max_segment_sigma));
+    s->residual_structured = s->ljung_box_p < d->def.ljung_box_p || s->max_segment_sigma > d->def.segment_sigma;
+    s->rms_before_N = force_rms(d, 0);
+    s->rms_null_N = force_rms(d, 1);
+    s->rms_after_N = force_rms(d, 2);
+    s->effect = AD_EFFECT_NONE;
+    if (best < 0) {
+        s->verdict = s->residual_structured ? AD_VERDICT_UNEXPLAINED : AD_VERDICT_NO_MISMATCH;
+        snprintf(s->message, sizeof s->message,
+                 s->residual_structured
+                     ? "no candidate passes (threshold ΔBIC %.3g) but the residual is structured "
+                       "(Ljung-Box p %.3g, PELT segment %.3g sigma): physics outside the catalogue"
+                     : "no candidate passes (threshold ΔBIC %.3g); residual at the noise level "
+                       "(Ljung-Box p %.3g, largest PELT segment %.3g sigma)",
+                 s->threshold, s->ljung_box_p, s->max_segment_sigma);
+        return AD_OK;
+    }
+    const ad_candidate *bc = &d->cand[best];
+    s->effect = bc->effect;
+    s->n_params = bc->n_params;
+    for (int k = 0; k < bc->n_params; k++) {
+        s->params[k] = bc->params[k];
+        s->ci_lo[k] = bc->ci_lo[k];
+        s->ci_hi[k] = bc->ci_hi[k];
+    }
+    s->tied[s->n_tied++] = bc->effect;
+    for (int k = 1; k < d->n_cand; k++)
+        if (k != best && d->cand[k].delta_bic > s->threshold &&
+            d->cand[k].delta_bic >= bc->delta_bic - d->def.ambiguity_delta_bic)
+            s->tied[s->n_tied++] = d->cand[k].effect;
+    if (s->n_tied > 1 || !bc->identifiable) {
+        s->verdict = AD_VERDICT_AMBIGUOUS;
+        size_t len = 0;
+        len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, "to tell apart:");
+        for (int k = 0; k < s->n_tied && len < sizeof s->advice; k++)
+            len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, " %s: %s;",
+                                    ad_effect_name(s->tied[k]), ad_effect_discriminator(s->tied[k]));
+        if (!bc->identifiable && len < sizeof s->advice)
+            snprintf(s->advice + len, sizeof s->advice - len, " %s", bc->warning);
+        snprintf(s->message, sizeof s->message,
+                 "%s fits best (ΔBIC %.3g > %.3g) but %s", ad_effect_name(bc->effect), bc->delta_bic,
+                 s->threshold, s->n_tied > 1 ? "other candidates are within the ambiguity band"
+                                             : "it is not identifiable with these channels");
+    } else if (s->residual_structured) {
+        s->verdict = AD_VERDICT_UNEXPLAINED;
+        snprintf(s->message, sizeof s->message,
+                 "%s improves the fit (ΔBIC %.3g) but leaves a structured residual (Ljung-Box p %.3g, "
+                 "PELT segment %.3g sigma): not explained by the catalogue", ad_effect_name(bc->effect),
+                 bc->delta_bic, s->ljung_box_p, s->max_segment_sigma);
+    } else {
+        s->verdict = AD_VERDICT_EXPLAINED;
+        snprintf(s->message, sizeof s->message,
+                 "explained by %s: ΔBIC %.3g > threshold %.3g, CI excludes the null, moves %s by %.3g sigma",
+                 ad_effect_name(bc->effect), bc->delta_bic, s->threshold, bc->feature, bc->feature_sigma);
+    }
+    if (d->n_cond >= 2)
+        AD_TRY(loco(d, bc->effect, s));
+    return AD_OK;
+}

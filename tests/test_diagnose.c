@@ -1,0 +1,869 @@
+/* Tests of the diagnosis module: PELT, the noise estimators, each T transform against an
+ * analytic case and against an independent time-stepped rig solver, recovery of every planted
+ * T effect (and an R effect through its emulator) on a synthetic analytic baseline with AR(1)
+ * noise, silence on null data, no false explanation of out-of-catalogue distortions, bad
+ * input, the report and the proof's score. No DEM runs: everything is cheap. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+
+#include "anchordem/diagnose.h"
+#include "suites.h"
+
+#define PI 3.14159265358979323846
+
+/* Tolerances (units in the names). */
+#define TOL_CP_SAMPLES 2         /* planted change point located within ±2 samples */
+#define TOL_SIGMA_REL 0.10       /* noise sd from differences, relative */
+#define TOL_RHO 0.05             /* AR(1) coefficient from the lag-1 autocorrelation */
+#define TOL_RHO_DIFF 0.10        /* AR(1) coefficient from the difference ratio (less efficient) */
+#define TOL_EXACT_REL 1e-9       /* an identity of the transform in exact arithmetic, relative */
+#define TOL_FORCE_N 1e-9         /* a force identity, N */
+#define TOL_SOLVER_REL 1e-4      /* transform vs the independent time-stepped solver: RMS / peak */
+#define TOL_SOLVER_ONSET_REL 5e-3 /* the same where a force steps up at the onset (tilt, bearing):
+                                     resolved only to the baseline's sampling */
+#define TOL_PARAM_REL 0.15       /* recovered parameter: |est − true| / |true − null| */
+#define TOL_SCORE_PCT 1e-9       /* a percentage counted exactly, % */
+#define TOL_CP_CI_PCT 1e-6       /* Clopper–Pearson bound in closed form, % */
+
+/* ---- the synthetic rig: an analytic soil law pulled through a rope, solved by stepping ---- */
+typedef struct gen {
+    double k_rope, v, slack;  /* rope N/m, far-end speed m/s, slack m */
+    double fpk, xpk;          /* soil law L(x) = fpk (x/xpk) exp(1 − x/xpk) */
+    double linear_ks;         /* > 0: a linear soil L(x) = ks x instead */
+    double strength;          /* s */
+    double a2_factor;         /* anchor 2 carries a2_factor · L/2 (site strength) */
+    double compliance;        /* anchor joint 1/k_a, m/N */
+    double tilt_N;            /* m g sin(tilt) */
+    double mu_N, visc;        /* bearing: μN (N), c (N s/m); v0 = 1e-4 m/s */
+    double gain, offset, delay; /* sensor */
+    double clip_frac;         /* out of catalogue: clip the force at clip_frac·peak */
+    double stick_amp, stick_period; /* out of catalogue: sawtooth after the onset */
+    double t_end;
+    size_t n;
+    double noise_F, noise_X, noise_A, rho; /* AR(1) noise sd and coefficient */
+    unsigned long seed;
+    double mass;              /* metadata probe_mass_kg */
+} gen;
+
+static gen gen_default(void)
+{
+    return (gen){.k_rope = 2e5, .v = 0.1, .slack = 2e-4, .fpk = 100, .xpk = 2e-3, .strength = 1,
+                 .a2_factor = 1, .gain = 1, .t_end = 0.125, .n = 500, .rho = 0.5, .seed = 1, .mass = 2};
+}
+
+static double soil(const gen *g, double x)
+{
+    if (x <= 0)
+        return 0;
+    return g->linear_ks > 0 ? g->linear_ks * x : g->fpk * (x / g->xpk) * exp(1 - x / g->xpk);
+}
+
+/* Total soil reaction (both anchors) at probe displacement x (soil side). */
+static double soil_total(const gen *g, double x) { return g->strength * soil(g, x) * (1 + g->a2_factor) / 2; }
+
+/* Residual of the rope equation at soil displacement x: tension − load. */
+static double rope_g(const gen *g, double u, double x, double xp, double dt)
+{
+    const double fs = soil_total(g, x), xm = x + g->compliance * fs, xd = (x - xp) / dt;
+    return g->k_rope * (u - g->slack - xm) - fs - g->tilt_N - g->mu_N * tanh(xd / 1e-4) - g->visc * xd;
+}
+
+static ad_recording *gen_run(const gen *g)
+{
+    const size_t sub = 20, nf = g->n * sub;
+    const double dtf = g->t_end / (double)(nf - 1);
+    double *tf = malloc(nf * sizeof *tf), *ff = malloc(nf * sizeof *ff), *xf = malloc(nf * sizeof *xf);
+    double *af = malloc(nf * sizeof *af);
+    double x = 0;
+    for (size_t k = 0; k < nf; k++) {
+        const double t = k * dtf, u = g->v * t;
+        const double xp = x;
+        if (rope_g(g, u, xp, xp, dtf) > 0) {
+            /* scan forward for the first root (a snap jumps to the next branch), then bisect */
+            const double h = g->xpk / 400;
+            double a = xp, b = xp + h;
+            while (rope_g(g, u, b, xp, dtf) > 0) {
+                a = b;
+                b += h;
+            }
+            for (int it = 0; it < 80; it++) {
+                const double m = 0.5 * (a + b);
+                if (rope_g(g, u, m, xp, dtf) > 0)
+                    a = m;
+                else
+                    b = m;
+            }
+            x = 0.5 * (a + b);
+        }
+        const double fs = soil_total(g, x), xm = x + g->compliance * fs;
+        tf[k] = t;
+        ff[k] = fmax(0, g->k_rope * (u - g->slack - xm));
+        xf[k] = xm;
+        af[k] = g->strength * soil(g, x) / 2;
+    }
+    static const char *const cols[] = {"time_s", "force_N", "displacement_m", "anchor1_force_N", "anchor2_force_N"};
+    ad_recording *r;
+    ck_assert_int_eq(ad_recording_create(cols, 5, &r), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_stiffness_N_m", 2e5), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_speed_m_s", g->v), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(r, "probe_mass_kg", g->mass), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(r, "depth_m", 0.02), AD_OK);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, g->seed);
+    double e[4] = {0, 0, 0, 0};
+    const double sd[4] = {g->noise_F, g->noise_X, g->noise_A, g->noise_A};
+    double peak = 0;
+    for (size_t k = 0; k < nf; k++)
+        peak = fmax(peak, ff[k]);
+    double onset = -1;
+    for (size_t i = 0; i < g->n; i++) {
+        const double t = g->t_end * (double)i / (double)(g->n - 1);
+        size_t j = (size_t)(t / dtf);
+        j = j >= nf - 1 ? nf - 2 : j;
+        const double w = (t - tf[j]) / dtf;
+        double td = t - g->delay;
+        double F = 0;
+        if (td >= 0) {
+            size_t jd = (size_t)(td / dtf);
+            jd = jd >= nf - 1 ? nf - 2 : jd;
+            const double wd = (td - tf[jd]) / dtf;
+            F = ff[jd] + wd * (ff[jd + 1] - ff[jd]);
+        }
+        if (onset < 0 && F > 0.05 * peak)
+            onset = t;
+        F = g->gain * F + g->offset;
+        if (g->clip_frac > 0)
+            F = fmin(F, g->clip_frac * peak);
+        if (g->stick_amp > 0 && onset >= 0) {
+            const double ph = fmod(t - onset, g->stick_period) / g->stick_period;
+            F += g->stick_amp * (ph - 0.5);
+        }
+        const double a1 = af[j] + w * (af[j + 1] - af[j]);
+        double row[5] = {t, F, xf[j] + w * (xf[j + 1] - xf[j]), a1, a1 * g->a2_factor};
+        for (int c = 0; c < 4; c++) {
+            if (sd[c] > 0) {
+                e[c] = i == 0 ? gsl_ran_gaussian(rng, sd[c])
+                              : g->rho * e[c] + gsl_ran_gaussian(rng, sd[c] * sqrt(1 - g->rho * g->rho));
+                row[c + 1] += e[c];
+            }
+        }
+        ck_assert_int_eq(ad_recording_append(r, row), AD_OK);
+    }
+    gsl_rng_free(rng);
+    free(tf);
+    free(ff);
+    free(xf);
+    free(af);
+    return r;
+}
+
+static gen gen_noisy(void)
+{
+    gen g = gen_default();
+    g.noise_F = 0.3;
+    g.noise_X = 1e-6;
+    g.noise_A = 0.2;
+    g.seed = 7;
+    return g;
+}
+
+static ad_diagnosis_def test_def(void)
+{
+    ad_diagnosis_def def = ad_diagnosis_def_default();
+    def.bootstrap_sets = 40; /* small: the suite must stay fast */
+    def.starts = 3;
+    return def;
+}
+
+/* Diagnoses rec against the baseline (one seed); returns the summary. */
+static ad_diagnosis *diagnose(const ad_recording *rec, const ad_recording *base, ad_diagnosis_summary *s)
+{
+    ad_diagnosis_def def = test_def();
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_msg(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, s), AD_OK);
+    return d;
+}
+
+/* ---- PELT, noise ---- */
+/* Optimal partitioning without pruning (Jackson et al. 2005), O(n²): PELT must agree. */
+static size_t op_exhaustive(const double *y, size_t n, double sigma, size_t min_len, size_t *cp)
+{
+    double *F = malloc((n + 1) * sizeof *F), *S = malloc((n + 1) * sizeof *S), *SS = malloc((n + 1) * sizeof *SS);
+    size_t *last = malloc((n + 1) * sizeof *last);
+    const double beta = 2 * log((double)n);
+    S[0] = SS[0] = 0;
+    for (size_t i = 0; i < n; i++) {
+        S[i + 1] = S[i] + y[i];
+        SS[i + 1] = SS[i] + y[i] * y[i];
+    }
+    F[0] = -beta;
+    for (size_t t = 1; t <= n; t++) {
+        F[t] = INFINITY;
+        for (size_t tau = 0; tau + min_len <= t; tau++) {
+            if (tau > 0 && tau < min_len)
+                continue;
+            const double m = (double)(t - tau), sy = S[t] - S[tau];
+            const double v = F[tau] + (SS[t] - SS[tau] - sy * sy / m) / (sigma * sigma) + beta;
+            if (v < F[t]) {
+                F[t] = v;
+                last[t] = tau;
+            }
+        }
+    }
+    size_t k = 0, tmp[64];
+    for (size_t t = last[n]; t > 0; t = last[t])
+        tmp[k++] = t;
+    for (size_t i = 0; i < k; i++)
+        cp[i] = tmp[k - 1 - i];
+    free(F);
+    free(S);
+    free(SS);
+    free(last);
+    return k;
+}
+
+START_TEST(test_pelt_planted)
+{
+    const size_t n = 600, cps[3] = {150, 320, 470};
+    const double level[4] = {0.0, 3.0, -1.0, 2.0}, sigma = 1.0;
+    double *y = malloc(n * sizeof *y);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    size_t cp[8], ncp, cp_op[64];
+    /* pruning is exact: PELT = exhaustive optimal partitioning, on several noise draws (seed 3
+     * has a spurious fourth change that both find) */
+    for (unsigned long seed = 1; seed <= 4; seed++) {
+        gsl_rng_set(rng, seed);
+        for (size_t i = 0; i < n; i++) {
+            int s = (i >= cps[0]) + (i >= cps[1]) + (i >= cps[2]);
+            y[i] = level[s] + gsl_ran_gaussian(rng, sigma);
+        }
+        ck_assert_int_eq(ad_pelt(y, n, sigma, AD_PELT_MEAN, 0.0, 5, cp, 8, &ncp), AD_OK);
+        const size_t nop = op_exhaustive(y, n, sigma, 5, cp_op);
+        ck_assert_uint_eq(ncp, nop);
+        for (size_t k = 0; k < ncp; k++)
+            ck_assert_uint_eq(cp[k], cp_op[k]);
+    }
+    gsl_rng_set(rng, 1);
+    for (size_t i = 0; i < n; i++) {
+        int s = (i >= cps[0]) + (i >= cps[1]) + (i >= cps[2]);
+        y[i] = level[s] + gsl_ran_gaussian(rng, sigma);
+    }
+    ck_assert_int_eq(ad_pelt(y, n, sigma, AD_PELT_MEAN, 0.0, 5, cp, 8, &ncp), AD_OK);
+    ck_assert_uint_eq(ncp, 3);
+    for (int k = 0; k < 3; k++)
+        ck_assert_msg(labs((long)cp[k] - (long)cps[k]) <= TOL_CP_SAMPLES, "change %d at %zu, planted %zu", k,
+                      cp[k], cps[k]);
+    /* the slope cost finds a kink: two lines meeting at 300 */
+    for (size_t i = 0; i < n; i++)
+        y[i] = (i < 300 ? 0.02 * i : 6.0 - 0.03 * (i - 300.0)) + gsl_ran_gaussian(rng, 0.5);
+    ck_assert_int_eq(ad_pelt(y, n, 0.5, AD_PELT_MEAN_SLOPE, 0.0, 10, cp, 8, &ncp), AD_OK);
+    ck_assert_uint_eq(ncp, 1);
+    ck_assert_msg(labs((long)cp[0] - 300) <= 10, "kink at %zu, planted 300 (±10)", cp[0]);
+    /* too small a buffer */
+    ck_assert_int_eq(ad_pelt(y, n, 0.5, AD_PELT_MEAN_SLOPE, 0.0, 10, cp, 0, &ncp), AD_ERR_CAPACITY);
+    ck_assert_int_eq(ad_pelt(y, n, -1.0, AD_PELT_MEAN, 0.0, 5, cp, 8, &ncp), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "sigma"));
+    gsl_rng_free(rng);
+    free(y);
+}
+END_TEST
+
+START_TEST(test_noise_estimators)
+{
+    const size_t n = 2000;
+    double *y = malloc(n * sizeof *y), *e = malloc(n * sizeof *e);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 11);
+    /* white noise on a smooth curve */
+    for (size_t i = 0; i < 1000; i++)
+        y[i] = 50 * sin(2 * PI * i / 700.0) + 10 * exp(-(i - 400.0) * (i - 400.0) / 2e4) + gsl_ran_gaussian(rng, 0.5);
+    double sigma, rho;
+    ck_assert_int_eq(ad_noise_estimate(y, 1000, &sigma, &rho), AD_OK);
+    ck_assert_rel(sigma, 0.5, TOL_SIGMA_REL, "white-noise sd from second differences");
+    ck_assert_close(rho, 0.0, TOL_RHO_DIFF, "white noise: AR(1) coefficient from differences");
+    /* AR(1) ρ = 0.6, sd 0.8 */
+    const double r0 = 0.6, s0 = 0.8;
+    e[0] = gsl_ran_gaussian(rng, s0);
+    for (size_t i = 1; i < n; i++)
+        e[i] = r0 * e[i - 1] + gsl_ran_gaussian(rng, s0 * sqrt(1 - r0 * r0));
+    ck_assert_int_eq(ad_ar1_estimate(e, n, &rho), AD_OK);
+    ck_assert_close(rho, r0, TOL_RHO, "AR(1) coefficient, lag-1 autocorrelation");
+    for (size_t i = 0; i < n; i++)
+        y[i] = 30 * sin(2 * PI * i / 1500.0) + e[i];
+    ck_assert_int_eq(ad_noise_estimate(y, n, &sigma, &rho), AD_OK);
+    ck_assert_close(rho, r0, TOL_RHO_DIFF, "AR(1) coefficient from the difference ratio");
+    ck_assert_rel(sigma, s0, TOL_SIGMA_REL, "AR(1) marginal sd from differences");
+    /* Ljung–Box: white passes, AR(1) fails */
+    double q, p;
+    for (size_t i = 0; i < n; i++)
+        y[i] = gsl_ran_gaussian(rng, 1.0);
+    ck_assert_int_eq(ad_ljung_box(y, n, 20, &q, &p), AD_OK);
+    ck_assert_msg(p > 0.01, "white noise: Ljung-Box p = %g", p);
+    ck_assert_int_eq(ad_ljung_box(e, n, 20, &q, &p), AD_OK);
+    ck_assert_msg(p < 1e-6, "AR(1) 0.6: Ljung-Box p = %g", p);
+    ck_assert_int_eq(ad_noise_estimate(y, 5, &sigma, &rho), AD_ERR_INVALID);
+    gsl_rng_free(rng);
+    free(y);
+    free(e);
+}
+END_TEST
+
+/* ---- transforms ---- */
+static double col_at(const ad_recording *r, const char *name, size_t i)
+{
+    return ad_recording_column_named(r, name)[i];
+}
+
+START_TEST(test_transform_rope_linear)
+{
+    /* a linear soil F = ks x, no slack: F(t) = k v t with 1/k = 1/ks + 1/kr */
+    gen g = gen_default();
+    g.linear_ks = 1e5;
+    g.slack = 0;
+    ad_recording *base = gen_run(&g);
+    const double kr = 2e5, ks = 1e5, f = 0.5, kn = f * kr;
+    const double th[2] = {f, 0.0};
+    ad_diag_rig rig = ad_diag_rig_default();
+    ad_recording *out;
+    ck_assert_msg(ad_effect_apply(AD_EFFECT_ROPE, th, &rig, base, &out) == AD_OK, "%s", ad_last_error());
+    const double kser = ks * kn / (ks + kn);
+    for (size_t i = 10; i < 400; i += 37) {
+        const double t = col_at(out, "time_s", i);
+        ck_assert_rel(col_at(out, "force_N", i), kser * 0.1 * t, TOL_EXACT_REL, "series stiffness ks kr/(ks+kr)");
+        ck_assert_rel(col_at(out, "displacement_m", i), col_at(out, "force_N", i) / ks, TOL_EXACT_REL,
+                      "force against displacement unchanged by the rope");
+    }
+    ad_recording_destroy(out);
+    /* anchor compliance: force against the measured displacement has ks ka/(ks+ka) */
+    const double ka = 3e5, c[1] = {1.0 / ka};
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_ANCHOR_COMPLIANCE, c, &rig, base, &out), AD_OK);
+    for (size_t i = 10; i < 400; i += 37)
+        ck_assert_rel(col_at(out, "force_N", i) / col_at(out, "displacement_m", i), ks * ka / (ks + ka),
+                      TOL_EXACT_REL, "compliance: series stiffness on displacement_m");
+    ad_recording_destroy(out);
+    /* sensor: F' = g F + F0 exactly */
+    const double sn[2] = {1.5, 1.1};
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_SENSOR, sn, &rig, base, &out), AD_OK);
+    for (size_t i = 0; i < 500; i += 41)
+        ck_assert_close(col_at(out, "force_N", i), 1.1 * col_at(base, "force_N", i) + 1.5, TOL_FORCE_N,
+                        "sensor gain and offset");
+    ad_recording_destroy(out);
+    ad_recording_destroy(base);
+}
+END_TEST
+
+START_TEST(test_transform_delay_tilt)
+{
+    gen g = gen_default();
+    ad_recording *base = gen_run(&g);
+    ad_diag_rig rig = ad_diag_rig_default();
+    const size_t n = ad_recording_row_count(base);
+    const double dt = col_at(base, "time_s", 1);
+    /* delay by 8 samples: the peak moves by exactly τ */
+    const double tau[1] = {8 * dt};
+    ad_recording *out;
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_DELAY, tau, &rig, base, &out), AD_OK);
+    size_t ib = 0, io = 0;
+    for (size_t i = 1; i < n; i++) {
+        ib = col_at(base, "force_N", i) > col_at(base, "force_N", ib) ? i : ib;
+        io = col_at(out, "force_N", i) > col_at(out, "force_N", io) ? i : io;
+    }
+    ck_assert_close(col_at(out, "time_s", io) - col_at(base, "time_s", ib), tau[0], 1e-12, "delay shifts the peak by tau, s");
+    ad_recording_destroy(out);
+    /* tilt 3°: zero before the rope is taut, + m g sin(tilt) at the same displacement after */
+    const double tilt[1] = {3.0}, W = 2.0 * 9.81 * sin(3.0 * PI / 180);
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_TILT, tilt, &rig, base, &out), AD_OK);
+    const double t_taut = g.slack / g.v;
+    size_t checked = 0;
+    for (size_t i = 0; i < n; i++) {
+        const double t = col_at(out, "time_s", i);
+        if (t < 0.9 * t_taut)
+            ck_assert_close(col_at(out, "force_N", i), 0.0, TOL_FORCE_N, "tilt: no force before the rope is taut");
+    }
+    /* at the same displacement (interpolated in the baseline), the force is up by W */
+    const double *xb = ad_recording_column_named(base, "displacement_m"), *fb = ad_recording_column_named(base, "force_N");
+    for (size_t i = 0; i < n; i++) {
+        const double x = col_at(out, "displacement_m", i);
+        if (x < 0.2 * g.xpk || x > 0.8 * g.xpk)
+            continue;
+        size_t j = 0;
+        while (j + 2 < n && xb[j + 1] < x)
+            j++;
+        const double fx = fb[j] + (x - xb[j]) / (xb[j + 1] - xb[j]) * (fb[j + 1] - fb[j]);
+        ck_assert_close(col_at(out, "force_N", i) - fx, W, 0.02 * W, "tilt adds m g sin(tilt) once taut, N");
+        checked++;
+    }
+    ck_assert_uint_gt(checked, 10);
+    ad_recording_destroy(out);
+    /* unlike a sensor offset, which shows before contact */
+    const double off[2] = {W, 1.0};
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_SENSOR, off, &rig, base, &out), AD_OK);
+    ck_assert_close(col_at(out, "force_N", 0), W, TOL_FORCE_N, "offset before contact, N");
+    ad_recording_destroy(out);
+    ad_recording_destroy(base);
+}
+END_TEST
+
+/* RMS of force_N between two recordings on the same rows, relative to a's peak. */
+static double rel_rms(const ad_recording *a, const ad_recording *b)
+{
+    const size_t n = ad_recording_row_count(a);
+    const double *fa = ad_recording_column_named(a, "force_N"), *fb = ad_recording_column_named(b, "force_N");
+    double ss = 0, pk = 0;
+    for (size_t i = 0; i < n; i++) {
+        ss += (fa[i] - fb[i]) * (fa[i] - fb[i]);
+        pk = fmax(pk, fa[i]);
+    }
+    return sqrt(ss / n) / pk;
+}
+
+START_TEST(test_transform_vs_solver)
+{
+    /* each transform against the independent stepped solver (a different code path: root
+     * finding on the rope equation at a 20× finer step), including a rope soft enough to snap */
+    gen g0 = gen_default();
+    ad_recording *base = gen_run(&g0);
+    ad_diag_rig rig = ad_diag_rig_default();
+    struct {
+        int effect;
+        double th[2];
+        gen g;
+    } cases[5];
+    for (int k = 0; k < 5; k++)
+        cases[k].g = g0;
+    cases[0].effect = AD_EFFECT_ROPE, cases[0].th[0] = 0.4, cases[0].th[1] = 1e-4;
+    cases[0].g.k_rope = 0.4 * 2e5, cases[0].g.slack += 1e-4;
+    cases[1].effect = AD_EFFECT_ROPE, cases[1].th[0] = 0.06, cases[1].th[1] = 0; /* 1.2e4 N/m < |softening| */
+    cases[1].g.k_rope = 0.06 * 2e5;
+    cases[2].effect = AD_EFFECT_ANCHOR_COMPLIANCE, cases[2].th[0] = 4e-6;
+    cases[2].g.compliance = 4e-6;
+    cases[3].effect = AD_EFFECT_TILT, cases[3].th[0] = 3.0;
+    cases[3].g.tilt_N = 2 * 9.81 * sin(3 * PI / 180);
+    cases[4].effect = AD_EFFECT_BEARING, cases[4].th[0] = 0.25, cases[4].th[1] = 50;
+    cases[4].g.mu_N = 0.25 * 2 * 9.81, cases[4].g.visc = 50;
+    for (int k = 0; k < 5; k++) {
+        /* the solver's rope stiffness differs; its metadata stays the baseline's */
+        ad_recording *truth = gen_run(&cases[k].g), *out;
+        ck_assert_msg(ad_effect_apply(cases[k].effect, cases[k].th, &rig, base, &out) == AD_OK, "%s", ad_last_error());
+        const double e = rel_rms(truth, out);
+        const double tol = cases[k].effect == AD_EFFECT_TILT || cases[k].effect == AD_EFFECT_BEARING
+                               ? TOL_SOLVER_ONSET_REL : TOL_SOLVER_REL;
+        ck_assert_msg(e < tol, "%s case %d: transform vs solver RMS %.3g of the peak", ad_effect_name(cases[k].effect), k, e);
+        if (k == 1) { /* the snap: a drop of > 20 % of the peak between two samples */
+            const double *f = ad_recording_column_named(out, "force_N");
+            double drop = 0;
+            for (size_t i = 1; i < ad_recording_row_count(out); i++)
+                drop = fmax(drop, f[i - 1] - f[i]);
+            ck_assert_msg(drop > 20.0, "soft rope: largest drop between samples %g N; expected a snap", drop);
+        }
+        ad_recording_destroy(truth);
+        ad_recording_destroy(out);
+    }
+    ad_recording_destroy(base);
+}
+END_TEST
+
+/* ---- recovery of planted effects ---- */
+static void check_recovered(int effect, const gen *g_rec, int k_check, double truth)
+{
+    gen gb = gen_default();
+    gb.n = 1500; /* the simulation sampled finer than the recording, as a DEM trace is */
+    ad_recording *base = gen_run(&gb), *rec = gen_run(g_rec);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == effect,
+                  "planted %s: verdict %s, effect %s (%s) [%s]", ad_effect_name(effect), ad_verdict_name(s.verdict),
+                  ad_effect_name(s.effect), s.message, s.advice);
+    ad_effect_param p;
+    ck_assert_int_eq(ad_effect_param_info(effect, k_check, &p), AD_OK);
+    const double w = fabs(truth - p.null_value);
+    ck_assert_msg(fabs(s.params[k_check] - truth) <= TOL_PARAM_REL * w, "%s.%s = %g, planted %g (±%g)",
+                  ad_effect_name(effect), p.name, s.params[k_check], truth, TOL_PARAM_REL * w);
+    ck_assert_msg(s.ci_lo[k_check] <= truth && truth <= s.ci_hi[k_check], "%s.%s CI [%g, %g] misses %g",
+                  ad_effect_name(effect), p.name, s.ci_lo[k_check], s.ci_hi[k_check], truth);
+    ck_assert_msg(s.rms_after_N < 0.5 * s.rms_before_N, "RMS after %g N, before %g N", s.rms_after_N, s.rms_before_N);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+
+START_TEST(test_recover_sensor)
+{
+    gen g = gen_noisy();
+    g.offset = 3.0;
+    g.gain = 1.1;
+    check_recovered(AD_EFFECT_SENSOR, &g, 0, 3.0);
+    check_recovered(AD_EFFECT_SENSOR, &g, 1, 1.1);
+}
+END_TEST
+
+START_TEST(test_recover_delay)
+{
+    gen g = gen_noisy();
+    g.delay = 2e-3;
+    check_recovered(AD_EFFECT_DELAY, &g, 0, 2e-3);
+}
+END_TEST
+
+START_TEST(test_recover_rope)
+{
+    gen g = gen_noisy();
+    g.k_rope = 0.4 * 2e5;
+    check_recovered(AD_EFFECT_ROPE, &g, 0, 0.4);
+}
+END_TEST
+
+START_TEST(test_recover_compliance)
+{
+    gen g = gen_noisy();
+    g.compliance = 4e-6;
+    check_recovered(AD_EFFECT_ANCHOR_COMPLIANCE, &g, 0, 4e-6);
+}
+END_TEST
+
+START_TEST(test_recover_bearing)
+{
+    gen g = gen_noisy();
+    g.mu_N = 0.25 * 2 * 9.81;
+    g.visc = 50;
+    check_recovered(AD_EFFECT_BEARING, &g, 0, 0.25);
+}
+END_TEST
+
+START_TEST(test_recover_tilt)
+{
+    gen g = gen_noisy();
+    g.tilt_N = 2 * 9.81 * sin(3 * PI / 180);
+    check_recovered(AD_EFFECT_TILT, &g, 0, 3.0);
+}
+END_TEST
+
+START_TEST(test_null_data)
+{
+    gen gb = gen_default(), g = gen_noisy();
+    ad_recording *base = gen_run(&gb), *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "null data: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    double sigma, rho, ss;
+    ck_assert_int_eq(ad_diagnosis_noise(d, 0, "force_N", &sigma, &rho, &ss), AD_OK);
+    ck_assert_rel(sigma, 0.3, 0.15, "force noise sd of the residual, N");
+    ck_assert_close(rho, 0.5, TOL_RHO_DIFF + 0.05, "force noise AR(1) coefficient");
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
+START_TEST(test_out_of_catalogue)
+{
+    gen gb = gen_default();
+    ad_recording *base = gen_run(&gb);
+    for (int k = 0; k < 2; k++) {
+        gen g = gen_noisy();
+        if (k == 0)
+            g.clip_frac = 0.8; /* sensor saturation */
+        else
+            g.stick_amp = 4.0, g.stick_period = 4e-3; /* stick-slip not tied to m and k_rope */
+        ad_recording *rec = gen_run(&g);
+        ad_diagnosis_summary s;
+        ad_diagnosis *d = diagnose(rec, base, &s);
+        ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED || s.verdict == AD_VERDICT_AMBIGUOUS,
+                      "%s: verdict %s, effect %s (%s)", k ? "stick-slip" : "clipping", ad_verdict_name(s.verdict),
+                      ad_effect_name(s.effect), s.message);
+        size_t segs = 0;
+        for (size_t i = 0; i < ad_diagnosis_map_count(d); i++) {
+            ad_mismatch m;
+            ck_assert_int_eq(ad_diagnosis_map_get(d, i, &m), AD_OK);
+            segs += !strcmp(m.kind, "residual_segment") || (!strcmp(m.kind, "peak_N") && fabs(m.size_sigma) > 3);
+        }
+        ck_assert_msg(segs > 0 || k == 1, "clipping: the map locates no mismatch");
+        ad_diagnosis_destroy(d);
+        ad_recording_destroy(rec);
+    }
+    ad_recording_destroy(base);
+}
+END_TEST
+
+/* ---- an R effect through its emulator ---- */
+START_TEST(test_emulator_site_strength)
+{
+    gen gb = gen_default();
+    ad_recording *base = gen_run(&gb);
+    const double values[2] = {0.5, 0.75}, truth = 0.62;
+    ad_recording *bank[2];
+    for (int k = 0; k < 2; k++) {
+        gen g = gen_default();
+        g.a2_factor = values[k];
+        bank[k] = gen_run(&g);
+    }
+    gen gr = gen_noisy();
+    gr.a2_factor = truth;
+    ad_recording *rec = gen_run(&gr);
+    ad_diagnosis_def def = test_def();
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+    ck_assert_msg(ad_diagnosis_add_bank(d, 0, AD_EFFECT_SITE_STRENGTH, (const ad_recording *const *)bank, values, 2) == AD_OK,
+                  "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ad_diagnosis_summary s;
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SITE_STRENGTH, "verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    ck_assert_msg(fabs(s.params[0] - truth) <= TOL_PARAM_REL * (1 - truth), "anchor2_factor %g, planted %g", s.params[0], truth);
+    ck_assert_msg(s.ci_lo[0] <= truth && truth <= s.ci_hi[0], "CI [%g, %g] misses %g", s.ci_lo[0], s.ci_hi[0], truth);
+    /* the "DEM re-run" at the fitted value: the improvement on the real run */
+    gen g2 = gen_default();
+    g2.a2_factor = s.params[0];
+    ad_recording *rerun = gen_run(&g2);
+    const ad_recording *runs[1] = {rerun};
+    ad_rescore rs;
+    ck_assert_msg(ad_diagnosis_rescore(d, AD_EFFECT_SITE_STRENGTH, runs, 1, &rs) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(rs.rms_rerun_N < 0.5 * rs.rms_null_N && rs.delta_bic > s.threshold,
+                  "re-run RMS %g N vs null %g N, ΔBIC %g", rs.rms_rerun_N, rs.rms_null_N, rs.delta_bic);
+    ck_assert_int_eq(ad_diagnosis_rescore(d, AD_EFFECT_ROPE, runs, 1, &rs), AD_ERR_INVALID);
+    ad_recording_destroy(rerun);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(bank[0]);
+    ad_recording_destroy(bank[1]);
+    ad_recording_destroy(base);
+}
+END_TEST
+
+/* ---- two conditions: a joint fit and the leave-one-condition-out check; the report ---- */
+START_TEST(test_two_conditions_report)
+{
+    ad_recording *base[2], *rec[2];
+    for (int i = 0; i < 2; i++) {
+        gen g = gen_default();
+        g.fpk = 100 + 60 * i;
+        base[i] = gen_run(&g);
+        g.noise_F = 0.3, g.noise_X = 1e-6, g.noise_A = 0.2, g.seed = 20 + i;
+        g.k_rope = 0.5 * 2e5;
+        rec[i] = gen_run(&g);
+    }
+    ad_diagnosis_def def = test_def();
+    def.effects = (1u << AD_EFFECT_ROPE) | (1u << AD_EFFECT_DELAY) | (1u << AD_EFFECT_ANCHOR_COMPLIANCE);
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    for (int i = 0; i < 2; i++) {
+        const ad_recording *seeds[1] = {base[i]};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, i ? "depth 2" : "depth 1", rec[i], seeds, 1), AD_OK);
+    }
+    ck_assert_int_eq(ad_diagnosis_run(d), AD_OK);
+    ad_diagnosis_summary s;
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_ROPE, "%s", s.message);
+    ck_assert_int_eq(s.loco_conditions, 2);
+    ck_assert_msg(s.loco_rms_effect_N < 0.5 * s.loco_rms_null_N, "held-out RMS %g N with the rope, %g N without",
+                  s.loco_rms_effect_N, s.loco_rms_null_N);
+    double before, after;
+    ck_assert_int_eq(ad_diagnosis_phase_rms(d, 1, AD_PHASE_LOADING, &before, &after), AD_OK);
+    ck_assert_msg(after < 0.5 * before, "loading phase RMS %g -> %g N", before, after);
+    ck_assert_int_eq(ad_diagnosis_candidate_count(d), 4);
+    char dir[] = "/tmp/ad_test_diagnose_XXXXXX";
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    ck_assert_int_eq(ad_diagnosis_write(d, dir), AD_OK);
+    char path[256];
+    snprintf(path, sizeof path, "%s/diagnosis.md", dir);
+    FILE *f = fopen(path, "r");
+    ck_assert_ptr_nonnull(f);
+    char buf[65536];
+    size_t len = fread(buf, 1, sizeof buf - 1, f);
+    buf[len] = '\0';
+    fclose(f);
+    ck_assert_ptr_nonnull(strstr(buf, "Verdict: **explained** — rope"));
+    ck_assert_ptr_nonnull(strstr(buf, "| rope | stiffness_factor = "));
+    ck_assert_ptr_nonnull(strstr(buf, "## Mismatch map"));
+    snprintf(path, sizeof path, "%s/depth_2_curves.csv", dir);
+    ad_recording *curves;
+    ck_assert_int_eq(ad_recording_read(path, &curves, NULL), AD_OK);
+    ck_assert_int_eq(ad_recording_column_count(curves), 7);
+    ad_recording_destroy(curves);
+    /* clean up the folder */
+    const char *names[] = {"diagnosis.md", "depth_1_curves.csv", "depth_2_curves.csv", "depth_1_overlay.png",
+                           "depth_2_overlay.png", "depth_1_residual.png", "depth_2_residual.png",
+                           "depth_1_overlay.png.gp", "depth_2_overlay.png.gp", "depth_1_residual.png.gp",
+                           "depth_2_residual.png.gp"};
+    for (size_t k = 0; k < sizeof names / sizeof names[0]; k++) {
+        snprintf(path, sizeof path, "%s/%s", dir, names[k]);
+        unlink(path);
+    }
+    ck_assert_int_eq(rmdir(dir), 0);
+    ad_diagnosis_destroy(d);
+    for (int i = 0; i < 2; i++) {
+        ad_recording_destroy(base[i]);
+        ad_recording_destroy(rec[i]);
+    }
+}
+END_TEST
+
+/* ---- bad input ---- */
+START_TEST(test_bad_input)
+{
+    ad_diagnosis_def def = test_def();
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(NULL, &d), AD_ERR_NULL);
+    def.strength_prior_sd = 0.7;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "strength_prior_sd = 0.7; must be in (0, 0.5]"));
+    def = test_def();
+    def.bound_lo[AD_EFFECT_ROPE][0] = 2.0;
+    def.bound_hi[AD_EFFECT_ROPE][0] = 3.0; /* excludes the null value 1 */
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "rope.stiffness_factor = [2, 3]"));
+    def = test_def();
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    gen g = gen_default();
+    ad_recording *base = gen_run(&g), *rec = gen_run(&g);
+    ck_assert_int_eq(ad_diagnosis_run(d), AD_ERR_STATE);
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "x", NULL, NULL, 1), AD_ERR_NULL);
+    const ad_recording *seeds[2] = {base, NULL};
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "x", rec, seeds, 0), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "n_seeds = 0"));
+    /* seeds with different columns */
+    static const char *const cols[] = {"time_s", "force_N"};
+    ad_recording *thin;
+    ck_assert_int_eq(ad_recording_create(cols, 2, &thin), AD_OK);
+    for (int i = 0; i < 100; i++) {
+        const double row[2] = {i * 1e-3, i < 50 ? i : 100 - i};
+        ck_assert_int_eq(ad_recording_append(thin, row), AD_OK);
+    }
+    ck_assert_int_eq(ad_recording_set_meta_double(thin, "rope_stiffness_N_m", 2e5), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(thin, "rope_speed_m_s", 0.1), AD_OK);
+    seeds[1] = thin;
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "x", rec, seeds, 2), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "lacks column displacement_m"));
+    /* a bank with K < 2, a T effect, a value out of bounds */
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "x", rec, seeds, 1), AD_OK);
+    const ad_recording *bank[2] = {base, rec};
+    const double v1[2] = {0.5, 0.8}, vbad[2] = {0.5, 2.0};
+    ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_SITE_STRENGTH, bank, v1, 1), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "k = 1 runs; must be in 2..64"));
+    ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_ROPE, bank, v1, 2), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_SITE_STRENGTH, bank, vbad, 2), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "site_strength.anchor2_factor must be in [0.3, 1.5]"));
+    ck_assert_int_eq(ad_diagnosis_add_bank(d, 3, AD_EFFECT_SITE_STRENGTH, bank, v1, 2), AD_ERR_INVALID);
+    /* a recording without force_N */
+    static const char *const cols2[] = {"time_s", "displacement_m"};
+    ad_recording *nof;
+    ck_assert_int_eq(ad_recording_create(cols2, 2, &nof), AD_OK);
+    const double row[2] = {0, 0}, row2[2] = {1, 1};
+    ad_recording_append(nof, row);
+    ad_recording_append(nof, row2);
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "y", nof, seeds, 1), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "force_N"));
+    /* effect_apply: an R effect, a parameter out of range, NULL */
+    ad_diag_rig rig = ad_diag_rig_default();
+    ad_recording *out;
+    const double p1[2] = {1.0, 0.0}, p_bad[2] = {50.0, 0.0};
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_RATE, p1, &rig, base, &out), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_ROPE, p_bad, &rig, base, &out), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "rope.stiffness_factor = 50"));
+    ck_assert_int_eq(ad_effect_apply(AD_EFFECT_ROPE, NULL, &rig, base, &out), AD_ERR_NULL);
+    ad_effect_param ep;
+    ck_assert_int_eq(ad_effect_param_info(AD_EFFECT_COUNT, 0, &ep), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_effect_param_info(AD_EFFECT_TILT, 1, &ep), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_candidate_get(d, 0, NULL), AD_ERR_STATE);
+    ad_diagnosis_destroy(d);
+    ad_diagnosis_destroy(NULL);
+    ad_recording_destroy(nof);
+    ad_recording_destroy(thin);
+    ad_recording_destroy(base);
+    ad_recording_destroy(rec);
+}
+END_TEST
+
+/* ---- the proof's score ---- */
+START_TEST(test_score)
+{
+    ad_score *s;
+    ck_assert_int_eq(ad_score_create(&s), AD_OK);
+    const double tp[1] = {2.0}, np[1] = {0.0}, est[1] = {2.2}, lo[1] = {1.9}, hi[1] = {2.5};
+    const double est2[1] = {1.6}, lo2[1] = {1.5}, hi2[1] = {1.8};
+    /* 20 null cases, one false alarm */
+    for (int i = 0; i < 20; i++)
+        ck_assert_int_eq(ad_score_add(s, AD_EFFECT_NONE, 0, i ? AD_VERDICT_NO_MISMATCH : AD_VERDICT_EXPLAINED,
+                                      i ? AD_EFFECT_NONE : AD_EFFECT_TILT, 0, NULL, NULL, NULL, NULL, NULL), AD_OK);
+    /* 4 delay cases at >= 2x floor: 3 right (errors 10 %, 20 %, 10 %), one misattributed */
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_DELAY, 2.5, AD_VERDICT_EXPLAINED, AD_EFFECT_DELAY, 1, tp, np, est, lo, hi), AD_OK);
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_DELAY, 3.0, AD_VERDICT_EXPLAINED, AD_EFFECT_DELAY, 1, tp, np, est2, lo2, hi2), AD_OK);
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_DELAY, 2.0, AD_VERDICT_EXPLAINED, AD_EFFECT_DELAY, 1, tp, np, est, lo, hi), AD_OK);
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_DELAY, 2.0, AD_VERDICT_EXPLAINED, AD_EFFECT_ROPE, 1, tp, np, est, lo, hi), AD_OK);
+    /* a weak case (below 2x) not counted in the attribution rate */
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_DELAY, 0.5, AD_VERDICT_NO_MISMATCH, AD_EFFECT_NONE, 1, tp, np, est, lo, hi), AD_OK);
+    /* out of catalogue: 2 flagged of 3 */
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_OUT_OF_CATALOGUE, 0, AD_VERDICT_UNEXPLAINED, AD_EFFECT_NONE, 0, NULL, NULL, NULL, NULL, NULL), AD_OK);
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_OUT_OF_CATALOGUE, 0, AD_VERDICT_AMBIGUOUS, AD_EFFECT_ROPE, 0, NULL, NULL, NULL, NULL, NULL), AD_OK);
+    ck_assert_int_eq(ad_score_add(s, AD_EFFECT_OUT_OF_CATALOGUE, 0, AD_VERDICT_EXPLAINED, AD_EFFECT_ROPE, 0, NULL, NULL, NULL, NULL, NULL), AD_OK);
+    ck_assert_int_eq(ad_score_add(s, 99, 0, AD_VERDICT_EXPLAINED, 0, 0, NULL, NULL, NULL, NULL, NULL), AD_ERR_INVALID);
+    ad_score_result r;
+    ck_assert_int_eq(ad_score_result_get(s, &r), AD_OK);
+    ck_assert_uint_eq(r.cases, 28);
+    ck_assert_close(r.null_false_positive_pct, 5.0, TOL_SCORE_PCT, "null FP %");
+    /* Clopper–Pearson for 1/20: lower = 1 − 0.975^(1/20), upper from the Beta quantile */
+    ck_assert_close(r.null_fp_ci_lo_pct, 100 * (1 - pow(0.975, 1.0 / 20)), TOL_CP_CI_PCT, "CP lower %");
+    ck_assert_msg(r.null_fp_ci_hi_pct > 24.8 && r.null_fp_ci_hi_pct < 24.9, "CP upper %g %% (24.87 expected)", r.null_fp_ci_hi_pct);
+    ck_assert_close(r.attribution_at_2x_floor_pct, 75.0, TOL_SCORE_PCT, "attribution %");
+    ck_assert_close(r.misattribution_pct, 20.0, TOL_SCORE_PCT, "misattribution %");
+    ck_assert_close(r.out_of_catalogue_flagged_pct, 100.0 * 2 / 3, TOL_SCORE_PCT, "out of catalogue %");
+    ck_assert_close(r.median_param_error_pct, 10.0, TOL_SCORE_PCT, "median parameter error %");
+    ck_assert_close(r.ci_coverage_pct, 100.0 * 2 / 3, TOL_SCORE_PCT, "CI coverage %");
+    ck_assert_uint_eq(r.confusion[0][AD_EFFECT_TILT + 1], 1);
+    char buf[1024];
+    ck_assert_int_eq(ad_score_format(s, buf, sizeof buf), AD_OK);
+    ck_assert_ptr_nonnull(strstr(buf, "null_false_positive_pct: 5\n"));
+    ck_assert_ptr_nonnull(strstr(buf, "attribution_at_2x_floor_pct: 75\n"));
+    ck_assert_int_eq(ad_score_format(s, buf, 10), AD_ERR_CAPACITY);
+    ad_score_destroy(s);
+}
+END_TEST
+
+Suite *suite_diagnose(void)
+{
+    Suite *s = suite_create("diagnose");
+    TCase *st = tcase_create("statistics");
+    tcase_set_timeout(st, AD_TEST_TIMEOUT_S);
+    tcase_add_test(st, test_pelt_planted);
+    tcase_add_test(st, test_noise_estimators);
+    tcase_add_test(st, test_score);
+    suite_add_tcase(s, st);
+    TCase *tr = tcase_create("transforms");
+    tcase_set_timeout(tr, AD_TEST_TIMEOUT_S);
+    tcase_add_test(tr, test_transform_rope_linear);
+    tcase_add_test(tr, test_transform_delay_tilt);
+    tcase_add_test(tr, test_transform_vs_solver);
+    suite_add_tcase(s, tr);
+    TCase *fit = tcase_create("recovery");
+    tcase_set_timeout(fit, AD_TEST_TIMEOUT_S);
+    tcase_add_test(fit, test_recover_sensor);
+    tcase_add_test(fit, test_recover_delay);
+    tcase_add_test(fit, test_recover_rope);
+    tcase_add_test(fit, test_recover_compliance);
+    tcase_add_test(fit, test_recover_bearing);
+    tcase_add_test(fit, test_recover_tilt);
+    tcase_add_test(fit, test_null_data);
+    tcase_add_test(fit, test_out_of_catalogue);
+    tcase_add_test(fit, test_emulator_site_strength);
+    tcase_add_test(fit, test_two_conditions_report);
+    suite_add_tcase(s, fit);
+    TCase *bad = tcase_create("bad_input");
+    tcase_set_timeout(bad, AD_TEST_TIMEOUT_S);
+    tcase_add_test(bad, test_bad_input);
+    suite_add_tcase(s, bad);
+    return s;
+}
