@@ -71,6 +71,8 @@ END_TEST
 static ad_rig_def rig;
 static ad_bed *rig_bed;
 static ad_probe *rig_probe;
+static ad_rig_pull rig_pull;
+static ad_recording *rig_pull_rec;
 
 static void rig_setup(void)
 {
@@ -82,16 +84,25 @@ static void rig_setup(void)
     if (!g || ad_rig_def_init(&rig, AD_SCALE_TEST, g, 0.01) != AD_OK)
         return;
     rig.threads = 1;
-    if (ad_rig_prepare(&rig, &rig_bed, &rig_probe, NULL) != AD_OK)
+    if (ad_rig_prepare(&rig, &rig_bed, &rig_probe, NULL) != AD_OK) {
         rig_bed = NULL;
+        return;
+    }
+    /* one rope pull, shared by the cases below (each runs in its own process) */
+    if (ad_rig_pull_run(&rig, rig_bed, rig_probe, NULL, &rig_pull) != AD_OK ||
+        ad_rig_pull_recording(&rig, &rig_pull, "test", &rig_pull_rec) != AD_OK)
+        rig_pull_rec = NULL;
 }
 
 static void rig_teardown(void)
 {
     ad_probe_destroy(rig_probe);
     ad_bed_destroy(rig_bed);
+    ad_rig_pull_free(&rig_pull);
+    ad_recording_destroy(rig_pull_rec);
     rig_probe = NULL;
     rig_bed = NULL;
+    rig_pull_rec = NULL;
 }
 
 typedef struct pose_check {
@@ -161,9 +172,8 @@ END_TEST
 
 START_TEST(rig_rope_peak_within_the_step_bracket)
 {
-    ck_assert_msg(rig_bed && rig_probe, "rig preparation failed: %s", ad_last_error());
-    ad_rig_pull pull;
-    ck_assert_int_eq(ad_rig_pull_run(&rig, rig_bed, rig_probe, NULL, &pull), AD_OK);
+    ck_assert_msg(rig_bed && rig_probe && rig_pull_rec, "rig preparation or pull failed: %s", ad_last_error());
+    const ad_rig_pull pull = rig_pull;
     ad_rig_def d = rig;
     d.critical.initial_N = fmax(d.critical.resolution_N, floor(pull.peak_N / 10) * 10);
     d.critical.ramp_estimate = 0;
@@ -178,7 +188,50 @@ START_TEST(rig_rope_peak_within_the_step_bracket)
                   "rope peak %g N − swing %g N above the failing step %g N", pull.peak_N,
                   pull.inertial_swing_N, c.bracket.failed_N);
     ck_assert_msg(pull.peak_time_s > 0 && pull.displacement_at_peak_m >= 0, "peak time and displacement");
-    ad_rig_pull_free(&pull);
+}
+END_TEST
+
+/* The diagnosis on DEM curves (the small case of make check; the proof is examples/diagnose
+ * --prove): the rig's own pull is the model, and the "lab" is that pull read through a
+ * sensor (ad_sensor_read, not the diagnosis's transform) that reads 1.5 ms late, with AR(1)
+ * noise. The diagnosis must name the delay and recover it within 15 %, with a CI covering
+ * it; the same pull read with noise alone must not be explained by any effect. */
+static ad_diagnosis *diagnose_lab(const ad_sensor_def *sn, ad_diagnosis_summary *s)
+{
+    ad_recording *lab;
+    ck_assert_int_eq(ad_sensor_read(sn, rig_pull_rec, NULL, &lab), AD_OK);
+    ad_diagnosis_def dd = ad_diagnosis_def_default();
+    dd.bootstrap_sets = 40;
+    ad_diagnosis *g;
+    ck_assert_int_eq(ad_diagnosis_create(&dd, &g), AD_OK);
+    const ad_recording *seeds[1] = {rig_pull_rec};
+    ck_assert_msg(ad_diagnosis_add_condition(g, "depth10", lab, seeds, 1) == AD_OK, "%s", ad_diagnosis_errmsg(g));
+    ck_assert_msg(ad_diagnosis_run(g) == AD_OK, "%s", ad_diagnosis_errmsg(g));
+    ck_assert_int_eq(ad_diagnosis_summary_get(g, s), AD_OK);
+    ad_recording_destroy(lab);
+    return g;
+}
+
+START_TEST(diagnosis_names_a_sensor_delay_on_dem_curves)
+{
+    ck_assert_msg(rig_pull_rec, "rig pull failed: %s", ad_last_error());
+    ad_sensor_def sn = ad_sensor_def_default();
+    sn.noise_sd_N = 0.2, sn.noise_ar1 = 0.3, sn.sample_rate_Hz = 5000, sn.delay_s = 1.5e-3, sn.seed = 7;
+    sn.anchor_channels = 1;
+    ad_diagnosis_summary s;
+    ad_diagnosis *g = diagnose_lab(&sn, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_DELAY, "verdict %s, effect %s: %s",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    ck_assert_rel(s.params[0], 1.5e-3, 0.15, "fitted delay (s)");
+    ck_assert_msg(s.ci_lo[0] <= 1.5e-3 && 1.5e-3 <= s.ci_hi[0], "95 %% CI [%g, %g] s covers 1.5 ms", s.ci_lo[0],
+                  s.ci_hi[0]);
+    ck_assert_msg(s.rms_after_N < 0.5 * s.rms_before_N, "force RMS %g -> %g N", s.rms_before_N, s.rms_after_N);
+    ad_diagnosis_destroy(g);
+    sn.delay_s = 0;
+    g = diagnose_lab(&sn, &s);
+    ck_assert_msg(s.verdict != AD_VERDICT_EXPLAINED && s.verdict != AD_VERDICT_AMBIGUOUS,
+                  "noise alone: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    ad_diagnosis_destroy(g);
 }
 END_TEST
 
@@ -239,7 +292,7 @@ START_TEST(sensor_reads_gain_offset_delay_and_correlated_noise)
         const double want = 1.5 * 1000.0 * fmax(0.0, t[i] - 0.01) + 2.0;
         ck_assert_close(f[i], want, 1e-9, "gain · F(t − delay) + offset (N)");
         ck_assert_close(x[i], 1e-3 * t[i], 1e-15, "displacement read exactly (m)");
-        ck_assert_close(a2[i], 1.5 * 250.0 * fmax(0.0, t[i] - 0.01), 1e-9, "anchor channel (N)");
+        ck_assert_close(a2[i], 250.0 * t[i], 1e-9, "anchor gauge: on time, no gain or offset (N)");
     }
     ad_recording_destroy(r);
     /* AR(1) noise: sd and lag-1 correlation recovered from 20001 samples (sd of the
@@ -328,6 +381,7 @@ Suite *suite_validate(void)
     tcase_add_unchecked_fixture(r, rig_setup, rig_teardown);
     tcase_add_test(r, rig_planar_joint_and_rope_spring_law);
     tcase_add_test(r, rig_rope_peak_within_the_step_bracket);
+    tcase_add_test(r, diagnosis_names_a_sensor_delay_on_dem_curves);
     suite_add_tcase(s, r);
     return s;
 }

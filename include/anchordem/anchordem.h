@@ -17,4 +17,6 @@
 #include "calib.h"
 #include "validate.h"
 #include "checkpoint.h"
+#include "diagnose.h"
+#include "diagnose_rig.h"
 #endif

@@ -309,11 +309,12 @@ ad_status ad_diagnosis_noise(const ad_diagnosis *d, int condition, const char *c
 ad_status ad_diagnosis_phase_rms(const ad_diagnosis *d, int condition, int phase,
                                  double *before_N, double *after_N);
 
-/* Re-scores an R candidate on real DEM re-runs at its fitted value: runs[i] replaces the
- * emulator for condition i (n = the condition count); the re-tuned strength scale is fitted
- * again. Fills the delta_bic against the null and rms_after_N on the re-runs (not the
- * emulator), which ad_diagnosis_write reports too. AD_ERR_STATE before run; AD_ERR_INVALID
- * (n, a missing column, a T or unfitted effect). */
+/* Re-scores a candidate on real DEM re-runs at its fitted values (the simulator with the
+ * effect switched on: ad_rig_set_effect): runs[i] replaces the emulator or the transform for
+ * condition i (n = the condition count); the re-tuned strength scale is fitted again. Fills
+ * the delta_bic against the null and rms_after_N on the re-runs, which ad_diagnosis_write
+ * reports too. AD_ERR_STATE before run; AD_ERR_INVALID (n, a missing column, an unfitted
+ * effect). */
 typedef struct ad_rescore {
     int effect;
     double chi2, delta_bic;

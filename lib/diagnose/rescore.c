@@ -1,5 +1,5 @@
-/* Re-scoring an R candidate on real DEM re-runs at its fitted value (mismatch.md B5: report
- * the improvement on the re-run, not on the emulator). */
+/* Re-scoring a candidate on real DEM re-runs at its fitted values (mismatch.md B5: report
+ * the improvement on the re-run, not on the emulator or the transform). */
 #include <math.h>
 #include <string.h>
 
@@ -16,9 +16,9 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
     for (int i = 1; i < d->n_cand; i++)
         if (d->cand[i].effect == effect)
             k = i;
-    if (k < 0 || ad_effect_kind_of(effect) != AD_EFFECT_RERUN)
+    if (k < 0)
         return ad_fail(&d->err, AD_ERR_INVALID,
-                       "ad_diagnosis_rescore: effect %d (%s) is not a fitted R candidate", effect,
+                       "ad_diagnosis_rescore: effect %d (%s) is not a fitted candidate", effect,
                        ad_effect_name(effect));
     if (n != d->n_cond)
         return ad_fail(&d->err, AD_ERR_INVALID, "ad_diagnosis_rescore: n = %d runs; must be the %d conditions",

@@ -1,0 +1,199 @@
+/* diagnose: when the rig's recordings and the simulation differ, locate the mismatch, name
+ * the left-out physics from the catalogue, fit it, and show the fit improve — or prove all
+ * that on recordings with planted, concealed effects. Every step is a library call:
+ * ad_recording_set_read, ad_rig_def_init, ad_rig_bank_make, ad_rig_diagnose,
+ * ad_diagnosis_summary_get; ad_rig_prove and ad_rig_proof_print for --prove.
+ *
+ *   diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]
+ *            [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]
+ *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
+ *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--effects ...]
+ *
+ * Prints `key: value` lines: verdict, effect, parameters with CIs, RMS before and after; for
+ * --prove the proof's headline (attribution_at_2x_floor_pct, null_false_positive_pct,
+ * out_of_catalogue_flagged_pct, median_param_error_pct, ...). */
+#include <anchordem/anchordem.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define CHECK(call)                                                                          \
+    do {                                                                                     \
+        ad_status st_ = (call);                                                              \
+        if (st_ != AD_OK) {                                                                  \
+            fprintf(stderr, "diagnose: %s: %s\n  %s\n", #call, ad_status_name(st_),          \
+                    ad_last_error());                                                        \
+            return 1;                                                                        \
+        }                                                                                    \
+    } while (0)
+
+#define MAX_TESTS 16
+
+static void log_line(const char *line, void *user)
+{
+    (void)user;
+    fprintf(stderr, "diagnose: %s\n", line);
+}
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
+                    "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
+                    "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
+                    "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--effects a,b,...]\n");
+}
+
+int main(int argc, char **argv)
+{
+    const char *recordings = NULL, *out = "diagnosis_out", *scale_name = "test";
+    const char *materials = "data/materials.txt", *material = "gypsum";
+    const char *effects = NULL;
+    int lab_casts_from_model = 0;
+    int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0;
+    unsigned long seed = 1;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--recordings") && v)
+            recordings = argv[++i];
+        else if (!strcmp(a, "--prove"))
+            prove = 1;
+        else if (!strcmp(a, "--scale") && v)
+            scale_name = argv[++i];
+        else if (!strcmp(a, "--out") && v)
+            out = argv[++i];
+        else if (!strcmp(a, "--cases") && v)
+            cases = atoi(argv[++i]);
+        else if (!strcmp(a, "--seed") && v)
+            seed = strtoul(argv[++i], NULL, 10);
+        else if (!strcmp(a, "--seeds") && v)
+            seeds = atoi(argv[++i]);
+        else if (!strcmp(a, "--lab-casts") && v) {
+            const char *c = argv[++i];
+            if (strcmp(c, "own") && strcmp(c, "model")) {
+                fprintf(stderr, "diagnose: --lab-casts '%s'; must be own or model\n", c);
+                return 2;
+            }
+            lab_casts_from_model = !strcmp(c, "model");
+        } else if (!strcmp(a, "--bank-runs") && v)
+            bank_runs = atoi(argv[++i]);
+        else if (!strcmp(a, "--effects") && v)
+            effects = argv[++i];
+        else if (!strcmp(a, "--bootstrap") && v)
+            bootstrap = atoi(argv[++i]);
+        else if (!strcmp(a, "--threads") && v)
+            threads = atoi(argv[++i]);
+        else if (!strcmp(a, "--materials") && v)
+            materials = argv[++i];
+        else if (!strcmp(a, "--material") && v)
+            material = argv[++i];
+        else {
+            usage();
+            return strcmp(a, "--help") == 0 ? 0 : 2;
+        }
+    }
+    if (!recordings == !prove) {
+        usage();
+        return 2;
+    }
+    ad_scale scale;
+    CHECK(ad_scale_parse(scale_name, &scale));
+    ad_material_record recs[16];
+    int n_rec = 0;
+    CHECK(ad_materials_read(materials, recs, 16, &n_rec));
+    const ad_material_record *soil = ad_materials_find(recs, n_rec, material);
+    if (!soil) {
+        fprintf(stderr, "diagnose: --material '%s' is not in '%s'\n", material, materials);
+        return 2;
+    }
+    ad_rig_diagnosis_def dd = ad_rig_diagnosis_def_default();
+    dd.threads = threads;
+    dd.log = log_line;
+    if (seeds > 0)
+        dd.seeds = seeds;
+    if (bootstrap > 0)
+        dd.diagnosis.bootstrap_sets = bootstrap;
+    if (bank_runs > 0)
+        dd.bank_runs = bank_runs;
+    if (effects) {
+        /* a comma-separated list of catalogue names */
+        dd.diagnosis.effects = 0;
+        char buf[512];
+        snprintf(buf, sizeof buf, "%s", effects);
+        for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
+            int found = -1;
+            for (int e = 0; e < AD_EFFECT_COUNT; e++)
+                if (!strcmp(tok, ad_effect_name(e)))
+                    found = e;
+            if (found < 0) {
+                fprintf(stderr, "diagnose: --effects: '%s' is not in the catalogue\n", tok);
+                return 2;
+            }
+            dd.diagnosis.effects |= 1u << found;
+        }
+    }
+
+    if (prove) {
+        ad_rig_proof_def pd = ad_rig_proof_def_default();
+        pd.diagnose = dd;
+        pd.scale = scale;
+        pd.cases = cases;
+        pd.seed = seed;
+        pd.lab_casts_from_model = lab_casts_from_model;
+        ad_rig_proof_report rep;
+        CHECK(ad_rig_prove(&pd, soil, out, &rep));
+        ad_rig_proof_print(&rep, stdout);
+        printf("report: %s/proof.md\n", out);
+        return 0;
+    }
+
+    ad_read_error re;
+    ad_recording_set *set;
+    CHECK(ad_recording_set_read(recordings, &set, &re));
+    const int n = (int)ad_recording_set_count(set);
+    if (n > MAX_TESTS) {
+        fprintf(stderr, "diagnose: %d recordings; at most %d\n", n, MAX_TESTS);
+        return 2;
+    }
+    static ad_rig_def rigs[MAX_TESTS];
+    static ad_rig_bank banks[MAX_TESTS];
+    const ad_recording *rp[MAX_TESTS];
+    const char *names[MAX_TESTS];
+    for (int i = 0; i < n; i++) {
+        rp[i] = ad_recording_set_get(set, (size_t)i);
+        names[i] = ad_recording_set_name(set, (size_t)i);
+        double depth;
+        CHECK(ad_recording_meta_double(rp[i], "depth_m", &depth));
+        CHECK(ad_rig_def_init(&rigs[i], scale, soil, depth));
+        rigs[i].threads = threads;
+        if (ad_recording_meta(rp[i], "inclination_deg"))
+            CHECK(ad_recording_meta_double(rp[i], "inclination_deg", &rigs[i].probe.anchor_inclination_deg));
+        if (ad_recording_meta(rp[i], "anchor_diameter_m"))
+            CHECK(ad_recording_meta_double(rp[i], "anchor_diameter_m", &rigs[i].probe.anchor_diameter_m));
+        CHECK(ad_rig_bank_make(&dd, &rigs[i], &banks[i]));
+    }
+    ad_diagnosis *g;
+    ad_rescore fin;
+    CHECK(ad_rig_diagnose(&dd, rigs, banks, rp, names, n, out, &g, &fin));
+    ad_diagnosis_summary s;
+    CHECK(ad_diagnosis_summary_get(g, &s));
+    printf("verdict: %s\n", ad_verdict_name(s.verdict));
+    printf("effect: %s\n", ad_effect_name(s.effect));
+    for (int k = 0; k < s.n_params; k++) {
+        ad_effect_param p;
+        CHECK(ad_effect_param_info(s.effect, k, &p));
+        printf("%s: %.6g [%.6g, %.6g]\n", p.name, s.params[k], s.ci_lo[k], s.ci_hi[k]);
+    }
+    printf("threshold_delta_bic: %.3g\n", s.threshold);
+    printf("rms_before_N: %.4g\nrms_null_N: %.4g\nrms_after_N: %.4g\n", s.rms_before_N, s.rms_null_N, s.rms_after_N);
+    if (fin.effect >= 0)
+        printf("rms_dem_rerun_N: %.4g\n", fin.rms_rerun_N);
+    printf("message: %s\n", s.message);
+    if (s.advice[0])
+        printf("advice: %s\n", s.advice);
+    printf("report: %s/diagnosis.md\n", out);
+    ad_diagnosis_destroy(g);
+    for (int i = 0; i < n; i++)
+        ad_rig_bank_free(&banks[i]);
+    ad_recording_set_destroy(set);
+    return 0;
+}

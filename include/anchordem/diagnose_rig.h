@@ -1,0 +1,151 @@
+/* libanchordem — the diagnosis on the validation rig: the catalogue's effects as simulator
+ * options, the DEM runs a diagnosis of rig recordings needs (baseline seeds, the banks of
+ * the effects that change the granular mechanics, a final run at the fitted values), and
+ * the proof on recordings with planted, concealed effects (docs/diagnosis.md §6–§7).
+ *
+ * The statistics (ad_diagnosis, diagnose.h) never see a simulator; this side never fits.
+ * The proof's generator plants an effect by switching the simulator option on and running
+ * the full DEM; the diagnosis fits the effect by its own transform of a baseline curve or
+ * through an emulator over the bank — two code paths, so no "inverse crime".
+ *
+ * Copyright (C) 2026 the libanchordem authors. GPL-3.0-or-later. */
+#ifndef ANCHORDEM_DIAGNOSE_RIG_H
+#define ANCHORDEM_DIAGNOSE_RIG_H
+
+#include <stdio.h>
+
+#include "diagnose.h"
+#include "validate.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Switches a catalogue effect on in the rig simulator with its parameters (absolute values in
+ * ad_effect_param_info order):
+ *   sensor             sensor->offset_N, sensor->gain
+ *   delay              sensor->delay_s
+ *   rope               rope_stiffness_N_m × stiffness_factor, rope_slack_m = slack_m
+ *   anchor_compliance  compliant anchor mounts: translational stiffness k = 1/(2 c) per
+ *                      anchor (two anchors in parallel give the probe the series compliance
+ *                      c), rotations rigid, damped at 0.3 of critical for the probe's body
+ *                      on the two mounts (c = 0.3 sqrt(2 k m_body) each)
+ *   bearing            bearing_coulomb, bearing_viscous_N_s_m
+ *   tilt               tilt_deg
+ *   rate               the bond damping ratio × damping_factor
+ *   clearance          bed.clearance_m (a drilled-hole gap)
+ *   site_strength      bed.site_strength_factor[1] (anchor 2's site) = anchor2_factor
+ * sensor may be NULL unless the effect is sensor or delay. Parameters out of the effect's
+ * physical range (a gain <= 0, a negative slack, ...) are AD_ERR_INVALID, naming them. */
+ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, const double *params);
+
+/* Progress lines ("what is being simulated") for long runs; may be NULL. */
+typedef void (*ad_log_fn)(const char *line, void *user);
+
+typedef struct ad_rig_diagnosis_def {
+    ad_diagnosis_def diagnosis;  /* the statistics; default ad_diagnosis_def_default() */
+    int seeds;                   /* baseline packing seeds per condition, 1..16 (>= 2 gives the
+                                    realisation scatter); default 3 */
+    unsigned long first_seed;    /* seeds first_seed, first_seed + 1, ...; default 1 */
+    int bank_runs;               /* DEM runs per R effect and condition, 2..8; default 3 */
+    int final_run;               /* 1 (default): a real DEM run at the fitted values of the
+                                    chosen effect, and the fit re-scored on it */
+    int threads;                 /* OpenMP threads per DEM run (0: all) */
+    ad_log_fn log;
+    void *user;
+} ad_rig_diagnosis_def;
+ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void);
+
+/* The model's bank for one condition: the baseline runs at the calibrated parameters
+ * (def->seeds packing seeds) and, for every R effect enabled in def->diagnosis.effects,
+ * def->bank_runs runs at values spread over the effect's bounds (the null value left out:
+ * the baseline stands for it). Owned by the caller: ad_rig_bank_free. */
+typedef struct ad_rig_bank {
+    int seeds;
+    ad_recording *baseline[16];
+    int runs[AD_EFFECT_COUNT];               /* 0 for T effects and disabled ones */
+    double value[AD_EFFECT_COUNT][8];
+    ad_recording *run[AD_EFFECT_COUNT][8];
+} ad_rig_bank;
+ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_def *rig, ad_rig_bank *out);
+void ad_rig_bank_free(ad_rig_bank *bank);
+/* Simulates the n rig defs (ad_rig_simulate) into out[0..n): on min(threads, n) of
+ * def->threads threads, each run with the threads left over (rigs[i].threads is set so);
+ * what[i] is logged (def->log) as run i starts. The results do not depend on the thread
+ * count. On failure the message names the run. */
+ad_status ad_rig_simulate_many(const ad_rig_diagnosis_def *def, ad_rig_def *rigs, const char *const *what,
+                               int n, ad_recording **out);
+
+/* The bank's values for an R effect: k points evenly spaced over its bounds (on a log scale
+ * for a factor) from k + 1 candidates, the one nearest the null value left out. */
+ad_status ad_rig_bank_values(int effect, int k, double *values);
+
+/* Diagnoses n recorded rig tests: rigs[i] is the model of test i (ad_rig_def_init with the
+ * recording's depth, the calibrated material), banks[i] its bank (ad_rig_bank_make). Adds
+ * each as a condition, runs the diagnosis and, with def->final_run and a chosen effect,
+ * simulates every condition again with the effect switched on at its fitted values and
+ * re-scores on those runs (final may be NULL; final->effect is AD_EFFECT_NONE when there was
+ * nothing to re-run). Writes diagnosis.md and its curves into out_dir when not NULL. The
+ * caller destroys *out. */
+ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *def, const ad_rig_def *rigs,
+                          const ad_rig_bank *banks, const ad_recording *const *recordings,
+                          const char *const *names, int n, const char *out_dir,
+                          ad_diagnosis **out, ad_rescore *final);
+
+/* ---- the proof: planted, concealed effects ---- */
+typedef struct ad_rig_proof_def {
+    ad_rig_diagnosis_def diagnose; /* the model side and the statistics */
+    ad_scale scale;                /* default test */
+    double depth_m;                /* the proof's condition; default 0.01 */
+    int cases;                     /* 4..1000; default 40 */
+    unsigned long seed;            /* case generator (gsl_rng_mt19937); default 1 */
+    double null_fraction;          /* of the cases; default 0.25 */
+    double pair_fraction;          /* two effects at once; default 0.10 */
+    double outside_fraction;       /* stick-slip, creep or clipping; default 0.15 */
+    double strength_lo, strength_hi; /* planted strength / detection floor, drawn
+                                      log-uniformly; default 0.3 and 3 */
+    double theta_sd;               /* the lab's bond strength differs from the calibration
+                                      by a factor exp(N(0, theta_sd)); default: the
+                                      diagnosis's strength_prior_sd */
+    ad_sensor_def sensor;          /* the lab's sensor: noise 0.2 N with AR(1) 0.3, 5 kHz */
+    /* the labs' casts: 0 (default) = each its own packing seed, lab_seed0 + case (never one
+       of the model's); 1 = drawn in turn from the model's seeds (a lab whose cast is one of
+       the model's realisations: the realisation scatter is then what the model's seeds say
+       it is, and the proof measures the diagnosis rather than the scatter between casts) */
+    int lab_casts_from_model;
+    unsigned long lab_seed0;       /* default 1000 */
+} ad_rig_proof_def;
+ad_rig_proof_def ad_rig_proof_def_default(void);
+
+typedef struct ad_rig_proof_report {
+    ad_score_result score;
+    /* detection floor of each effect parameter: the distance from its null value (on a log
+       scale for a factor: |ln(p / null)|) at which a force curve moves by 2 σ at some point,
+       σ the diagnosis's noise model (sensor noise and the model seeds' scatter); NaN when the
+       parameter's bounds are reached first (not planted then) */
+    double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
+    int pair_cases, pair_one_named;  /* two-effect mixtures, and those explained by one of
+                                        the two */
+    double rms_before_median_N, rms_after_median_N; /* over the explained cases */
+    double seconds;                  /* wall time of the whole proof */
+    char answers_hash[20];           /* FNV-1a 64-bit hash of answers.csv (hex), printed
+                                        before the scoring reads it */
+} ad_rig_proof_report;
+
+/* Runs the proof into out_dir (created): the model's bank (ad_rig_bank_make at the proof's
+ * depth), the floors, then per case a lab (packing seed lab_seed0 + case, bond strength
+ * perturbed, the planted effects switched on) simulated in full and read through the
+ * sensor into cases/case_NNN.csv; the truth goes to answers.csv, which the diagnosis never
+ * reads. Each case is then diagnosed blind (ad_rig_diagnose, its report in
+ * cases/case_NNN/), scored against the answers, and proof.md written with the confusion
+ * matrix, the false-positive rate, power against strength, parameter errors and CI
+ * coverage. */
+ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *soil,
+                       const char *out_dir, ad_rig_proof_report *report);
+/* The proof's headline as `key: value` lines on f. */
+void ad_rig_proof_print(const ad_rig_proof_report *report, FILE *f);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,407 @@
+/* The proof of the diagnosis on the rig (diagnose_rig.h, docs/diagnosis.md §7): recordings
+ * made by full DEM runs of "labs" with planted effects, the truth kept in a file the
+ * diagnosis never reads, a blind diagnosis of each, and the score. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <gsl/gsl_sort.h>
+
+#include "common/error.h"
+#include "common/parallel.h"
+#include "diagnose/prove_internal.h"
+
+ad_rig_proof_def ad_rig_proof_def_default(void)
+{
+    ad_rig_proof_def d;
+    memset(&d, 0, sizeof d);
+    d.diagnose = ad_rig_diagnosis_def_default();
+    d.scale = AD_SCALE_TEST;
+    d.depth_m = 0.01;
+    d.cases = 40;
+    d.seed = 1;
+    d.null_fraction = 0.25;
+    d.pair_fraction = 0.10;
+    d.outside_fraction = 0.15;
+    d.strength_lo = 0.3;
+    d.strength_hi = 3.0;
+    d.theta_sd = NAN;
+    d.sensor = ad_sensor_def_default();
+    d.sensor.noise_sd_N = 0.2;
+    d.sensor.noise_ar1 = 0.3;
+    d.sensor.anchor_channels = 1;
+    d.lab_seed0 = 1000;
+    return d;
+}
+
+static const char *const outside_name[3] = {"clipping", "stick_slip", "creep"};
+
+static void null_values(int e, double *v)
+{
+    for (int k = 0; k < ad_effect_param_count(e); k++) {
+        ad_effect_param p;
+        v[k] = ad_effect_param_info(e, k, &p) == AD_OK ? p.null_value : 0;
+    }
+}
+
+/* an effect parameter with a finite floor, drawn uniformly among those of the effect */
+static int pick_param(const gsl_rng *r, int e, double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS])
+{
+    int ok[AD_EFFECT_MAX_PARAMS], n = 0;
+    for (int k = 0; k < ad_effect_param_count(e); k++)
+        if (isfinite(floor[e][k]))
+            ok[n++] = k;
+    return n ? ok[gsl_rng_uniform_int(r, (unsigned long)n)] : -1;
+}
+
+static void plant(const gsl_rng *r, const ad_rig_proof_def *d, double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS],
+                  int e, int k, double ratio, pv_case *c, int slot)
+{
+    c->effect[slot] = e;
+    c->param[slot] = k;
+    null_values(e, c->value[slot]);
+    if (ratio <= 0) /* drawn log-uniformly */
+        ratio = exp(log(d->strength_lo) + gsl_rng_uniform(r) * (log(d->strength_hi) - log(d->strength_lo)));
+    c->strength[slot] = ratio;
+    c->value[slot][k] = pv_param_at(e, k, ratio * floor[e][k], pv_plant_sign(e, k));
+}
+
+static ad_status make_cases(const ad_rig_proof_def *d, double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS],
+                            double peak_N, double peak_time_s, pv_case *cs)
+{
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    if (!r)
+        return ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for the case generator");
+    gsl_rng_set(r, d->seed);
+    const int n = d->cases;
+    const int n_null = (int)lround(d->null_fraction * n), n_pair = (int)lround(d->pair_fraction * n);
+    const int n_out = (int)lround(d->outside_fraction * n);
+    int plantable[AD_EFFECT_COUNT], n_pl = 0;
+    for (int e = 0; e < AD_EFFECT_COUNT; e++)
+        if ((d->diagnose.diagnosis.effects & (1u << e)) && pick_param(r, e, floor) >= 0)
+            plantable[n_pl++] = e;
+    const double theta_sd = isfinite(d->theta_sd) ? d->theta_sd : d->diagnose.diagnosis.strength_prior_sd;
+    for (int i = 0; i < n; i++) {
+        pv_case *c = &cs[i];
+        memset(c, 0, sizeof *c);
+        c->effect[0] = c->effect[1] = AD_EFFECT_NONE;
+        c->lab_seed = d->lab_seed0 + (unsigned long)i;
+        c->sensor_seed = 1000003ul * d->seed + (unsigned long)i;
+        c->theta = exp(gsl_ran_gaussian(r, theta_sd));
+        if (i < n_null || n_pl == 0)
+            c->kind = PV_NULL;
+        else if (i < n_null + n_out) {
+            c->kind = PV_OUTSIDE;
+            c->outside = (i - n_null) % 3;
+            if (c->outside == PV_CLIP)
+                c->outside_value[0] = (0.6 + 0.25 * gsl_rng_uniform(r)) * peak_N;
+            else if (c->outside == PV_STICK_SLIP) {
+                c->outside_value[0] = (0.03 + 0.05 * gsl_rng_uniform(r)) * peak_N;
+                c->outside_value[1] = (0.05 + 0.15 * gsl_rng_uniform(r)) * peak_time_s;
+            } else {
+                c->outside_value[0] = 0.05 + 0.15 * gsl_rng_uniform(r);
+                c->outside_value[1] = (0.3 + 0.7 * gsl_rng_uniform(r)) * peak_time_s;
+            }
+        } else if (i < n_null + n_out + n_pair && n_pl >= 2) {
+            c->kind = PV_PAIR;
+            const int a = (int)gsl_rng_uniform_int(r, (unsigned long)n_pl);
+            int b = (int)gsl_rng_uniform_int(r, (unsigned long)(n_pl - 1));
+            b += b >= a;
+            plant(r, d, floor, plantable[a], pick_param(r, plantable[a], floor), 2.0, c, 0);
+            plant(r, d, floor, plantable[b], pick_param(r, plantable[b], floor), 2.0, c, 1);
+        } else {
+            c->kind = PV_SINGLE;
+            const int e = plantable[(i - n_null - n_out - n_pair) % n_pl];
+            plant(r, d, floor, e, pick_param(r, e, floor), 0.0, c, 0);
+        }
+    }
+    /* shuffled, so that the case number tells nothing */
+    gsl_ran_shuffle(r, cs, (size_t)n, sizeof *cs);
+    for (int i = 0; i < n; i++) {
+        cs[i].lab_seed = d->lab_casts_from_model
+                             ? d->diagnose.first_seed + (unsigned long)(i % (d->diagnose.seeds > 0 ? d->diagnose.seeds : 1))
+                             : d->lab_seed0 + (unsigned long)i;
+        cs[i].sensor_seed = 1000003ul * d->seed + (unsigned long)i;
+    }
+    gsl_rng_free(r);
+    return AD_OK;
+}
+
+/* ---- the lab: a full DEM run with the planted effects, read through the sensor ---- */
+static ad_status lab_def(const ad_rig_proof_def *d, const ad_rig_def *model, const pv_case *c, ad_rig_def *lab,
+                         ad_sensor_def *sn)
+{
+    *lab = *model;
+    lab->bed.seed = c->lab_seed;
+    lab->soil.bond.critical_normal_stress_Pa *= c->theta;
+    lab->soil.bond.critical_shear_stress_Pa *= c->theta;
+    *sn = d->sensor;
+    sn->seed = c->sensor_seed;
+    for (int s = 0; s < 2; s++)
+        if (c->effect[s] >= 0)
+            AD_TRY(ad_rig_set_effect(lab, sn, c->effect[s], c->value[s]));
+    if (c->kind == PV_OUTSIDE) {
+        if (c->outside == PV_CLIP)
+            sn->clip_N = c->outside_value[0];
+        else if (c->outside == PV_STICK_SLIP)
+            sn->stick_slip_N = c->outside_value[0], sn->stick_slip_period_s = c->outside_value[1];
+        else
+            sn->creep_fraction = c->outside_value[0], sn->creep_time_s = c->outside_value[1];
+    }
+    return AD_OK;
+}
+
+static ad_status write_answers(const char *path, const pv_case *cs, int n)
+{
+    char tmp[1300];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "w");
+    if (!f)
+        return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s': %s", tmp, strerror(errno));
+    fprintf(f, "case,kind,effect1,param1,value1a,value1b,strength1,effect2,param2,value2a,value2b,strength2,"
+               "outside,outside_a,outside_b,theta,lab_seed\n");
+    static const char *const kind[4] = {"null", "single", "pair", "outside"};
+    for (int i = 0; i < n; i++) {
+        const pv_case *c = &cs[i];
+        fprintf(f, "%d,%s", i, kind[c->kind]);
+        for (int s = 0; s < 2; s++)
+            fprintf(f, ",%s,%d,%.17g,%.17g,%.6g", ad_effect_name(c->effect[s]), c->param[s], c->value[s][0],
+                    c->value[s][1], c->strength[s]);
+        fprintf(f, ",%s,%.17g,%.17g,%.17g,%lu\n", c->kind == PV_OUTSIDE ? outside_name[c->outside] : "none",
+                c->outside_value[0], c->outside_value[1], c->theta, c->lab_seed);
+    }
+    if (fclose(f) != 0 || rename(tmp, path) != 0)
+        return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s': %s", path, strerror(errno));
+    return AD_OK;
+}
+
+static void file_hash(const char *path, char *hex, size_t cap)
+{
+    uint64_t h = 1469598103934665603ull;
+    FILE *f = fopen(path, "rb");
+    int ch;
+    while (f && (ch = fgetc(f)) != EOF)
+        h = (h ^ (uint64_t)(unsigned char)ch) * 1099511628211ull;
+    if (f)
+        fclose(f);
+    snprintf(hex, cap, "%016llx", (unsigned long long)h);
+}
+
+static int make_dir(const char *p)
+{
+    return mkdir(p, 0777) == 0 || errno == EEXIST;
+}
+
+static void say(const ad_rig_proof_def *d, const char *line)
+{
+    if (d->diagnose.log)
+        d->diagnose.log(line, d->diagnose.user);
+}
+
+static ad_status diagnose_one(const ad_rig_diagnosis_def *dd, const ad_rig_def *model, const ad_rig_bank *bank,
+                              const char *sub, int i, ad_diagnosis_summary *sum, ad_rescore *fin)
+{
+    char path[1200], cdir[1200], name[32];
+    snprintf(path, sizeof path, "%s/case_%03d.csv", sub, i);
+    ad_recording *rec;
+    ad_read_error re;
+    AD_TRY(ad_recording_read(path, &rec, &re));
+    snprintf(cdir, sizeof cdir, "%s/case_%03d", sub, i);
+    snprintf(name, sizeof name, "case_%03d", i);
+    const char *names[1] = {name};
+    const ad_recording *recs[1] = {rec};
+    ad_diagnosis *g = NULL;
+    ad_status st = ad_rig_diagnose(dd, model, bank, recs, names, 1, cdir, &g, fin);
+    if (st == AD_OK)
+        st = ad_diagnosis_summary_get(g, sum);
+    ad_diagnosis_destroy(g);
+    ad_recording_destroy(rec);
+    return st;
+}
+
+static ad_status diagnose_cases(const ad_rig_proof_def *d, const ad_rig_def *model, const ad_rig_bank *bank,
+                                const char *sub, ad_diagnosis_summary *sum, ad_rescore *fin)
+{
+    const int n = d->cases, nth = ad_threads(d->diagnose.threads), outer = nth < n ? nth : n;
+    ad_rig_diagnosis_def dd = d->diagnose;
+    dd.threads = nth / outer;
+    ad_status *sts = calloc((size_t)n, sizeof *sts);
+    char (*msgs)[AD_ERRMSG_LEN] = calloc((size_t)n, sizeof *msgs);
+    if (!sts || !msgs) {
+        free(sts);
+        free(msgs);
+        return ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d diagnoses", n);
+    }
+#ifdef _OPENMP
+    const int levels = omp_get_max_active_levels();
+    if (dd.threads > 1 && levels < 2)
+        omp_set_max_active_levels(2);
+#endif
+#pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
+    for (int i = 0; i < n; i++) {
+        if (d->diagnose.log) {
+            char line[96];
+            snprintf(line, sizeof line, "proof: diagnosing case %d of %d", i + 1, n);
+#pragma omp critical(ad_rig_log)
+            d->diagnose.log(line, d->diagnose.user);
+        }
+        sts[i] = diagnose_one(&dd, model, bank, sub, i, &sum[i], &fin[i]);
+        if (sts[i] != AD_OK)
+            snprintf(msgs[i], AD_ERRMSG_LEN, "%s", ad_last_error());
+    }
+#ifdef _OPENMP
+    if (omp_get_max_active_levels() != levels)
+        omp_set_max_active_levels(levels);
+#endif
+    ad_status st = AD_OK;
+    for (int i = 0; i < n && st == AD_OK; i++)
+        if (sts[i] != AD_OK)
+            st = ad_fail(NULL, sts[i], "proof: case %d: %s", i, msgs[i]);
+    free(sts);
+    free(msgs);
+    return st;
+}
+
+ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil, const char *dir,
+                       ad_rig_proof_report *rep)
+{
+    if (!d || !soil || !dir || !rep)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_prove: NULL argument");
+    memset(rep, 0, sizeof *rep);
+    if (d->cases < 4 || d->cases > 1000)
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: cases = %d; must be in 4..1000", d->cases);
+    if (!(d->null_fraction >= 0 && d->pair_fraction >= 0 && d->outside_fraction >= 0 &&
+          d->null_fraction + d->pair_fraction + d->outside_fraction <= 0.9))
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: null_fraction = %g, pair_fraction = %g, outside_fraction = %g; "
+                       "each >= 0, summing to <= 0.9", d->null_fraction, d->pair_fraction, d->outside_fraction);
+    if (!(d->strength_lo > 0 && d->strength_hi >= d->strength_lo))
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: strength_lo = %g, strength_hi = %g; need 0 < lo <= hi",
+                       d->strength_lo, d->strength_hi);
+    const double t0 = (double)time(NULL);
+    char path[1200], sub[1100];
+    snprintf(sub, sizeof sub, "%s/cases", dir);
+    if (!make_dir(dir) || !make_dir(sub))
+        return ad_fail(NULL, AD_ERR_IO, "proof: cannot create '%s': %s", sub, strerror(errno));
+    ad_rig_def model;
+    AD_TRY(ad_rig_def_init(&model, d->scale, soil, d->depth_m));
+    model.threads = d->diagnose.threads;
+    ad_rig_bank bank;
+    AD_TRY(ad_rig_bank_make(&d->diagnose, &model, &bank));
+    pv_noise nz;
+    ad_status st = pv_noise_make(&bank, d->sensor.noise_sd_N, &nz);
+    if (st != AD_OK) {
+        ad_rig_bank_free(&bank);
+        return st;
+    }
+    st = pv_floors(d, &bank, &nz, rep->floor);
+    double peak = 0, tpk = 0;
+    for (size_t i = 0; i < nz.n; i++)
+        if (nz.mean[0][i] > peak)
+            peak = nz.mean[0][i], tpk = nz.t[i];
+    pv_noise_free(&nz);
+    pv_case *cs = calloc((size_t)d->cases, sizeof *cs);
+    ad_diagnosis_summary *sum = calloc((size_t)d->cases, sizeof *sum);
+    ad_rescore *fin = calloc((size_t)d->cases, sizeof *fin);
+    if (st == AD_OK && (!cs || !sum || !fin))
+        st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d cases", d->cases);
+    if (st == AD_OK)
+        st = make_cases(d, rep->floor, peak, tpk, cs);
+    /* 1. the labs, all simulated and written before any is diagnosed */
+    ad_rig_def *labs = st == AD_OK ? calloc((size_t)d->cases, sizeof *labs) : NULL;
+    ad_sensor_def *sns = st == AD_OK ? calloc((size_t)d->cases, sizeof *sns) : NULL;
+    ad_recording **sims = st == AD_OK ? calloc((size_t)d->cases, sizeof *sims) : NULL;
+    char (*what)[96] = st == AD_OK ? calloc((size_t)d->cases, sizeof *what) : NULL;
+    const char **wp = st == AD_OK ? calloc((size_t)d->cases, sizeof *wp) : NULL;
+    if (st == AD_OK && (!labs || !sns || !sims || !what || !wp))
+        st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
+    for (int i = 0; i < d->cases && st == AD_OK; i++) {
+        st = lab_def(d, &model, &cs[i], &labs[i], &sns[i]);
+        snprintf(what[i], sizeof what[i], "proof: lab %d of %d (packing seed %lu)", i + 1, d->cases, cs[i].lab_seed);
+        wp[i] = what[i];
+    }
+    if (st == AD_OK)
+        st = ad_rig_simulate_many(&d->diagnose, labs, wp, d->cases, sims);
+    for (int i = 0; i < d->cases && st == AD_OK; i++) {
+        ad_recording *rec;
+        snprintf(path, sizeof path, "%s/case_%03d.csv", sub, i);
+        st = ad_sensor_read(&sns[i], sims[i], "diagnosis proof case; the truth is in answers.csv", &rec);
+        if (st == AD_OK)
+            st = ad_recording_write(rec, path);
+        ad_recording_destroy(rec);
+    }
+    for (int i = 0; sims && i < d->cases; i++)
+        ad_recording_destroy(sims[i]);
+    free(labs);
+    free(sns);
+    free(sims);
+    free(what);
+    free(wp);
+    snprintf(path, sizeof path, "%s/answers.csv", dir);
+    if (st == AD_OK)
+        st = write_answers(path, cs, d->cases);
+    if (st == AD_OK) {
+        file_hash(path, rep->answers_hash, sizeof rep->answers_hash);
+        char line[160];
+        snprintf(line, sizeof line, "proof: answers.csv hash %s (read only by the scoring, after every diagnosis)",
+                 rep->answers_hash);
+        say(d, line);
+    }
+    /* 2. blind: each case read back from its file and diagnosed, on min(threads, cases)
+       threads (each case's final DEM run with the threads left over) */
+    if (st == AD_OK)
+        st = diagnose_cases(d, &model, &bank, sub, sum, fin);
+    /* 3. the score, against the answers */
+    ad_score *sc = NULL;
+    if (st == AD_OK)
+        st = ad_score_create(&sc);
+    double before[1000], after[1000];
+    size_t n_expl = 0;
+    for (int i = 0; i < d->cases && st == AD_OK; i++) {
+        const pv_case *c = &cs[i];
+        const ad_diagnosis_summary *s = &sum[i];
+        if (s->verdict == AD_VERDICT_EXPLAINED) {
+            before[n_expl] = s->rms_before_N;
+            after[n_expl++] = fin[i].effect >= 0 ? fin[i].rms_rerun_N : s->rms_after_N;
+        }
+        if (c->kind == PV_PAIR) {
+            rep->pair_cases++;
+            rep->pair_one_named += s->verdict == AD_VERDICT_EXPLAINED &&
+                                   (s->effect == c->effect[0] || s->effect == c->effect[1]);
+            continue;
+        }
+        const int truth = c->kind == PV_NULL ? AD_EFFECT_NONE
+                                             : (c->kind == PV_OUTSIDE ? AD_EFFECT_OUT_OF_CATALOGUE : c->effect[0]);
+        double nul[AD_EFFECT_MAX_PARAMS] = {0, 0};
+        if (truth >= 0)
+            null_values(truth, nul);
+        /* only the planted parameter is scored (the other sits at its null value) */
+        const int k = c->param[0];
+        const int np = truth >= 0 ? 1 : 0;
+        const double tv = truth >= 0 ? c->value[0][k] : 0, nv = nul[k];
+        const double est = s->params[k], lo = s->ci_lo[k], hi = s->ci_hi[k];
+        st = ad_score_add(sc, truth, c->strength[0], s->verdict, s->effect, np, &tv, &nv, &est, &lo, &hi);
+    }
+    if (st == AD_OK)
+        st = ad_score_result_get(sc, &rep->score);
+    ad_score_destroy(sc);
+    if (n_expl) {
+        gsl_sort(before, 1, n_expl);
+        gsl_sort(after, 1, n_expl);
+        rep->rms_before_median_N = before[n_expl / 2];
+        rep->rms_after_median_N = after[n_expl / 2];
+    }
+    rep->seconds = (double)time(NULL) - t0;
+    if (st == AD_OK)
+        st = pv_write_report(d, dir, rep, cs, sum, fin);
+    free(cs);
+    free(sum);
+    free(fin);
+    ad_rig_bank_free(&bank);
+    return st;
+}

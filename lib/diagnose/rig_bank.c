@@ -1,0 +1,160 @@
+/* The model side of a rig diagnosis: baseline runs over packing seeds and the banks of the
+ * effects that change the granular mechanics (diagnose_rig.h). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "anchordem/diagnose_rig.h"
+#include "common/error.h"
+#include "common/parallel.h"
+
+ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void)
+{
+    ad_rig_diagnosis_def d;
+    memset(&d, 0, sizeof d);
+    d.diagnosis = ad_diagnosis_def_default();
+    d.seeds = 3;
+    d.first_seed = 1;
+    d.bank_runs = 3;
+    d.final_run = 1;
+    return d;
+}
+
+ad_status ad_rig_bank_values(int effect, int k, double *values)
+{
+    if (!values)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_bank_values: values is NULL");
+    if (ad_effect_param_count(effect) == 0 || ad_effect_kind_of(effect) != AD_EFFECT_RERUN)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_bank_values: effect %d (%s) is not a re-run effect",
+                       effect, ad_effect_name(effect));
+    if (k < 2 || k > 8)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_bank_values: k = %d; must be in 2..8", k);
+    ad_effect_param p;
+    AD_TRY(ad_effect_param_info(effect, 0, &p));
+    /* k + 1 points evenly over the bounds (a factor: on a log scale), the one nearest the null
+       value left out, since the baseline stands for the null */
+    const int lg = p.log_scale && p.lo > 0;
+    const double a = lg ? log(p.lo) : p.lo, b = lg ? log(p.hi) : p.hi;
+    const double nul = lg ? log(p.null_value) : p.null_value;
+    int skip = 0;
+    for (int j = 1; j <= k; j++)
+        if (fabs(a + (b - a) * j / k - nul) < fabs(a + (b - a) * skip / k - nul))
+            skip = j;
+    for (int j = 0, i = 0; j <= k; j++) {
+        if (j == skip)
+            continue;
+        const double u = a + (b - a) * j / k;
+        values[i++] = lg ? exp(u) : u;
+    }
+    return AD_OK;
+}
+
+void ad_rig_bank_free(ad_rig_bank *b)
+{
+    if (!b)
+        return;
+    for (int i = 0; i < 16; i++)
+        ad_recording_destroy(b->baseline[i]);
+    for (int e = 0; e < AD_EFFECT_COUNT; e++)
+        for (int i = 0; i < 8; i++)
+            ad_recording_destroy(b->run[e][i]);
+    memset(b, 0, sizeof *b);
+}
+
+/* Runs the DEM jobs rigs[0..n) into out[0..n): on min(threads, n) threads, each job with
+   the threads left over (the pattern of ad_stable_region). */
+ad_status ad_rig_simulate_many(const ad_rig_diagnosis_def *d, ad_rig_def *rigs, const char *const *what,
+                               int n, ad_recording **out)
+{
+    ad_status *sts = calloc((size_t)(n > 0 ? n : 1), sizeof *sts);
+    char (*msgs)[AD_ERRMSG_LEN] = calloc((size_t)(n > 0 ? n : 1), sizeof *msgs);
+    if (!sts || !msgs) {
+        free(sts);
+        free(msgs);
+        return ad_fail(NULL, AD_ERR_NOMEM, "rig diagnosis: no memory for %d runs", n);
+    }
+    const int nth = ad_threads(d->threads);
+    const int outer = nth < n ? nth : (n > 0 ? n : 1);
+#ifdef _OPENMP
+    const int levels = omp_get_max_active_levels();
+    if (nth / outer > 1 && levels < 2)
+        omp_set_max_active_levels(2);
+#endif
+#pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
+    for (int i = 0; i < n; i++) {
+        rigs[i].threads = nth / outer;
+        if (d->log) {
+#pragma omp critical(ad_rig_log)
+            d->log(what[i], d->user);
+        }
+        sts[i] = ad_rig_simulate(&rigs[i], "libanchordem rig simulation", &out[i], NULL);
+        if (sts[i] != AD_OK)
+            snprintf(msgs[i], AD_ERRMSG_LEN, "%s", ad_last_error());
+    }
+#ifdef _OPENMP
+    if (omp_get_max_active_levels() != levels)
+        omp_set_max_active_levels(levels);
+#endif
+    ad_status st = AD_OK;
+    for (int i = 0; i < n && st == AD_OK; i++)
+        if (sts[i] != AD_OK)
+            st = ad_fail(NULL, sts[i], "rig diagnosis: %s: %s", what[i], msgs[i]);
+    free(sts);
+    free(msgs);
+    return st;
+}
+
+ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *out)
+{
+    if (!d || !rig || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_bank_make: NULL argument");
+    memset(out, 0, sizeof *out);
+    if (d->seeds < 1 || d->seeds > 16)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: seeds = %d; must be in 1..16", d->seeds);
+    if (d->bank_runs < 2 || d->bank_runs > 8)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: bank_runs = %d; must be in 2..8", d->bank_runs);
+    enum { MAXJ = 16 + AD_EFFECT_COUNT * 8 };
+    ad_rig_def jobs[MAXJ];
+    char what[MAXJ][128];
+    const char *wp[MAXJ];
+    ad_recording *res[MAXJ] = {0};
+    int n = 0;
+    for (int s = 0; s < d->seeds; s++, n++) {
+        jobs[n] = *rig;
+        jobs[n].bed.seed = d->first_seed + (unsigned long)s;
+        snprintf(what[n], sizeof what[n], "model: baseline, depth %.0f mm, packing seed %lu",
+                 1e3 * rig->probe.anchor_depth_m, jobs[n].bed.seed);
+    }
+    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
+        if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnosis.effects & (1u << e)))
+            continue;
+        AD_TRY(ad_rig_bank_values(e, d->bank_runs, out->value[e]));
+        for (int i = 0; i < d->bank_runs; i++, n++) {
+            jobs[n] = *rig;
+            jobs[n].bed.seed = d->first_seed;
+            const double p[AD_EFFECT_MAX_PARAMS] = {out->value[e][i], 0};
+            AD_TRY(ad_rig_set_effect(&jobs[n], NULL, e, p));
+            snprintf(what[n], sizeof what[n], "model: bank of %s at %g, depth %.0f mm", ad_effect_name(e), p[0],
+                     1e3 * rig->probe.anchor_depth_m);
+        }
+    }
+    for (int i = 0; i < n; i++)
+        wp[i] = what[i];
+    const ad_status st = ad_rig_simulate_many(d, jobs, wp, n, res);
+    /* into the bank, in job order */
+    int j = 0;
+    for (int s = 0; s < d->seeds; s++)
+        out->baseline[s] = res[j++];
+    out->seeds = d->seeds;
+    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
+        if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnosis.effects & (1u << e)))
+            continue;
+        for (int i = 0; i < d->bank_runs; i++)
+            out->run[e][i] = res[j++];
+        out->runs[e] = d->bank_runs;
+    }
+    if (st != AD_OK)
+        ad_rig_bank_free(out);
+    return st;
+}

@@ -1,0 +1,181 @@
+/* A diagnosis of recorded rig tests against the DEM model: conditions and banks into the
+ * statistics, then the final DEM run at the fitted values (diagnose_rig.h). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "anchordem/diagnose_rig.h"
+#include "common/error.h"
+
+/* y(t) of a recording column by linear interpolation, held at the ends */
+static double value_at(const ad_recording *r, const double *y, double t, size_t *j)
+{
+    const size_t n = ad_recording_row_count(r);
+    const double *tt = ad_recording_column_named(r, "time_s");
+    if (t <= tt[0])
+        return y[0];
+    while (*j + 1 < n && tt[*j + 1] < t)
+        (*j)++;
+    if (*j + 1 >= n)
+        return y[n - 1];
+    const double w = (t - tt[*j]) / (tt[*j + 1] - tt[*j]);
+    return y[*j] + fmin(1.0, w) * (y[*j + 1] - y[*j]);
+}
+
+/* The bank run of one packing seed carried over to the seeds' mean: run + (mean − base),
+ * channel by channel at the run's own times, so that the emulator changes with the effect
+ * alone and not with the realisation (the bank is run on the first seed only). */
+static ad_status shifted(const ad_recording *run, const ad_recording *base, const ad_recording *const *seeds,
+                         int n_seeds, ad_recording **out)
+{
+    const int nc = ad_recording_column_count(run);
+    const char *names[AD_RECORDING_MAX_COLUMNS];
+    for (int c = 0; c < nc; c++)
+        names[c] = ad_recording_column_name(run, c);
+    ad_recording *r;
+    AD_TRY(ad_recording_create(names, nc, &r));
+    ad_status st = AD_OK;
+    for (int i = 0; i < ad_recording_meta_count(run) && st == AD_OK; i++)
+        st = ad_recording_set_meta(r, ad_recording_meta_key(run, i), ad_recording_meta_value(run, i));
+    const size_t n = ad_recording_row_count(run);
+    double *row = malloc(sizeof *row * (size_t)nc);
+    size_t *jb = calloc((size_t)nc * (size_t)(n_seeds + 1), sizeof *jb);
+    if (!row || !jb)
+        st = ad_fail(NULL, AD_ERR_NOMEM, "rig diagnosis: no memory for a bank run");
+    for (size_t i = 0; i < n && st == AD_OK; i++) {
+        const double t = ad_recording_column(run, 0)[i];
+        row[0] = t;
+        for (int c = 1; c < nc; c++) {
+            const char *name = names[c];
+            const double *yb = ad_recording_column_named(base, name);
+            double v = ad_recording_column(run, c)[i];
+            if (yb) {
+                double mean = 0;
+                int m = 0;
+                for (int s = 0; s < n_seeds; s++) {
+                    const double *ys = ad_recording_column_named(seeds[s], name);
+                    if (ys) {
+                        mean += value_at(seeds[s], ys, t, &jb[(size_t)c * (size_t)(n_seeds + 1) + (size_t)s]);
+                        m++;
+                    }
+                }
+                if (m)
+                    v += mean / m - value_at(base, yb, t, &jb[(size_t)c * (size_t)(n_seeds + 1) + (size_t)n_seeds]);
+            }
+            row[c] = v;
+        }
+        st = ad_recording_append(r, row);
+    }
+    free(row);
+    free(jb);
+    if (st != AD_OK) {
+        ad_recording_destroy(r);
+        return st;
+    }
+    *out = r;
+    return AD_OK;
+}
+
+/* The sensor effects are the instrument's: their "real run" is the baseline read through a
+ * noiseless sensor with the fitted settings. Every other effect is a DEM run with the option
+ * switched on. */
+static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, const ad_rig_bank *bank,
+                           int effect, const double *params, ad_recording **out)
+{
+    ad_sensor_def sn = ad_sensor_def_default();
+    sn.noise_sd_N = 0.0;
+    ad_rig_def r = *rig;
+    r.bed.seed = d->first_seed;
+    r.threads = d->threads;
+    AD_TRY(ad_rig_set_effect(&r, &sn, effect, params));
+    if (effect == AD_EFFECT_SENSOR || effect == AD_EFFECT_DELAY) {
+        sn.sample_rate_Hz = r.sample_rate_Hz;
+        sn.anchor_channels = ad_recording_column_index(bank->baseline[0], "anchor1_force_N") >= 0;
+        return ad_sensor_read(&sn, bank->baseline[0], "final run: the baseline through the fitted sensor", out);
+    }
+    if (d->log) {
+        char line[160];
+        snprintf(line, sizeof line, "model: final run with %s at its fitted values, depth %.0f mm",
+                 ad_effect_name(effect), 1e3 * r.probe.anchor_depth_m);
+        d->log(line, d->user);
+    }
+    ad_recording *run;
+    AD_TRY(ad_rig_simulate(&r, "libanchordem rig simulation: final run at the fitted values", &run, NULL));
+    /* carried over to the seeds' mean as the bank is */
+    const ad_status st = shifted(run, bank->baseline[0], (const ad_recording *const *)bank->baseline,
+                                 bank->seeds, out);
+    ad_recording_destroy(run);
+    return st;
+}
+
+ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs, const ad_rig_bank *banks,
+                          const ad_recording *const *recs, const char *const *names, int n,
+                          const char *out_dir, ad_diagnosis **out, ad_rescore *final)
+{
+    if (!d || !rigs || !banks || !recs || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_diagnose: NULL argument");
+    *out = NULL;
+    if (final) {
+        memset(final, 0, sizeof *final);
+        final->effect = AD_EFFECT_NONE;
+    }
+    if (n < 1 || n > 64)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: n = %d recordings; must be in 1..64", n);
+    ad_diagnosis *g;
+    AD_TRY(ad_diagnosis_create(&d->diagnosis, &g));
+    ad_status st = AD_OK;
+    for (int i = 0; i < n && st == AD_OK; i++) {
+        const ad_rig_bank *b = &banks[i];
+        char name[64];
+        snprintf(name, sizeof name, "test%02d", i + 1);
+        st = ad_diagnosis_add_condition(g, names && names[i] ? names[i] : name, recs[i],
+                                        (const ad_recording *const *)b->baseline, b->seeds);
+        for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
+            if (b->runs[e] < 2)
+                continue;
+            ad_recording *sh[8] = {0};
+            for (int k = 0; k < b->runs[e] && st == AD_OK; k++)
+                st = shifted(b->run[e][k], b->baseline[0], (const ad_recording *const *)b->baseline, b->seeds,
+                             &sh[k]);
+            if (st == AD_OK)
+                st = ad_diagnosis_add_bank(g, i, e, (const ad_recording *const *)sh, b->value[e], b->runs[e]);
+            for (int k = 0; k < b->runs[e]; k++)
+                ad_recording_destroy(sh[k]);
+        }
+    }
+    if (st == AD_OK)
+        st = ad_diagnosis_run(g);
+    ad_diagnosis_summary s;
+    if (st == AD_OK)
+        st = ad_diagnosis_summary_get(g, &s);
+    const int chosen = st == AD_OK && (s.verdict == AD_VERDICT_EXPLAINED || s.verdict == AD_VERDICT_AMBIGUOUS)
+                           ? s.effect : AD_EFFECT_NONE;
+    if (st == AD_OK && d->final_run && chosen >= 0) {
+        ad_candidate c;
+        int idx = -1;
+        for (int k = 0; k < ad_diagnosis_candidate_count(g) && st == AD_OK; k++)
+            if ((st = ad_diagnosis_candidate_get(g, k, &c)) == AD_OK && c.effect == chosen) {
+                idx = k;
+                break;
+            }
+        ad_recording *runs[64] = {0};
+        for (int i = 0; i < n && st == AD_OK && idx >= 0; i++)
+            st = final_run(d, &rigs[i], &banks[i], chosen, c.params, &runs[i]);
+        ad_rescore rs;
+        if (st == AD_OK && idx >= 0)
+            st = ad_diagnosis_rescore(g, chosen, (const ad_recording *const *)runs, n, &rs);
+        if (st == AD_OK && idx >= 0 && final)
+            *final = rs;
+        for (int i = 0; i < n; i++)
+            ad_recording_destroy(runs[i]);
+    }
+    if (st == AD_OK && out_dir)
+        st = ad_diagnosis_write(g, out_dir);
+    if (st != AD_OK) {
+        ad_diagnosis_destroy(g);
+        return st;
+    }
+    *out = g;
+    return AD_OK;
+}
