@@ -239,7 +239,7 @@ START_TEST(sensor_reads_gain_offset_delay_and_correlated_noise)
         const double want = 1.5 * 1000.0 * fmax(0.0, t[i] - 0.01) + 2.0;
         ck_assert_close(f[i], want, 1e-9, "gain · F(t − delay) + offset (N)");
         ck_assert_close(x[i], 1e-3 * t[i], 1e-15, "displacement read exactly (m)");
-        ck_assert_close(a2[i], 1.5 * 250.0 * fmax(0.0, t[i] - 0.01), 1e-9, "anchor channel (N)");
+        ck_assert_close(a2[i], 250.0 * t[i], 1e-9, "anchor gauge: on time, no gain or offset (N)");
     }
     ad_recording_destroy(r);
     /* AR(1) noise: sd and lag-1 correlation recovered from 20001 samples (sd of the

@@ -128,8 +128,10 @@ ad_status ad_rig_simulate(const ad_rig_def *def, const char *source, ad_recordin
                           ad_rig_pull *pull_out);
 
 /* ---- synthetic recordings (no lab recordings of this rig are public) ---- */
-/* A force sensor: gain, offset, a delay, Gaussian noise (white, or AR(1)-correlated from
- * sample to sample), read at sample_rate_Hz by linear interpolation of the simulated curves.
+/* A force sensor on the rope: gain, offset, a delay, Gaussian noise (white, or
+ * AR(1)-correlated from sample to sample), read at sample_rate_Hz by linear interpolation of
+ * the simulated curves. The anchor gauges (anchor_channels) carry the same noise but not the
+ * rope sensor's gain, offset or delay.
  * The last group are disturbances that no simulator option models, for testing a diagnosis
  * on effects outside its catalogue (docs/diagnosis.md): a reading clipped at ±clip_N (a
  * saturated amplifier), a stick-slip sawtooth while the rope is loaded, and creep (the

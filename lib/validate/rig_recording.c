@@ -165,11 +165,12 @@ ad_status ad_sensor_read(const ad_sensor_def *sn, const ad_recording *sim, const
         const double tk = k * dt;
         if (tk > t_end)
             break;
-        /* the sensor reads the tensions delay_s late: F(t − delay), 0 before the start */
-        const double ts = tk - sn->delay_s;
+        /* the force sensor reads the rope tension delay_s late: F(t − delay), 0 before the
+           start; the anchor gauges are read on time */
         double row[5] = {tk, 0, at_time(t, src[1], n, tk, &j[1]), 0, 0};
         for (int c = 0; c < nc - 2; c++) {
             const int sc = c == 0 ? 0 : c + 1;
+            const double ts = c == 0 ? tk - sn->delay_s : tk;
             const double f = ts >= t[0] ? at_time(t, src[sc], n, ts, &j[sc]) : 0.0;
             noise[c] = k == 0 ? gsl_ran_gaussian(rng, sn->noise_sd_N)
                               : rho * noise[c] + gsl_ran_gaussian(rng, innov);
@@ -190,7 +191,7 @@ ad_status ad_sensor_read(const ad_sensor_def *sn, const ad_recording *sim, const
         }
         row[1] = sn->gain * f + sn->offset_N + noise[0];
         for (int c = 1; c < nc - 2; c++)
-            row[c + 2] = sn->gain * row[c + 2] + noise[c];
+            row[c + 2] += noise[c];
         for (int c = 1; c < nc; c++)
             if (c != 2 && sn->clip_N > 0)
                 row[c] = fmax(-sn->clip_N, fmin(sn->clip_N, row[c]));
