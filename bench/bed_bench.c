@@ -1,7 +1,9 @@
 /* bed_bench: the shared peer benchmark (../shared/bench-peers/README.md) — a settled bed of
  * Hertz–Mindlin spheres, 1000 warm-up steps, 2000 timed steps — run with libanchordem.
- * Usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N]
- * Prints "code N steps seconds us_per_particle_step", then key: value lines. */
+ * Usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N] [--skin M]
+ * Prints "code N steps seconds us_per_particle_step", then key: value lines, the last the
+ * state hash after the run (ad_bed_state_hash), so that two builds can be compared bit for
+ * bit. --skin overrides the benchmark's 1 mm Verlet skin (results do not depend on it). */
 #include "bench_bed_io.h"
 
 int main(int argc, char **argv)
@@ -9,6 +11,7 @@ int main(int argc, char **argv)
     const char *bed_path = NULL;
     int threads = 1;
     long warm = 1000, steps = 2000, n = 0;
+    double skin = 0.001;
     for (int k = 1; k < argc; k++) {
         if (!strcmp(argv[k], "--bed") && k + 1 < argc)
             bed_path = argv[++k];
@@ -18,8 +21,10 @@ int main(int argc, char **argv)
             warm = atol(argv[++k]);
         else if (!strcmp(argv[k], "--steps") && k + 1 < argc)
             steps = atol(argv[++k]);
+        else if (!strcmp(argv[k], "--skin") && k + 1 < argc)
+            skin = atof(argv[++k]);
         else {
-            fprintf(stderr, "usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N]\n");
+            fprintf(stderr, "usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N] [--skin M]\n");
             return !strcmp(argv[k], "--help") ? 0 : 2;
         }
     }
@@ -27,7 +32,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bed_bench: --bed FILE is required\n");
         return 2;
     }
-    ad_bed *bed = bench_load_bed(bed_path, threads, &n);
+    ad_bed *bed = bench_load_bed(bed_path, threads, skin, &n);
     if (!bed)
         return 1;
     double t0 = bench_now();
@@ -47,6 +52,9 @@ int main(int argc, char **argv)
     printf("mean_contacts_per_particle: %.4f\n", s.coordination);
     printf("list_pairs_per_particle: %.4f\n", (double)s.list_pairs / (double)n);
     printf("rebuilds: %ld\n", s.rebuilds);
+    uint64_t hash = 0;
+    ad_bed_state_hash(bed, &hash);
+    printf("state_hash: %016llx\n", (unsigned long long)hash);
     ad_bed_destroy(bed);
     return 0;
 fail:

@@ -18,8 +18,9 @@ static double bench_now(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-/* Returns the bed (NULL on failure, with a message on stderr); *n_out = particle count. */
-static ad_bed *bench_load_bed(const char *path, int threads, long *n_out)
+/* Returns the bed (NULL on failure, with a message on stderr); *n_out = particle count.
+ * skin_m: the Verlet skin (the benchmark's is 1 mm). */
+static ad_bed *bench_load_bed(const char *path, int threads, double skin_m, long *n_out)
 {
     FILE *f = fopen(path, "r");
     if (!f) {
@@ -41,7 +42,7 @@ static ad_bed *bench_load_bed(const char *path, int threads, long *n_out)
             break;
     }
     ad_bed_def def = ad_bed_def_default();
-    def.skin_m = 0.001;
+    def.skin_m = skin_m;
     def.threads = threads;
     ad_bed *bed = NULL;
     ad_material_def mat = {.shear_modulus_Pa = 5e6 / 2.6, .poisson_ratio = 0.3, .density_kg_m3 = 2500};

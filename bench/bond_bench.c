@@ -1,6 +1,7 @@
 /* bond_bench: the cost of bonds — the shared settled bed (bench_bed_io.h) stepped bare and
  * with every touching pair bonded (2000 timed steps each, same run), and the ratio.
- * Usage: bond_bench --bed FILE [--threads T] [--steps N] */
+ * Usage: bond_bench --bed FILE [--threads T] [--steps N]
+ * The last lines are the state hashes of both beds after the run (bit-for-bit comparisons). */
 #include "bench_bed_io.h"
 
 static double timed(ad_bed *bed, long steps)
@@ -34,7 +35,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bond_bench: --bed FILE is required\n");
         return 2;
     }
-    ad_bed *bare = bench_load_bed(bed_path, threads, &n), *bonded = NULL;
+    ad_bed *bare = bench_load_bed(bed_path, threads, 0.001, &n), *bonded = NULL;
     if (!bare)
         return 1;
     timed(bare, 1000); /* warm-up: the settled state the peers time */
@@ -61,6 +62,11 @@ int main(int argc, char **argv)
     printf("libanchordem-bonded-j%d %ld %ld %.4f %.4f\n", threads, n, steps, tk, us_k);
     printf("bonds_per_particle: %.3f\n", rep.bonds_per_particle);
     printf("bonded_over_bare: %.3f\n", tk / tb);
+    uint64_t hb = 0, hk = 0;
+    ad_bed_state_hash(bare, &hb);
+    ad_bed_state_hash(bonded, &hk);
+    printf("state_hash_bare: %016llx\nstate_hash_bonded: %016llx\n", (unsigned long long)hb,
+           (unsigned long long)hk);
     ad_bond_model_destroy(m);
     ad_bed_destroy(bare);
     ad_bed_destroy(bonded);
