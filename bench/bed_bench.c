@@ -38,16 +38,17 @@ int main(int argc, char **argv)
     double t0 = bench_now();
     if (ad_bed_step(bed, warm) != AD_OK)
         goto fail;
-    double t1 = bench_now();
+    double t1 = bench_now(), c1 = bench_cpu_now();
     if (ad_bed_step(bed, steps) != AD_OK)
         goto fail;
-    double t2 = bench_now();
+    double t2 = bench_now(), c2 = bench_cpu_now();
     ad_bed_stats s;
     ad_bed_stats_get(bed, &s);
     double secs = t2 - t1, us = secs / ((double)n * (double)steps) * 1e6;
     printf("# code N steps seconds us_per_particle_step\n");
     printf("libanchordem-j%d %ld %ld %.4f %.4f\n", threads, n, steps, secs, us);
     printf("us_per_particle_step: %.4f\n", us);
+    printf("cpu_us_per_particle_step: %.4f\n", (c2 - c1) / ((double)n * (double)steps) * 1e6);
     printf("warmup_seconds: %.4f\n", t1 - t0);
     printf("mean_contacts_per_particle: %.4f\n", s.coordination);
     printf("list_pairs_per_particle: %.4f\n", (double)s.list_pairs / (double)n);

@@ -18,6 +18,15 @@ static double bench_now(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
+/* CPU time of the whole process (all threads), s: on a loaded machine a fairer clock than
+ * the wall for comparing two builds on one thread. */
+static inline double bench_cpu_now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
 /* Returns the bed (NULL on failure, with a message on stderr); *n_out = particle count.
  * skin_m: the Verlet skin (the benchmark's is 1 mm). */
 static ad_bed *bench_load_bed(const char *path, int threads, double skin_m, long *n_out)
