@@ -216,44 +216,12 @@ static ad_status call_hook(ad_bed *b)
     return st;
 }
 
-/* The first step's half kick and drift on the arrays: v^{n+½} = v^n + Δt/2 F/m,
- * x^{n+1} = x^n + Δt v^{n+½}; refreshes the packed state. Returns the largest squared
- * displacement since the list build. (Later steps run it fused with the previous step's
- * force pass, or, with a step hook, in kick_drift_packed.) */
-static double first_kick_drift(ad_bed *b, double dt, double h, int nth)
-{
-    const size_t n = b->n;
-    double *restrict VX = b->vx, *restrict VY = b->vy, *restrict VZ = b->vz;
-    double *restrict WX = b->wx, *restrict WY = b->wy, *restrict WZ = b->wz;
-    double *restrict X = b->x, *restrict Y = b->y, *restrict Z = b->z;
-    const double *restrict FX = b->fx, *restrict FY = b->fy, *restrict FZ = b->fz;
-    const double *restrict TX = b->tx, *restrict TY = b->ty, *restrict TZ = b->tz;
-    const double *restrict IM = b->inv_m, *restrict II = b->inv_inertia;
-    const double *restrict X0 = b->x0, *restrict Y0 = b->y0, *restrict Z0 = b->z0;
-    double maxd2 = 0.0;
-#pragma omp parallel for schedule(static) num_threads(nth) reduction(max : maxd2) if (n >= b->par_min)
-    for (size_t i = 0; i < n; i++) {
-        const double im = IM[i], ii = II[i];
-        VX[i] += h * FX[i] * im;
-        VY[i] += h * FY[i] * im;
-        VZ[i] += h * FZ[i] * im;
-        WX[i] += h * TX[i] * ii;
-        WY[i] += h * TY[i] * ii;
-        WZ[i] += h * TZ[i] * ii;
-        X[i] += dt * VX[i];
-        Y[i] += dt * VY[i];
-        Z[i] += dt * VZ[i];
-        const double dx = X[i] - X0[i], dy = Y[i] - Y0[i], dz = Z[i] - Z0[i];
-        const double d2 = dx * dx + dy * dy + dz * dz;
-        maxd2 = d2 > maxd2 ? d2 : maxd2;
-    }
-    ad_bed_refresh_packed(b);
-    return maxd2;
-}
-
-/* The same half kick and drift on the packed state (steps after the first when a step hook
- * runs between the force pass and the drift); the same operations in the same order as the
- * fused pass, so the trajectory is the same as without a hook. */
+/* The opening half kick and drift on the packed state: v^{n+½} = v^n + Δt/2 F/m,
+ * x^{n+1} = x^n + Δt v^{n+½}. Runs for the first step of a call (prepare has just filled the
+ * packed state from the arrays), and for every step when a step hook runs between the force
+ * pass and the drift; later steps without a hook run it fused into the previous step's force
+ * pass, with the same operations in the same order, so the trajectory is the same either
+ * way. Returns the largest squared displacement since the list build. */
 static double kick_drift_packed(ad_bed *b, double dt, double h, int nth)
 {
     const size_t n = b->n;
@@ -317,9 +285,7 @@ ad_status ad_bed_step(ad_bed *b, long n_steps)
                 return hs;
             }
         }
-        if (s == 0)
-            maxd2 = first_kick_drift(b, dt, h, nth);
-        else if (hooked)
+        if (s == 0 || hooked)
             maxd2 = kick_drift_packed(b, dt, h, nth);
         double wall_step = 0.0;
         for (int k = 0; k < b->n_wall; k++) {
