@@ -74,6 +74,7 @@ static const field_desc fields[] = {
     FD(r, sizeof(double)),         FD(m, sizeof(double)),        FD(inv_m, sizeof(double)),
     FD(inertia, sizeof(double)),   FD(inv_inertia, sizeof(double)),
     FD(x0, sizeof(double)),        FD(y0, sizeof(double)),       FD(z0, sizeof(double)),
+    FD(x1, sizeof(double)),        FD(y1, sizeof(double)),       FD(z1, sizeof(double)),
     FD(mat, sizeof(int32_t)),      FD(zone, sizeof(int32_t)),    FD(id, sizeof(int64_t)),
     FD(fixed, sizeof(uint8_t)),    FD(fext, 3 * sizeof(double)),
     FD(wkey, AD_WALL_SLOTS * sizeof(int32_t)), FD(whist, AD_WALL_SLOTS * 6 * sizeof(double)),
@@ -204,6 +205,7 @@ ad_status ad_bed_create(const ad_bed_def *def, ad_bed **out)
     b->threads = def->threads;
     b->par_min = (size_t)def->parallel_min_particles;
     b->friction_scale = 1.0;
+    b->inner_frac = 0.125;
     if (ad_bed_reserve(b, 64) != AD_OK) {
         ad_bed_destroy(b);
         return ad_fail(NULL, AD_ERR_NOMEM, "ad_bed_create: out of memory");
@@ -218,6 +220,7 @@ void ad_bed_destroy(ad_bed *b)
         return;
     for (size_t k = 0; k < N_FIELDS; k++)
         free(field_get(b, k));
+    ad_cand_free(&b->cand);
     ad_nlist_free(&b->list);
     ad_nlist_free(&b->spare);
     ad_bonds_free(b->bonds);
@@ -245,6 +248,7 @@ ad_status ad_bed_clone(const ad_bed *src, ad_bed **out)
     *b = *src;
     for (size_t k = 0; k < N_FIELDS; k++)
         field_set(b, k, NULL);
+    memset(&b->cand, 0, sizeof b->cand);
     memset(&b->list, 0, sizeof b->list);
     memset(&b->spare, 0, sizeof b->spare);
     b->wall_block = NULL;
@@ -271,6 +275,7 @@ ad_status ad_bed_clone(const ad_bed *src, ad_bed **out)
         s->def.mesh = s->mesh;
     }
     if (!shapes_ok || ad_bed_reserve(b, src->cap) != AD_OK || ad_nlist_copy(&b->list, &src->list) != AD_OK ||
+        ad_cand_copy(&b->cand, &src->cand) != AD_OK ||
         (src->bonds && !(b->bonds = ad_bonds_clone(src->bonds)))) {
         ad_bed_destroy(b);
         return ad_fail(NULL, AD_ERR_NOMEM, "ad_bed_clone: out of memory");
@@ -399,9 +404,9 @@ ad_status ad_bed_add_particle(ad_bed *b, const ad_particle_def *p, size_t *index
     b->wy[i] = p->angular_velocity_rad_s.y;
     b->wz[i] = p->angular_velocity_rad_s.z;
     b->fx[i] = b->fy[i] = b->fz[i] = b->tx[i] = b->ty[i] = b->tz[i] = 0.0;
-    b->x0[i] = b->x[i];
-    b->y0[i] = b->y[i];
-    b->z0[i] = b->z[i];
+    b->x0[i] = b->x1[i] = b->x[i];
+    b->y0[i] = b->y1[i] = b->y[i];
+    b->z0[i] = b->z1[i] = b->z[i];
     b->r[i] = p->radius_m;
     b->mat[i] = p->material;
     b->zone[i] = p->zone;

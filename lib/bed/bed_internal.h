@@ -19,7 +19,7 @@
  * particle j's loads sit contiguously at rev_start[j] .. rev_start[j+1]. A slot holds zeros
  * while its pair is not in contact. */
 typedef struct ad_nlist {
-    size_t n_rows;
+    size_t n_rows, rows_cap;
     size_t n_pairs, cap;
     uint32_t *row_start;   /* n_rows + 1 */
     uint32_t *partner;     /* cap */
@@ -35,6 +35,15 @@ typedef struct ad_nlist {
     uint32_t *glo, *ghi;
     uint8_t *gdone;
 } ad_nlist;
+
+/* The Verlet list proper (pairs within the bed's skin at the last grid search), CSR, rows
+ * ascending: the candidates from which the contact list (ad_nlist) is filtered. */
+typedef struct ad_cand {
+    size_t n_rows, rows_cap;
+    size_t n_pairs, cap;
+    uint32_t *row_start;   /* n_rows + 1 */
+    uint32_t *partner;     /* cap */
+} ad_cand;
 
 /* One piece of the meridional profile (ρ, z) of a shape of revolution (rod, disk, cap). */
 typedef struct ad_profile_piece {
@@ -74,7 +83,8 @@ struct ad_bed {
     double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz;
     double *fx, *fy, *fz, *tx, *ty, *tz;
     double *r, *m, *inv_m, *inertia, *inv_inertia;
-    double *x0, *y0, *z0;      /* positions at the last list build */
+    double *x0, *y0, *z0;      /* positions at the last grid search (Verlet list) */
+    double *x1, *y1, *z1;      /* positions at the last contact-list filter */
     int32_t *mat, *zone;
     uint8_t *fixed;            /* 1: held in place (infinite mass and inertia) */
     double *fext;              /* n × 3 external force, N (read only when has_fext) */
@@ -106,8 +116,16 @@ struct ad_bed {
      * are brought up to date before a list rebuild and when the call returns). */
     double *pos4, *kin8;
     size_t packed_cap;
-    /* neighbour list (double-buffered for history transfer) */
+    /* Two-level neighbour list. cand: the Verlet list of the skin, from the grid, rebuilt
+     * when a particle has moved half the skin. list: the pairs of cand within the smaller
+     * inner skin at its last filter, with the history, walked by the force pass; filtered
+     * anew from cand when a particle has moved half the inner skin (double-buffered for the
+     * history transfer). Which non-touching pairs a list holds changes no result. */
+    ad_cand cand;
     ad_nlist list, spare;
+    double inner_frac;         /* inner skin / skin, adapted to the filter interval */
+    double growth_at_inner;    /* growth_since_build at the last filter, m */
+    long inner_step;           /* b->steps at the last filter */
     ad_hgrid grid;             /* neighbour grid, reused across rebuilds */
     uint32_t *cursor;          /* rebuild scratch (reverse index) */
     size_t cursor_cap;
@@ -154,19 +172,28 @@ void ad_bed_update_mass(ad_bed *b, size_t i);
 
 /* neighbour.c */
 void ad_nlist_free(ad_nlist *l);
-/* Builds b->list anew from positions, carrying history from the previous list through
- * old_of_new (NULL: indices unchanged since the previous build). */
+/* Builds b->cand anew from the position arrays (grid search), then b->list from it,
+ * carrying history from the previous list through old_of_new (NULL: indices unchanged since
+ * the previous build). */
 ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new);
+/* Filters b->list anew from b->cand at the packed positions (b->pos4), indices unchanged;
+ * adapts the inner skin to the interval since the last filter. */
+ad_status ad_bed_refilter_list(ad_bed *b);
+/* The inner skin, m. */
+static inline double ad_bed_inner_skin(const ad_bed *b) { return b->inner_frac * b->skin; }
+void ad_cand_free(ad_cand *c);
+ad_status ad_cand_copy(ad_cand *dst, const ad_cand *src);
 ad_status ad_nlist_copy(ad_nlist *dst, const ad_nlist *src);
 
 /* forces.c */
 void ad_bed_compute_forces(ad_bed *b);
 /* Forces at the current positions, then the closing half kick v += h F/m, ω += h T/I
  * fused into the same per-particle pass; if maxd2_next is not NULL, also the next step's
- * opening half kick and drift, with the largest squared displacement since the list build
- * written to *maxd2_next. Returns non-zero if some particle's position, velocity or angular
- * velocity is not finite after the closing kick. */
-int ad_bed_forces_kick(ad_bed *b, double h, double *maxd2_next);
+ * opening half kick and drift, with the largest squared displacements since the grid search
+ * and since the contact-list filter written to *maxd2_next and *maxd2_in_next. Returns
+ * non-zero if some particle's position, velocity or angular velocity is not finite after the
+ * closing kick. */
+int ad_bed_forces_kick(ad_bed *b, double h, double *maxd2_next, double *maxd2_in_next);
 /* Copies positions, radii, velocities, masses into b->pos4 and b->kin8 (cap ≥ b->n). */
 void ad_bed_refresh_packed(ad_bed *b);
 /* Copies positions and velocities from b->pos4, b->kin8 back into the arrays. */

@@ -599,7 +599,8 @@ typedef struct pass_ctx {
 
 /* Per particle of gather block blk: own sum − partner-side loads + walls + gravity, then
  * the kicks (see forces). Adds to *bad and raises *maxd2. */
-static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, double *maxd2)
+static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, double *maxd2,
+                         double *maxd2_in)
 {
     const size_t n = b->n;
     const ad_nlist *l = &b->list;
@@ -610,6 +611,7 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
     double *restrict TX = b->tx, *restrict TY = b->ty, *restrict TZ = b->tz;
     const double *restrict IM = b->inv_m, *restrict II = b->inv_inertia;
     const double *restrict X0 = b->x0, *restrict Y0 = b->y0, *restrict Z0 = b->z0;
+    const double *restrict X1 = b->x1, *restrict Y1 = b->y1, *restrict Z1 = b->z1;
     double *restrict P4 = b->pos4, *restrict K8 = b->kin8;
     const ad_vec3 g = c->g;
     const double h = c->h, dt = c->dt;
@@ -621,7 +623,7 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
     memset(bl, 0, (size_t)nw * 6 * sizeof(double));
     const size_t i_end = (blk + 1) * AD_BLOCK < n ? (blk + 1) * AD_BLOCK : n;
     int bad_b = 0; /* local, so they stay in registers */
-    double maxd2_b = 0.0;
+    double maxd2_b = 0.0, maxd2_in_b = 0.0;
     for (size_t i = blk * AD_BLOCK; i < i_end; i++) {
         ad_vec3 f = {FX[i], FY[i], FZ[i]};
         ad_vec3 t = {TX[i], TY[i], TZ[i]};
@@ -689,6 +691,9 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
                 const double dx = x - X0[i], dy = y - Y0[i], dz = z - Z0[i];
                 const double d2 = dx * dx + dy * dy + dz * dz;
                 maxd2_b = d2 > maxd2_b ? d2 : maxd2_b;
+                const double ex = x - X1[i], ey = y - Y1[i], ez = z - Z1[i];
+                const double e2 = ex * ex + ey * ey + ez * ez;
+                maxd2_in_b = e2 > maxd2_in_b ? e2 : maxd2_in_b;
                 p4[0] = x;
                 p4[1] = y;
                 p4[2] = z;
@@ -703,6 +708,7 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
     }
     *bad |= bad_b;
     *maxd2 = maxd2_b > *maxd2 ? maxd2_b : *maxd2;
+    *maxd2_in = maxd2_in_b > *maxd2_in ? maxd2_in_b : *maxd2_in;
 }
 
 /* Pair phase, then per particle: own sum − partner-side loads + walls + gravity; with kick,
@@ -715,7 +721,7 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
  * owner rows (l->glo, l->ghi) are all done, while their loads are still in cache. Blocks that
  * depend on another thread's rows are gathered after a barrier. Which thread gathers a block,
  * and when, changes no value: a block is gathered only once all its inputs are final. */
-static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out)
+static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out, double *maxd2_in_out)
 {
     const size_t n = b->n;
     const size_t nblocks = (n + AD_BLOCK - 1) / AD_BLOCK;
@@ -724,10 +730,10 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out)
     const pass_ctx ctx = {b->g, h, b->dt, kick, drift, b->n_wall};
     ad_nlist *l = &b->list;
     int bad = 0;
-    double maxd2 = 0.0;
+    double maxd2 = 0.0, maxd2_in = 0.0;
     if (b->bonds && b->bonds->n) /* bonds first: they depend on the state only */
         ad_bonds_eval(b);
-#pragma omp parallel num_threads(ad_threads(b->threads)) reduction(| : bad) reduction(max : maxd2) if (b->n >= b->par_min)
+#pragma omp parallel num_threads(ad_threads(b->threads)) reduction(| : bad) reduction(max : maxd2, maxd2_in) if (b->n >= b->par_min)
     {
         batch bt;
         size_t t = 0, nt = 1;
@@ -764,7 +770,7 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out)
                 }
                 if (l->ghi[q] >= r_end)
                     break;
-                gather_block(b, &ctx, q, &bad, &maxd2);
+                gather_block(b, &ctx, q, &bad, &maxd2, &maxd2_in);
                 l->gdone[q] = 1;
             }
         }
@@ -772,7 +778,7 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out)
 #pragma omp for schedule(dynamic)
         for (size_t k = 0; k < nblocks; k++)
             if (!l->gdone[k])
-                gather_block(b, &ctx, k, &bad, &maxd2);
+                gather_block(b, &ctx, k, &bad, &maxd2, &maxd2_in);
     }
     for (int k = 0; k < b->n_wall; k++) {
         double s[6] = {0, 0, 0, 0, 0, 0};
@@ -785,12 +791,14 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out)
     b->forces_valid = 1;
     if (maxd2_out)
         *maxd2_out = maxd2;
+    if (maxd2_in_out)
+        *maxd2_in_out = maxd2_in;
     return bad;
 }
 
-void ad_bed_compute_forces(ad_bed *b) { (void)forces(b, 0, 0, 0.0, NULL); }
+void ad_bed_compute_forces(ad_bed *b) { (void)forces(b, 0, 0, 0.0, NULL, NULL); }
 
-int ad_bed_forces_kick(ad_bed *b, double h, double *maxd2_next)
+int ad_bed_forces_kick(ad_bed *b, double h, double *maxd2_next, double *maxd2_in_next)
 {
-    return forces(b, 1, maxd2_next != NULL, h, maxd2_next);
+    return forces(b, 1, maxd2_next != NULL, h, maxd2_next, maxd2_in_next);
 }

@@ -62,7 +62,7 @@ ad_status ad_bed_stats_get(const ad_bed *b, ad_bed_stats *s)
     s->rayleigh_time_step_s = b->n ? ad_bed_min_rayleigh(b) : 0.0;
     if (b->list_valid) {
         const ad_nlist *l = &b->list;
-        s->list_pairs = l->n_pairs;
+        s->list_pairs = b->cand.n_pairs; /* the Verlet list of the skin */
         for (size_t i = 0; i < b->n && i < l->n_rows; i++)
             for (uint32_t p = l->row_start[i]; p < l->row_start[i + 1]; p++) {
                 size_t j = l->partner[p];

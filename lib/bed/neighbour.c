@@ -1,5 +1,7 @@
-/* Verlet half list: build from the hierarchical grid, carry contact history across
- * rebuilds (and across re-orderings), reverse index for the deterministic gather. */
+/* Two-level half list. The Verlet list of the skin (b->cand) comes from the hierarchical
+ * grid; the contact list (b->list) is filtered from it with a smaller inner skin, carries the
+ * contact history across rebuilds and refilters (and across re-orderings), and holds the
+ * reverse index for the deterministic gather. The force pass walks the contact list only. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -27,6 +29,11 @@ void ad_nlist_free(ad_nlist *l)
 
 static int nlist_reserve_rows(ad_nlist *l, size_t n_rows)
 {
+    if (n_rows <= l->rows_cap && l->row_start) { /* no allocation in steady state */
+        l->n_rows = n_rows;
+        l->n_gblocks = (n_rows + AD_BLOCK - 1) / AD_BLOCK;
+        return 0;
+    }
     uint32_t *a = realloc(l->row_start, (n_rows + 1) * sizeof *a);
     if (!a)
         return -1;
@@ -50,6 +57,7 @@ static int nlist_reserve_rows(ad_nlist *l, size_t n_rows)
         return -1;
     l->gdone = dn;
     l->n_gblocks = ng - 1;
+    l->rows_cap = n_rows;
     return 0;
 }
 
@@ -104,6 +112,48 @@ ad_status ad_nlist_copy(ad_nlist *dst, const ad_nlist *src)
     return AD_OK;
 }
 
+void ad_cand_free(ad_cand *c)
+{
+    free(c->row_start);
+    free(c->partner);
+    memset(c, 0, sizeof *c);
+}
+
+static int cand_reserve(ad_cand *c, size_t n_rows, size_t n_pairs)
+{
+    if (n_rows + 1 > c->rows_cap) {
+        uint32_t *a = realloc(c->row_start, (n_rows + 1) * sizeof *a);
+        if (!a)
+            return -1;
+        c->row_start = a;
+        c->rows_cap = n_rows + 1;
+    }
+    c->n_rows = n_rows;
+    if (n_pairs > c->cap || !c->partner) {
+        size_t cap = n_pairs + n_pairs / 4 + 64;
+        uint32_t *q = realloc(c->partner, cap * sizeof *q);
+        if (!q)
+            return -1;
+        c->partner = q;
+        c->cap = cap;
+    }
+    return 0;
+}
+
+ad_status ad_cand_copy(ad_cand *dst, const ad_cand *src)
+{
+    memset(dst, 0, sizeof *dst);
+    if (!src->row_start)
+        return AD_OK;
+    if (cand_reserve(dst, src->n_rows, src->n_pairs))
+        return AD_ERR_NOMEM;
+    memcpy(dst->row_start, src->row_start, (src->n_rows + 1) * sizeof(uint32_t));
+    if (src->n_pairs)
+        memcpy(dst->partner, src->partner, src->n_pairs * sizeof(uint32_t));
+    dst->n_pairs = src->n_pairs;
+    return AD_OK;
+}
+
 /* Partners of particle i (pairs it owns): j on a higher level, or on the same level with
  * j > i. Writes up to cap partners to out (if non-NULL); returns the count. */
 static size_t find_partners(const ad_bed *b, const ad_hgrid *g, size_t i, uint32_t *out)
@@ -142,27 +192,44 @@ static long find_pair(const ad_nlist *l, size_t i, size_t j)
     return -1;
 }
 
-ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new)
+/* Positions the filter reads: the arrays (stride 1) or the packed state (stride 4). */
+typedef struct pos_src {
+    const double *x, *y, *z, *r;
+    size_t stride;
+} pos_src;
+
+/* Pairs of cand row i within the inner skin at positions ps: writes up to the row's count
+ * of candidates (if out is non-NULL); returns the count. Rows stay ascending. */
+static size_t filter_row(const ad_cand *c, pos_src ps, size_t i, double skin_in, uint32_t *out)
+{
+    const size_t s = ps.stride;
+    const double xi = ps.x[s * i], yi = ps.y[s * i], zi = ps.z[s * i], ri = ps.r[s * i];
+    size_t cnt = 0;
+    for (uint32_t p = c->row_start[i]; p < c->row_start[i + 1]; p++) {
+        const size_t j = c->partner[p];
+        const double dx = xi - ps.x[s * j], dy = yi - ps.y[s * j], dz = zi - ps.z[s * j];
+        const double cut = ri + ps.r[s * j] + skin_in;
+        if (dx * dx + dy * dy + dz * dz < cut * cut) {
+            if (out)
+                out[cnt] = (uint32_t)j;
+            cnt++;
+        }
+    }
+    return cnt;
+}
+
+/* Builds b->list from b->cand at positions ps (history from the previous list through
+ * old_of_new), the reverse index and the gather blocks; records ps as the filter's
+ * reference positions. */
+static ad_status build_inner(ad_bed *b, const size_t *old_of_new, pos_src ps)
 {
     const size_t n = b->n;
     ad_nlist *nl = &b->spare;
     const ad_nlist *ol = &b->list;
+    const ad_cand *cd = &b->cand;
     const int have_old = b->list_valid && ol->row_start != NULL;
-    for (size_t i = 0; i < n; i++) /* the grid hashes floor(x/cell): positions must be sane */
-        if (!(fabs(b->x[i]) < 1e12 && fabs(b->y[i]) < 1e12 && fabs(b->z[i]) < 1e12)) {
-            b->failed = 1;
-            return ad_fail(&b->err, AD_ERR_DIVERGED,
-                           "bed: particle id %lld has a non-finite or runaway position (%g, %g, %g) m",
-                           (long long)b->id[i], b->x[i], b->y[i], b->z[i]);
-        }
-    /* the bed's own grid and cursor buffers: reallocated only when the bed grows */
-    ad_hgrid *const gp = &b->grid;
-    if (ad_hgrid_prepare(gp, b->r, n, b->skin, n))
-        return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for the neighbour grid");
-    for (size_t i = 0; i < n; i++)
-        ad_hgrid_insert(gp, (int32_t)i, b->r[i], b->x[i], b->y[i], b->z[i]);
-    const ad_hgrid g = *gp; /* a read-only copy for the parallel loops */
-    if (n + 1 > b->cursor_cap) {
+    const double skin_in = ad_bed_inner_skin(b);
+    if (n + 1 > b->cursor_cap) { /* a clone starts without one */
         uint32_t *c = realloc(b->cursor, (n + 1) * sizeof *c);
         if (!c)
             return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for the reverse index");
@@ -175,7 +242,7 @@ ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new)
     nl->row_start[0] = 0;
 #pragma omp parallel for schedule(static) num_threads(ad_threads(nth)) if (n >= b->par_min)
     for (size_t i = 0; i < n; i++)
-        nl->row_start[i + 1] = (uint32_t)find_partners(b, &g, i, NULL);
+        nl->row_start[i + 1] = (uint32_t)filter_row(cd, ps, i, skin_in, NULL);
     for (size_t i = 0; i < n; i++)
         nl->row_start[i + 1] += nl->row_start[i];
     size_t np = nl->row_start[n];
@@ -186,8 +253,7 @@ ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new)
 #pragma omp parallel for schedule(static) num_threads(ad_threads(nth)) if (n >= b->par_min)
     for (size_t i = 0; i < n; i++) {
         uint32_t *row = nl->partner + nl->row_start[i];
-        size_t m = find_partners(b, &g, i, row);
-        ad_sort_u32(row, m);
+        size_t m = filter_row(cd, ps, i, skin_in, row);
         for (size_t k = 0; k < m; k++) {
             size_t p = nl->row_start[i] + k, j = row[k];
             double *xi = nl->xi + 3 * p;
@@ -250,13 +316,76 @@ ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new)
     b->list = b->spare;
     b->spare = t;
     for (size_t i = 0; i < n; i++) {
+        b->x1[i] = ps.x[ps.stride * i];
+        b->y1[i] = ps.y[ps.stride * i];
+        b->z1[i] = ps.z[ps.stride * i];
+    }
+    b->list_valid = 1;
+    b->growth_at_inner = b->growth_since_build;
+    b->inner_step = b->steps;
+    return AD_OK;
+}
+
+ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new)
+{
+    const size_t n = b->n;
+    for (size_t i = 0; i < n; i++) /* the grid hashes floor(x/cell): positions must be sane */
+        if (!(fabs(b->x[i]) < 1e12 && fabs(b->y[i]) < 1e12 && fabs(b->z[i]) < 1e12)) {
+            b->failed = 1;
+            return ad_fail(&b->err, AD_ERR_DIVERGED,
+                           "bed: particle id %lld has a non-finite or runaway position (%g, %g, %g) m",
+                           (long long)b->id[i], b->x[i], b->y[i], b->z[i]);
+        }
+    /* the bed's own grid and cursor buffers: reallocated only when the bed grows */
+    ad_hgrid *const gp = &b->grid;
+    if (ad_hgrid_prepare(gp, b->r, n, b->skin, n))
+        return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for the neighbour grid");
+    for (size_t i = 0; i < n; i++)
+        ad_hgrid_insert(gp, (int32_t)i, b->r[i], b->x[i], b->y[i], b->z[i]);
+    const ad_hgrid g = *gp; /* a read-only copy for the parallel loops */
+    ad_cand *cd = &b->cand;
+    if (cand_reserve(cd, n, 0))
+        return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for the neighbour list");
+    const int nth = b->threads;
+    cd->row_start[0] = 0;
+#pragma omp parallel for schedule(static) num_threads(ad_threads(nth)) if (n >= b->par_min)
+    for (size_t i = 0; i < n; i++)
+        cd->row_start[i + 1] = (uint32_t)find_partners(b, &g, i, NULL);
+    for (size_t i = 0; i < n; i++)
+        cd->row_start[i + 1] += cd->row_start[i];
+    const size_t np = cd->row_start[n];
+    if (np >= UINT32_MAX || cand_reserve(cd, n, np))
+        return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for %zu neighbour pairs", np);
+    cd->n_pairs = np;
+#pragma omp parallel for schedule(static) num_threads(ad_threads(nth)) if (n >= b->par_min)
+    for (size_t i = 0; i < n; i++) {
+        uint32_t *row = cd->partner + cd->row_start[i];
+        ad_sort_u32(row, find_partners(b, &g, i, row));
+    }
+    for (size_t i = 0; i < n; i++) {
         b->x0[i] = b->x[i];
         b->y0[i] = b->y[i];
         b->z0[i] = b->z[i];
     }
-    b->list_valid = 1;
     b->list_dirty = 0;
     b->growth_since_build = 0.0;
     b->rebuilds++;
-    return AD_OK;
+    const pos_src ps = {b->x, b->y, b->z, b->r, 1};
+    const ad_status st = build_inner(b, old_of_new, ps);
+    if (st != AD_OK)
+        b->list_dirty = 1; /* b->list no longer matches b->cand */
+    return st;
+}
+
+ad_status ad_bed_refilter_list(ad_bed *b)
+{
+    /* adapt the inner skin: a filter costs about one pass over the Verlet list, so one every
+     * few steps is too often, and a long interval means the skin could be tighter */
+    const long interval = b->steps - b->inner_step;
+    if (interval < 16)
+        b->inner_frac = fmin(1.0, 2.0 * b->inner_frac);
+    else if (interval > 256)
+        b->inner_frac = fmax(1.0 / 32.0, 0.5 * b->inner_frac);
+    const pos_src ps = {b->pos4, b->pos4 + 1, b->pos4 + 2, b->pos4 + 3, 4};
+    return build_inner(b, NULL, ps);
 }

@@ -221,8 +221,10 @@ static ad_status call_hook(ad_bed *b)
  * packed state from the arrays), and for every step when a step hook runs between the force
  * pass and the drift; later steps without a hook run it fused into the previous step's force
  * pass, with the same operations in the same order, so the trajectory is the same either
- * way. Returns the largest squared displacement since the list build. */
-static double kick_drift_packed(ad_bed *b, double dt, double h, int nth)
+ * way. Writes the largest squared displacements since the grid search and since the
+ * contact-list filter. */
+static void kick_drift_packed(ad_bed *b, double dt, double h, int nth, double *maxd2_out,
+                              double *maxd2_in_out)
 {
     const size_t n = b->n;
     double *restrict P4 = b->pos4, *restrict K8 = b->kin8;
@@ -230,8 +232,9 @@ static double kick_drift_packed(ad_bed *b, double dt, double h, int nth)
     const double *restrict TX = b->tx, *restrict TY = b->ty, *restrict TZ = b->tz;
     const double *restrict IM = b->inv_m, *restrict II = b->inv_inertia;
     const double *restrict X0 = b->x0, *restrict Y0 = b->y0, *restrict Z0 = b->z0;
-    double maxd2 = 0.0;
-#pragma omp parallel for schedule(static) num_threads(nth) reduction(max : maxd2) if (n >= b->par_min)
+    const double *restrict X1 = b->x1, *restrict Y1 = b->y1, *restrict Z1 = b->z1;
+    double maxd2 = 0.0, maxd2_in = 0.0;
+#pragma omp parallel for schedule(static) num_threads(nth) reduction(max : maxd2, maxd2_in) if (n >= b->par_min)
     for (size_t i = 0; i < n; i++) {
         double *p4 = P4 + 4 * i, *k8 = K8 + 8 * i;
         const double im = IM[i], ii = II[i];
@@ -247,8 +250,12 @@ static double kick_drift_packed(ad_bed *b, double dt, double h, int nth)
         const double dx = p4[0] - X0[i], dy = p4[1] - Y0[i], dz = p4[2] - Z0[i];
         const double d2 = dx * dx + dy * dy + dz * dz;
         maxd2 = d2 > maxd2 ? d2 : maxd2;
+        const double ex = p4[0] - X1[i], ey = p4[1] - Y1[i], ez = p4[2] - Z1[i];
+        const double e2 = ex * ex + ey * ey + ez * ez;
+        maxd2_in = e2 > maxd2_in ? e2 : maxd2_in;
     }
-    return maxd2;
+    *maxd2_out = maxd2;
+    *maxd2_in_out = maxd2_in;
 }
 
 ad_status ad_bed_step(ad_bed *b, long n_steps)
@@ -273,7 +280,7 @@ ad_status ad_bed_step(ad_bed *b, long n_steps)
     const double half_skin = 0.5 * b->skin;
     const int nth = ad_threads(b->threads);
     const int hooked = b->hook != NULL;
-    double maxd2 = 0.0;
+    double maxd2 = 0.0, maxd2_in = 0.0;
     for (long s = 0; s < n_steps; s++) {
         if (hooked) {
             /* the state is (x^n, v^n) at t_n (in the packed arrays after the first step);
@@ -286,7 +293,7 @@ ad_status ad_bed_step(ad_bed *b, long n_steps)
             }
         }
         if (s == 0 || hooked)
-            maxd2 = kick_drift_packed(b, dt, h, nth);
+            kick_drift_packed(b, dt, h, nth, &maxd2, &maxd2_in);
         double wall_step = 0.0;
         for (int k = 0; k < b->n_wall; k++) {
             ad_wall *w = &b->wall[k];
@@ -310,12 +317,24 @@ ad_status ad_bed_step(ad_bed *b, long n_steps)
                 return st;
             ad_bed_refresh_packed(b); /* a rebuild may re-sort */
             ad_bed_refresh_wall_near(b);
-        } else if (b->wall_drift + b->growth_since_build >= half_skin) {
-            ad_bed_refresh_wall_near(b);
+        } else {
+            /* the contact list: refiltered from the Verlet list when a particle has moved
+             * half the inner skin since the last filter */
+            const double reach_in =
+                0.5 * ad_bed_inner_skin(b) - (b->growth_since_build - b->growth_at_inner);
+            if (!(maxd2_in <= reach_in * reach_in) || reach_in <= 0.0) {
+                ad_status st = ad_bed_refilter_list(b);
+                if (st != AD_OK) {
+                    ad_bed_sync_from_packed(b);
+                    return st;
+                }
+            }
+            if (b->wall_drift + b->growth_since_build >= half_skin)
+                ad_bed_refresh_wall_near(b);
         }
         /* forces at x^{n+1}, fused with the second half kick v^{n+1} = v^{n+½} + Δt/2 F^{n+1}/m
          * and, unless this is the last step, the next step's half kick and drift */
-        const int bad = ad_bed_forces_kick(b, h, s + 1 < n_steps && !hooked ? &maxd2 : NULL);
+        const int bad = ad_bed_forces_kick(b, h, s + 1 < n_steps && !hooked ? &maxd2 : NULL, &maxd2_in);
         if (bad) {
             ad_bed_sync_from_packed(b);
             b->failed = 1;
