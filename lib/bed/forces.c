@@ -358,8 +358,12 @@ static void pair_block(ad_bed *b, const vprops *vp, const vprops *uni, batch *re
     const uint32_t *restrict JSLOT = l->jslot;
     uint8_t *restrict touch = l->touch;
     double *restrict XI = l->xi, *restrict MR = l->mr, *restrict JL = l->jload;
+    /* rows without contacts sum to +0.0; the zero is read through a volatile so that the
+     * compiler keeps one loop of stores instead of six memset calls per block */
+    static const volatile double zero_v = 0.0;
+    const double zero = zero_v;
     for (size_t i = i0; i < i1; i++)
-        b->fx[i] = b->fy[i] = b->fz[i] = b->tx[i] = b->ty[i] = b->tz[i] = 0.0;
+        b->fx[i] = b->fy[i] = b->fz[i] = b->tx[i] = b->ty[i] = b->tz[i] = zero;
     row_acc acc = {0, 0, {0, 0, 0, 0, 0, 0}};
     int nb = 0;
     for (size_t i = i0; i < i1; i++) {
