@@ -629,6 +629,14 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
     int bad_b = 0; /* local, so they stay in registers */
     double maxd2_b = 0.0, maxd2_in_b = 0.0;
     for (size_t i = blk * AD_BLOCK; i < i_end; i++) {
+        /* the wall history of a particle some places ahead (sparse, so the hardware does not
+         * fetch it): its key line and first slot; a far particle fetches the block's start */
+        enum { WALL_AHEAD = 8 };
+        const size_t ia = i + WALL_AHEAD < i_end ? i + WALL_AHEAD : i;
+        const size_t iw = nw && wnear[ia] ? ia : blk * AD_BLOCK;
+        AD_PREFETCH(b->wkey + iw * AD_WALL_SLOTS, 1);
+        AD_PREFETCH(b->whist + iw * AD_WALL_SLOTS * 6, 1);
+        AD_PREFETCH(b->whist + iw * AD_WALL_SLOTS * 6 + 6, 1);
         ad_vec3 f = {FX[i], FY[i], FZ[i]};
         ad_vec3 t = {TX[i], TY[i], TZ[i]};
         for (uint32_t q = rev_start[i]; q < rev_start[i + 1]; q++) {
