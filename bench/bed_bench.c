@@ -1,9 +1,11 @@
 /* bed_bench: the shared peer benchmark (../shared/bench-peers/README.md) — a settled bed of
  * Hertz–Mindlin spheres, 1000 warm-up steps, 2000 timed steps — run with libanchordem.
- * Usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N] [--skin M]
+ * Usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N] [--skin M] [--order morton|file]
  * Prints "code N steps seconds us_per_particle_step", then key: value lines, the last the
  * state hash after the run (ad_bed_state_hash), so that two builds can be compared bit for
- * bit. --skin overrides the benchmark's 1 mm Verlet skin (results do not depend on it). */
+ * bit. --skin overrides the benchmark's 1 mm Verlet skin (results do not depend on it);
+ * --order file adds the spheres in the file's order instead of the spatial one (the peers
+ * sort their atoms spatially when a run is set up). */
 #include "bench_bed_io.h"
 
 int main(int argc, char **argv)
@@ -12,6 +14,7 @@ int main(int argc, char **argv)
     int threads = 1;
     long warm = 1000, steps = 2000, n = 0;
     double skin = 0.001;
+    int order = BENCH_ORDER_MORTON;
     for (int k = 1; k < argc; k++) {
         if (!strcmp(argv[k], "--bed") && k + 1 < argc)
             bed_path = argv[++k];
@@ -23,8 +26,11 @@ int main(int argc, char **argv)
             steps = atol(argv[++k]);
         else if (!strcmp(argv[k], "--skin") && k + 1 < argc)
             skin = atof(argv[++k]);
+        else if (!strcmp(argv[k], "--order") && k + 1 < argc)
+            order = !strcmp(argv[++k], "file") ? BENCH_ORDER_FILE : BENCH_ORDER_MORTON;
         else {
-            fprintf(stderr, "usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N] [--skin M]\n");
+            fprintf(stderr, "usage: bed_bench --bed FILE [--threads T] [--warm N] [--steps N] [--skin M] "
+                            "[--order morton|file]\n");
             return !strcmp(argv[k], "--help") ? 0 : 2;
         }
     }
@@ -32,7 +38,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bed_bench: --bed FILE is required\n");
         return 2;
     }
-    ad_bed *bed = bench_load_bed(bed_path, threads, skin, &n);
+    ad_bed *bed = bench_load_bed_order(bed_path, threads, skin, order, &n);
     if (!bed)
         return 1;
     double t0 = bench_now();

@@ -1,7 +1,8 @@
 /* Shared by the benchmarks: load a settled bed of the peer benchmark
  * (../shared/bench-peers/README.md, a LAMMPS data file) into a new ad_bed with the
  * benchmark's physics (E = 5e6 Pa, ν = 0.3, ρ = 2500, e = 0.5, μ = 0.5, open-top box,
- * g = 9.81, Δt = 1e-5 s, skin 1 mm). */
+ * g = 9.81, Δt = 1e-5 s, skin 1 mm), the spheres added in spatial (Morton) order unless the
+ * file's order is asked for. */
 #ifndef AD_BENCH_BED_IO_H
 #define AD_BENCH_BED_IO_H
 
@@ -27,9 +28,41 @@ static inline double bench_cpu_now(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
+/* One sphere of the file. */
+typedef struct bench_sphere {
+    double x, y, z, r;
+    uint64_t key;
+    long line;
+} bench_sphere;
+
+/* 21 bits → every third bit (Morton code) */
+static uint64_t bench_spread3(uint64_t v)
+{
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+}
+
+static int bench_cmp_sphere(const void *a, const void *b)
+{
+    const bench_sphere *p = a, *q = b;
+    if (p->key != q->key)
+        return p->key < q->key ? -1 : 1;
+    return (p->line > q->line) - (p->line < q->line);
+}
+
+/* Load orders: the file's, or along the Morton curve of the library's own re-sort (cells of
+ * one smallest diameter), as LIGGGHTS and LAMMPS sort their atoms spatially when a run is
+ * set up (atom_modify sort, on by default). */
+enum { BENCH_ORDER_FILE = 0, BENCH_ORDER_MORTON = 1 };
+
 /* Returns the bed (NULL on failure, with a message on stderr); *n_out = particle count.
- * skin_m: the Verlet skin (the benchmark's is 1 mm). */
-static ad_bed *bench_load_bed(const char *path, int threads, double skin_m, long *n_out)
+ * skin_m: the Verlet skin (the benchmark's is 1 mm); order: BENCH_ORDER_*. */
+static ad_bed *bench_load_bed_order(const char *path, int threads, double skin_m, int order, long *n_out)
 {
     FILE *f = fopen(path, "r");
     if (!f) {
@@ -58,7 +91,8 @@ static ad_bed *bench_load_bed(const char *path, int threads, double skin_m, long
     ad_contact_def c = ad_contact_def_default();
     ad_wall_def box = ad_wall_def_default();
     int m = 0;
-    long got = 0;
+    long got = 0, ns = 0;
+    bench_sphere *sp = NULL;
     if (natoms <= 0 || L <= 0 || ad_bed_create(&def, &bed) != AD_OK || ad_bed_add_material(bed, &mat, &m) != AD_OK ||
         ad_bed_set_contact(bed, m, m, &c) != AD_OK)
         goto fail;
@@ -69,14 +103,42 @@ static ad_bed *bench_load_bed(const char *path, int threads, double skin_m, long
     box.faces_mask = 0x1f; /* floor and four sides, open top */
     if (ad_bed_add_wall(bed, &box, NULL) != AD_OK)
         goto fail;
+    sp = malloc((size_t)natoms * sizeof *sp);
+    if (!sp)
+        goto fail;
     while (fgets(line, sizeof line, f)) {
         long id, type;
         double dia, rho, x, y, z;
         if (sscanf(line, "%ld %ld %lf %lf %lf %lf %lf", &id, &type, &dia, &rho, &x, &y, &z) != 7)
             continue;
+        if (ns == natoms) {
+            ns++;
+            break;
+        }
+        sp[ns] = (bench_sphere){x, y, z, 0.5 * dia, 0, ns};
+        ns++;
+    }
+    if (ns != natoms)
+        goto fail;
+    if (order == BENCH_ORDER_MORTON && ns > 1) {
+        double lo[3] = {sp[0].x, sp[0].y, sp[0].z}, rmin = sp[0].r;
+        for (long q = 1; q < ns; q++) {
+            lo[0] = sp[q].x < lo[0] ? sp[q].x : lo[0];
+            lo[1] = sp[q].y < lo[1] ? sp[q].y : lo[1];
+            lo[2] = sp[q].z < lo[2] ? sp[q].z : lo[2];
+            rmin = sp[q].r < rmin ? sp[q].r : rmin;
+        }
+        const double inv = 1.0 / (2.0 * rmin);
+        for (long q = 0; q < ns; q++)
+            sp[q].key = bench_spread3((uint64_t)((sp[q].x - lo[0]) * inv)) |
+                        bench_spread3((uint64_t)((sp[q].y - lo[1]) * inv)) << 1 |
+                        bench_spread3((uint64_t)((sp[q].z - lo[2]) * inv)) << 2;
+        qsort(sp, (size_t)ns, sizeof *sp, bench_cmp_sphere);
+    }
+    for (long q = 0; q < ns; q++) {
         ad_particle_def p = ad_particle_def_default();
-        p.position_m = (ad_vec3){x, y, z};
-        p.radius_m = 0.5 * dia;
+        p.position_m = (ad_vec3){sp[q].x, sp[q].y, sp[q].z};
+        p.radius_m = sp[q].r;
         p.material = m;
         if (ad_bed_add_particle(bed, &p, NULL) != AD_OK)
             goto fail;
@@ -84,14 +146,22 @@ static ad_bed *bench_load_bed(const char *path, int threads, double skin_m, long
     }
     if (got != natoms || ad_bed_set_time_step(bed, 1e-5) != AD_OK)
         goto fail;
+    free(sp);
     fclose(f);
     *n_out = got;
     return bed;
 fail:
     fprintf(stderr, "bench: %s: could not load (%ld of %ld atoms): %s\n", path, got, natoms, ad_last_error());
+    free(sp);
     fclose(f);
     ad_bed_destroy(bed);
     return NULL;
+}
+
+/* The benchmark's load: spatial order. */
+static inline ad_bed *bench_load_bed(const char *path, int threads, double skin_m, long *n_out)
+{
+    return bench_load_bed_order(path, threads, skin_m, BENCH_ORDER_MORTON, n_out);
 }
 
 #endif
