@@ -165,6 +165,16 @@ static void derive_fast(ad_bonds *bs)
         f[BF_TB][k] = c->radius / (c->polar * c->tau_c);
         bs->damped |= c->damping > 0.0;
     }
+    /* a bed of one bond recipe shares its constants: the step then reads one copy */
+    bs->uniform_k = bs->uniform_s = bs->n > 0;
+    for (int q = 0; q < BF_COUNT; q++)
+        bs->ufv[q] = bs->n > 0 ? bs->fv[q][0] : 0.0;
+    for (size_t k = 1; k < bs->n; k++) {
+        for (int q = BF_KN; q <= BF_KTOR; q++)
+            bs->uniform_k &= memcmp(&bs->fv[q][k], &bs->ufv[q], sizeof(double)) == 0;
+        for (int q = BF_SA; q <= BF_TB; q++)
+            bs->uniform_s &= memcmp(&bs->fv[q][k], &bs->ufv[q], sizeof(double)) == 0;
+    }
 }
 
 /* Incident index: for each particle its bonds by ascending bond index (counting sort). */
@@ -317,9 +327,12 @@ typedef struct bond_batch {
  * stresses as ratios to their critical values (precomputed factors), so results differ only
  * by rounding. The state is updated in place for the intact bonds only. */
 static AD_ALWAYS_INLINE void bond_batch_eval_impl(bond_batch *restrict bt, ad_bonds *bs, size_t k0, int nb,
-                                                  double dt, int damped)
+                                                  double dt, int damped, int uni_k, int uni_s)
 {
     const uint8_t *restrict alive = bs->alive + k0;
+    const double *restrict U = bs->ufv;
+    const double ukn = U[BF_KN], ukt = U[BF_KT], ukb = U[BF_KBEND], ukr = U[BF_KTOR];
+    const double usa = U[BF_SA], usb = U[BF_SB], uta = U[BF_TA], utb = U[BF_TB];
     const double *restrict KN = bs->fv[BF_KN] + k0, *restrict KT = bs->fv[BF_KT] + k0;
     const double *restrict KB = bs->fv[BF_KBEND] + k0, *restrict KR = bs->fv[BF_KTOR] + k0;
     const double *restrict R0 = bs->fv[BF_R0] + k0;
@@ -348,7 +361,8 @@ static AD_ALWAYS_INLINE void bond_batch_eval_impl(bond_batch *restrict bt, ad_bo
         const double wrx = bt->wix[q] - bt->wjx[q];
         const double wry = bt->wiy[q] - bt->wjy[q];
         const double wrz = bt->wiz[q] - bt->wjz[q];
-        const double kn = KN[q], kt = KT[q], kbend = KB[q], ktor = KR[q];
+        const double kn = uni_k ? ukn : KN[q], kt = uni_k ? ukt : KT[q];
+        const double kbend = uni_k ? ukb : KB[q], ktor = uni_k ? ukr : KR[q];
         /* ad_project_rescale of F_t and M_t into the new tangent plane */
         const double ftx0 = SFX[q], fty0 = SFY[q], ftz0 = SFZ[q];
         const double mtx0 = SMX[q], mty0 = SMY[q], mtz0 = SMZ[q], mn0 = SMN[q];
@@ -415,8 +429,8 @@ static AD_ALWAYS_INLINE void bond_batch_eval_impl(bond_batch *restrict bt, ad_bo
         const double ftm = sqrt(ftx * ftx + fty * fty + ftz * ftz);
         const double mtm = sqrt(mtx * mtx + mty * mty + mtz * mtz);
         const double mna = mn_s < 0.0 ? -mn_s : mn_s;
-        bt->rs[q] = -fn_s * SA[q] + mtm * SB[q];
-        bt->rt[q] = ftm * TA[q] + mna * TB[q];
+        bt->rs[q] = -fn_s * (uni_s ? usa : SA[q]) + mtm * (uni_s ? usb : SB[q]);
+        bt->rt[q] = ftm * (uni_s ? uta : TA[q]) + mna * (uni_s ? utb : TB[q]);
         bt->fx[q] = fn * nx + gx;
         bt->fy[q] = fn * ny + gy;
         bt->fz[q] = fn * nz + gz;
@@ -431,15 +445,24 @@ static AD_ALWAYS_INLINE void bond_batch_eval_impl(bond_batch *restrict bt, ad_bo
     }
 }
 
-static void bond_batch_eval(bond_batch *restrict bt, ad_bonds *bs, size_t k0, int nb, double dt)
-{
-    bond_batch_eval_impl(bt, bs, k0, nb, dt, 0);
-}
-
-static void bond_batch_eval_damped(bond_batch *restrict bt, ad_bonds *bs, size_t k0, int nb, double dt)
-{
-    bond_batch_eval_impl(bt, bs, k0, nb, dt, 1);
-}
+/* The variants of the law: damping, shared stiffnesses, shared breakage factors. */
+#define BOND_EVAL_VARIANT(name, dmp, uk, us)                                                   \
+    static void name(bond_batch *restrict bt, ad_bonds *bs, size_t k0, int nb, double dt)    \
+    {                                                                                          \
+        bond_batch_eval_impl(bt, bs, k0, nb, dt, dmp, uk, us);                                 \
+    }
+BOND_EVAL_VARIANT(bond_eval_000, 0, 0, 0)
+BOND_EVAL_VARIANT(bond_eval_001, 0, 0, 1)
+BOND_EVAL_VARIANT(bond_eval_010, 0, 1, 0)
+BOND_EVAL_VARIANT(bond_eval_011, 0, 1, 1)
+BOND_EVAL_VARIANT(bond_eval_100, 1, 0, 0)
+BOND_EVAL_VARIANT(bond_eval_101, 1, 0, 1)
+BOND_EVAL_VARIANT(bond_eval_110, 1, 1, 0)
+BOND_EVAL_VARIANT(bond_eval_111, 1, 1, 1)
+#undef BOND_EVAL_VARIANT
+typedef void (*bond_eval_fn)(bond_batch *restrict, ad_bonds *, size_t, int, double);
+static const bond_eval_fn bond_eval_variants[8] = {bond_eval_000, bond_eval_001, bond_eval_010, bond_eval_011,
+                                                   bond_eval_100, bond_eval_101, bond_eval_110, bond_eval_111};
 
 /* Bonds [k0, k1): the kinematics, the law, the stores. Returns the breaks. */
 static size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_t k0, size_t k1)
@@ -482,17 +505,14 @@ static size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_
             bt->ieff[q] = INERTIA[i] * INERTIA[j] / (INERTIA[i] + INERTIA[j]);
         }
     }
-    if (damped)
-        bond_batch_eval_damped(bt, bs, k0, nb, b->dt);
-    else
-        bond_batch_eval(bt, bs, k0, nb, b->dt);
+    bond_eval_variants[4 * (damped != 0) + 2 * (bs->uniform_k != 0) + (bs->uniform_s != 0)](bt, bs, k0, nb, b->dt);
     size_t broke = 0;
     for (int q = 0; q < nb; q++) {
         const size_t k = k0 + (size_t)q;
         if (!ALIVE[k])
             continue;
         const double rs = bt->rs[q], rt = bt->rt[q];
-        bs->ratio[k] = (float)fmax(rs, rt);
+        bs->ratio[k] = (float)(rs > rt ? rs : rt); /* both finite here (else the step fails) */
         double *la = BL + 6 * (size_t)bs->slot_a[k], *lb = BL + 6 * (size_t)bs->slot_b[k];
         const int mode = rs >= 1.0 ? AD_BOND_BROKE_TENSION : rt >= 1.0 ? AD_BOND_BROKE_SHEAR : AD_BOND_INTACT;
         if (mode != AD_BOND_INTACT) { /* a broken bond carries nothing, from this step on */

@@ -28,6 +28,10 @@ typedef struct ad_bonds {
     uint8_t *broke_now;       /* mode of a break in the current step */
     float *ratio;             /* max(σ/σ_c, τ/τ_c) of the last step */
     double *fv[BF_COUNT];     /* per-bond constants in the form the step uses (from c) */
+    /* 1: every bond has the same stiffnesses (BF_KN..BF_KTOR), or the same breakage factors
+     * (BF_SA..BF_TB), equal bit for bit to ufv; the step then reads ufv, not the arrays */
+    int uniform_k, uniform_s;
+    double ufv[BF_COUNT];
     int damped;               /* some bond has damping > 0 */
     /* incident bonds per particle (CSR): entry = 2·bond + (1 if the particle is pb) */
     size_t n_rows;
