@@ -1,10 +1,15 @@
 # libanchordem — one GNU Makefile.
 #   make               static + shared library (soname on the major) + anchordem.pc
 #   make check         unit and physics tests (Check);  make check SANITIZE=1 under ASan+UBSan
+#   make check-valgrind the Check binary under valgrind memcheck (slow; CK_RUN_SUITE selects)
+#   make fuzz          libFuzzer harnesses (clang);  make fuzz-seeds  the checkpoint seeds
 #   make demo          the main job at its embedded default scale
 #   make examples      example programs;  make bench  benchmarks (-O3 -march=native)
 #   make install PREFIX=/usr/local DESTDIR=   make uninstall   make installcheck
 #   make deps          install missing Debian packages (apt-get; needs root)
+#   make MPI=1 examples   build with OpenMPI's mpicc into build/mpi: stable_region and calibrate
+#                      spread their directions/seeds over `mpirun` ranks (docs/cluster.md)
+#   make check-mpi     serial vs `mpirun -np 2` test-scale sweep: outputs byte for byte
 
 VERSION_MAJOR := $(shell sed -n 's/^\#define AD_VERSION_MAJOR \([0-9]*\).*/\1/p' include/anchordem/base.h)
 VERSION_MINOR := $(shell sed -n 's/^\#define AD_VERSION_MINOR \([0-9]*\).*/\1/p' include/anchordem/base.h)
@@ -39,6 +44,14 @@ CHOLMOD_LIBS := -lcholmod -lsuitesparseconfig
 PC_REQUIRES := gsl
 PC_CHOLMOD_LIBS := $(CHOLMOD_LIBS) -lglpk
 endif
+# MPI=1: the same sources through mpicc (Debian libopenmpi-dev); the examples see AD_MPI. The
+# library itself calls no MPI.
+MPI ?= 0
+ifeq ($(MPI),1)
+CC := mpicc
+BUILD ?= build/mpi
+MPI_CPPFLAGS := -DAD_MPI=1
+endif
 SANITIZE ?= 0
 ifeq ($(SANITIZE),1)
 BUILD ?= build/sanitize
@@ -49,7 +62,7 @@ BUILD ?= build
 SANLDFLAGS :=
 endif
 
-CPPFLAGS_ALL := -Iinclude -Ilib $(shell pkg-config --cflags $(DEP_PKGS) 2>/dev/null) $(CHOLMOD_CFLAGS)
+CPPFLAGS_ALL := $(MPI_CPPFLAGS) -Iinclude -Ilib $(shell pkg-config --cflags $(DEP_PKGS) 2>/dev/null) $(CHOLMOD_CFLAGS)
 CFLAGS_ALL := $(STD) $(WARN) $(OPT) -fopenmp -fPIC $(CFLAGS)
 LIBS_DEP := $(CHOLMOD_LIBS) -lglpk $(shell pkg-config --libs $(DEP_PKGS) 2>/dev/null || echo -lgsl -lgslcblas) -lm
 LDFLAGS_ALL := -fopenmp $(SANLDFLAGS) $(LDFLAGS)
@@ -73,7 +86,7 @@ BENCH_SRC := $(sort $(wildcard bench/*.c))
 DEMO_SCALE ?= demo
 DEMO_OUT ?= demo_out
 
-.PHONY: all deps check demo examples bench install uninstall installcheck clean lib fuzz
+.PHONY: all deps check demo examples bench install uninstall installcheck clean lib fuzz fuzz-seeds check-valgrind check-mpi
 
 all: deps lib
 
@@ -123,6 +136,12 @@ examples: deps $(EXAMPLE_BIN)
 demo: deps $(BUILD)/examples/stable_region
 	$(BUILD)/examples/stable_region --scale $(DEMO_SCALE) --out $(DEMO_OUT)
 
+# The MPI build's bit-identity check (needs libopenmpi-dev): CHECK_MPI_DIRECTIONS=10 for all
+# of Table 4 (minutes), default 3.
+check-mpi: deps examples
+	$(MAKE) --no-print-directory MPI=1 examples
+	sh tests/check_mpi.sh build/mpi/examples/stable_region
+
 # Benchmarks: a separate optimised build of the library and the bench programs.
 bench: deps
 	$(MAKE) --no-print-directory BUILD=$(BENCH_BUILD) OPT="$(BENCH_OPT)" lib
@@ -166,7 +185,8 @@ installcheck: deps
 	@echo "installcheck: OK"
 
 # libFuzzer harnesses (clang; Debian clang + libclang-rt-14-dev): build/fuzz/<name>;
-# run e.g. build/fuzz/fuzz_materials -max_total_time=60
+# run e.g. build/fuzz/fuzz_materials -max_total_time=60 (seeds: data/materials.txt,
+# fuzz/seeds_stl/, fuzz/seeds_recording/; .ci/run shows the CI invocations)
 FUZZ_SRC := $(sort $(wildcard fuzz/*.c))
 fuzz:
 	@mkdir -p build/fuzz
@@ -174,6 +194,27 @@ fuzz:
 	  clang $(CPPFLAGS_ALL) -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -fopenmp \
 	    -Wno-pass-failed -fsanitize=fuzzer,address,undefined $$s $(LIB_SRC) $(LIBS_DEP) \
 	    -o build/fuzz/$$(basename $$s .c) || exit 1; done
+
+# Seed checkpoints of fuzz/fuzz_checkpoint.c (small valid files covering every section; made
+# again whenever the checkpoint format changes): fuzz/seeds_checkpoint/*.adck
+fuzz-seeds: deps $(STATIC)
+	@mkdir -p $(BUILD)/fuzz-seeds
+	$(CC) $(CPPFLAGS_ALL) $(CFLAGS_ALL) fuzz/seeds_checkpoint/make_seeds.c $(STATIC) $(LDFLAGS_ALL) \
+	    $(LIBS_DEP) -o $(BUILD)/fuzz-seeds/make_seeds
+	$(BUILD)/fuzz-seeds/make_seeds fuzz/seeds_checkpoint
+
+# The whole Check binary under valgrind memcheck (apt-get install valgrind): no fork, so
+# valgrind sees the cases; definite and indirect leaks are errors; tests/valgrind.supp holds
+# the suppressions (libgomp's thread pool). Some 30-50x slower than natively: the full suite
+# takes hours on 2 cores (calib's compression and repose cases dominate; checkpoint ~8 min,
+# materials + shapes + probe + study ~5 min), so it is not part of .ci/run; select with
+# CK_RUN_SUITE=<suite> and CK_RUN_CASE=<case>, as for make check.
+VALGRIND ?= valgrind
+VALGRIND_FLAGS ?= --tool=memcheck --leak-check=full --errors-for-leak-kinds=definite,indirect \
+    --error-exitcode=1 --num-callers=30 --suppressions=tests/valgrind.supp
+check-valgrind: deps $(TEST_BIN)
+	@command -v $(VALGRIND) >/dev/null || { echo "check-valgrind: $(VALGRIND) not found (apt-get install valgrind)" >&2; exit 1; }
+	CK_FORK=no OMP_NUM_THREADS=2 OMP_WAIT_POLICY=PASSIVE $(VALGRIND) $(VALGRIND_FLAGS) $(TEST_BIN)
 
 clean:
 	rm -rf build $(DEMO_OUT)

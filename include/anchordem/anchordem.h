@@ -12,6 +12,9 @@
 #include "scenario.h"
 #include "study.h"
 #include "record.h"
+#include "recording.h"
 #include "materials.h"
 #include "calib.h"
+#include "validate.h"
+#include "checkpoint.h"
 #endif

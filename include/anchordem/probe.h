@@ -86,10 +86,12 @@ ad_status ad_probe_clone(const ad_probe *probe, ad_probe **out);
 const char *ad_probe_errmsg(const ad_probe *probe);
 
 /* AD_ERR_INVALID: mass ≤ 0, an inertia tensor not symmetric positive definite, a
- * non-finite value; AD_ERR_CAPACITY beyond AD_MAX_BODIES; AD_ERR_STATE once stepped. */
+ * non-finite value; AD_ERR_CAPACITY beyond AD_MAX_BODIES; AD_ERR_STATE once stepped or
+ * attached. */
 ad_status ad_probe_add_body(ad_probe *probe, const ad_body_def *def, int *body);
 /* AD_ERR_INVALID: unknown body, a joint between a body and itself, a zero axis, negative
- * stiffness or damping; AD_ERR_STATE once stepped. */
+ * stiffness or damping; AD_ERR_STATE once stepped. A clone counts as not stepped: joints may
+ * be added to it (anchor_m and axis are then read at its bodies' current poses). */
 ad_status ad_probe_add_joint(ad_probe *probe, const ad_joint_def *def, int *joint);
 int ad_probe_body_count(const ad_probe *probe);
 int ad_probe_joint_count(const ad_probe *probe);
@@ -223,6 +225,7 @@ ad_status ad_probe_mass_centre(const ad_probe *probe, double *mass_kg, ad_vec3 *
  * strength factor) around each anchor; then the probe is released to rest on the bonded bed
  * under rest gravity, held (default) or released (rest_released). The probe is returned
  * held unless rest_released; ad_scenario_run releases its copy. */
+#define AD_PRESTRAIN_INCREMENTS 4
 typedef struct ad_anchor_bed_def {
     double half_width_m;            /* box half width in x and y about the footprint centre;
                                        default 0.30 */
@@ -255,6 +258,13 @@ typedef struct ad_anchor_bed_def {
     int rest_released;
     double settle_time_s;           /* longest settling of the loose bed, and the rest of the probe
                                        on the bonded bed (fixed, damped); default 0.3 */
+    /* radial pre-strain of the anchors, Δr/r: once the bed is bonded, each anchor rod grows
+       from its radius r to r (1 + anchor_prestrain) in AD_PRESTRAIN_INCREMENTS steps against
+       the bonded grains around it (a hole drilled undersized, or the cuttings packed around
+       the rod: a cavity expansion, docs/probe.md §10), so that the grains press on the rod and
+       its shaft friction resists pull-out; 0 (the default of this def): wished in place with
+       no contact pressure. The study scales set their own (lib/study/setup.c) */
+    double anchor_prestrain;
     const ad_bond_model_def *bond;  /* NULL: the bed is not bonded */
     ad_progress_fn progress;        /* may be NULL */
     void *user;
@@ -265,13 +275,15 @@ typedef struct ad_insert_report {
     size_t particles;               /* after carving */
     size_t fine_particles, coarse_particles;
     size_t removed;                 /* carved out */
-    double lowered_m;               /* how far the held probe was lowered onto the surface */
+    double lowered_m;               /* how far the held probe was lowered onto the surface
+                                       (negative: raised off a swollen bed) */
     double surface_z_m;             /* measured surface height */
     size_t bonds;
     double settle_time_s;           /* bed + probe */
     ad_vec3 footpad_force_N;        /* total reaction on the footpads after settling */
     ad_vec3 anchor_force_N;         /* total reaction on the anchors after settling */
     ad_vec3 body_force_N;
+    size_t prestrain_bonds_broken;  /* bonds broken while the anchors grew (anchor_prestrain) */
 } ad_insert_report;
 
 /* Prepares bed and probe as above. The probe is attached to the bed on return, and the
