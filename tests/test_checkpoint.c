@@ -262,6 +262,27 @@ static void spit(const char *path, const void *d, size_t n)
 static int has(const char *msg, const char *word) { return strstr(msg, word) != NULL; }
 
 /* ---- restart ---- */
+/* 1 if both beds hold the same two-level neighbour list: the Verlet list, the contact list
+ * with its history, and the inner skin's state (which decides the next refilter). */
+static int same_neighbour_lists(const ad_bed *x, const ad_bed *y)
+{
+    const ad_cand *cx = &x->cand, *cy = &y->cand;
+    const ad_nlist *lx = &x->list, *ly = &y->list;
+    if (x->list_valid != y->list_valid || cx->n_rows != cy->n_rows || cx->n_pairs != cy->n_pairs ||
+        lx->n_rows != ly->n_rows || lx->n_pairs != ly->n_pairs || x->inner_frac != y->inner_frac ||
+        x->inner_step != y->inner_step || x->growth_at_inner != y->growth_at_inner)
+        return 0;
+    if (!x->list_valid)
+        return 1;
+    return !memcmp(cx->row_start, cy->row_start, (cx->n_rows + 1) * sizeof(uint32_t)) &&
+           !memcmp(cx->partner, cy->partner, cx->n_pairs * sizeof(uint32_t)) &&
+           !memcmp(lx->row_start, ly->row_start, (lx->n_rows + 1) * sizeof(uint32_t)) &&
+           !memcmp(lx->partner, ly->partner, lx->n_pairs * sizeof(uint32_t)) &&
+           !memcmp(lx->touch, ly->touch, lx->n_pairs) && !memcmp(lx->xi, ly->xi, 3 * lx->n_pairs * sizeof(double)) &&
+           !memcmp(x->x1, y->x1, x->n * sizeof(double)) && !memcmp(x->y1, y->y1, x->n * sizeof(double)) &&
+           !memcmp(x->z1, y->z1, x->n * sizeof(double));
+}
+
 START_TEST(bonded_bed_with_probe_restarts_bit_identically)
 {
     const long N = 500;
@@ -287,6 +308,7 @@ START_TEST(bonded_bed_with_probe_restarts_bit_identically)
     ck_assert_ptr_nonnull(pl);
     ck_assert_ptr_eq(ad_probe_bed(pl), l);
     ck_assert_msg(state_hash(l, pl) == state_hash(a, pa), "the state read back differs from the one written");
+    ck_assert_msg(same_neighbour_lists(l, a), "the neighbour lists read back differ from those written");
     /* read back and written again: the same bytes (nothing is lost or re-derived differently) */
     ck_assert_int_eq(ad_checkpoint_write(again, l, pl), AD_OK);
     size_t n1, n2;
@@ -313,6 +335,8 @@ START_TEST(bonded_bed_with_probe_restarts_bit_identically)
                   (unsigned long long)hr);
     ck_assert_msg(hl == hr, "the restarted run differs from the uninterrupted one (%016llx vs %016llx)",
                   (unsigned long long)hl, (unsigned long long)hr);
+    ck_assert_msg(same_neighbour_lists(l, r), "the restarted run's neighbour lists differ from the uninterrupted one's");
+    ck_assert_int_gt(l->inner_step, steps0 + N); /* the contact list was filtered again after the restart */
     /* the run really exercised what a restart must carry */
     ad_bond_counts bc;
     ad_bed_bond_counts(l, &bc);
@@ -441,6 +465,7 @@ START_TEST(bed_without_probe_restarts_bit_identically)
     const uint64_t hr = state_hash(r, NULL), ha = state_hash(a, NULL), hl = state_hash(l, NULL);
     ck_assert_msg(ha == hr, "N + N steps differ from 2N steps");
     ck_assert_msg(hl == hr, "the restarted bed differs from the uninterrupted one");
+    ck_assert_msg(same_neighbour_lists(l, r), "the restarted bed's neighbour lists differ from the uninterrupted one's");
     ad_bed_stats s;
     ck_assert_int_eq(ad_bed_stats_get(l, &s), AD_OK);
     ck_assert_int_gt(s.rebuilds, 4);
@@ -527,9 +552,16 @@ START_TEST(malformed_files_are_refused)
     unsigned char *d = patched(good, n, 1, &x, 1, 0);
     expect_format(bad, d, n, "magic", "wrong magic");
     free(d);
-    const uint32_t v2 = 2;
-    d = patched(good, n, 8, &v2, 4, 1);
-    expect_format(bad, d, n, "version 2", "wrong version");
+    const uint32_t v_next = AD_CK_FORMAT_VERSION + 1; /* a later format */
+    char v_word[32];
+    snprintf(v_word, sizeof v_word, "version %u", (unsigned)v_next);
+    d = patched(good, n, 8, &v_next, 4, 1);
+    expect_format(bad, d, n, v_word, "wrong version");
+    free(d);
+    const uint32_t v_prev = AD_CK_FORMAT_VERSION - 1; /* an earlier one (no Verlet list, no inner skin) */
+    snprintf(v_word, sizeof v_word, "version %u", (unsigned)v_prev);
+    d = patched(good, n, 8, &v_prev, 4, 1);
+    expect_format(bad, d, n, v_word, "earlier version");
     free(d);
     const uint32_t swapped = 0x0D0C0B0Au;
     d = patched(good, n, 12, &swapped, 4, 1);

@@ -1,7 +1,10 @@
 /* The bed's part of a checkpoint (docs/checkpoints.md): settings and clock, materials and
  * contact parameters, walls and shapes with their motion state and meshes, every
- * per-particle array, and the Verlet list with its contact history, so that a bed read back
- * continues bit-identically. The bonds are the bond module's (lib/bond/bond_checkpoint.c).
+ * per-particle array, and both levels of the neighbour list (the Verlet list of the skin and
+ * the contact list filtered from it, with its contact history and the inner skin's state), so
+ * that a bed read back continues bit-identically: the next refilter and rebuild happen at the
+ * same steps and give the same pairs in the same order as without the checkpoint. The bonds
+ * are the bond module's (lib/bond/bond_checkpoint.c).
  *
  * Each struct is described once (io_* functions) for both directions. Reading rebuilds
  * what has a public constructor through it (the def, materials, contacts, walls, shapes,
@@ -23,8 +26,9 @@
 #include "record/checkpoint_io.h"
 
 /* Bytes one particle, one list pair and one wall take at least in their sections. */
-#define PARTICLE_BYTES (23 * 8 + 4 + 4 + 8 + 1 + 3 * 8 + AD_WALL_SLOTS * 4 + AD_WALL_SLOTS * 6 * 8)
+#define PARTICLE_BYTES (23 * 8 + 4 + 4 + 8 + 1 + 3 * 8 + AD_WALL_SLOTS * 4 + AD_WALL_SLOTS * 6 * 8 + 3 * 8)
 #define PAIR_BYTES (4 + 1 + 3 * 8 + 6 * 8)
+#define CAND_PAIR_BYTES 4 /* a Verlet-list pair: its partner */
 #define WALL_BYTES 200
 /* Coordinates beyond this are refused (the neighbour grid refuses 1e12 m too). */
 #define MAX_COORD 1e12
@@ -97,6 +101,11 @@ static void io_clock(ad_ck *c, ad_bed *b)
     ad_ck_long(c, &b->rebuilds);
     ad_ck_int(c, &b->rebuilds_since_sort);
     ad_ck_f64(c, &b->wall_drift);
+    /* the contact list's inner skin (neighbour.c): its fraction of the skin, and the growth
+     * and step count at the last filter */
+    ad_ck_f64(c, &b->inner_frac);
+    ad_ck_f64(c, &b->growth_at_inner);
+    ad_ck_long(c, &b->inner_step);
 }
 
 static void check_clock(ad_ck *c, const ad_bed *b)
@@ -123,6 +132,11 @@ static void check_clock(ad_ck *c, const ad_bed *b)
     ad_ck_expect(c, isfinite(b->growth_since_build) && b->growth_since_build >= 0 &&
                         isfinite(b->wall_drift) && b->wall_drift >= 0,
                  "growth or wall travel not finite and >= 0");
+    ad_ck_expect(c, b->inner_frac >= 1.0 / 32.0 && b->inner_frac <= 1.0,
+                 "inner skin fraction = %g; must be in [1/32, 1]", b->inner_frac);
+    ad_ck_expect(c, b->growth_at_inner >= 0 && b->growth_at_inner <= b->growth_since_build && b->inner_step >= 0,
+                 "growth at the last filter (%g m) not in [0, growth since the build] or negative filter step",
+                 b->growth_at_inner);
 }
 
 static void write_core(ad_ck *c, ad_bed *b)
@@ -344,6 +358,9 @@ static void io_particles(ad_ck *c, ad_bed *b)
     ad_ck_f64v(c, b->fext, 3 * n);
     ad_ck_i32v(c, b->wkey, AD_WALL_SLOTS * n);
     ad_ck_f64v(c, b->whist, AD_WALL_SLOTS * 6 * n);
+    double *const at_filter[] = {b->x1, b->y1, b->z1}; /* positions at the last contact-list filter */
+    for (size_t k = 0; k < 3; k++)
+        ad_ck_f64v(c, at_filter[k], n);
 }
 
 static void write_particles(ad_ck *c, ad_bed *b)
@@ -357,9 +374,10 @@ static void write_particles(ad_ck *c, ad_bed *b)
 static void check_particles(ad_ck *c, const ad_bed *b)
 {
     for (size_t i = 0; i < b->n && ad_ck_ok(c); i++) {
-        const double p[6] = {b->x[i], b->y[i], b->z[i], b->x0[i], b->y0[i], b->z0[i]};
+        const double p[9] = {b->x[i],  b->y[i],  b->z[i],  b->x0[i], b->y0[i],
+                             b->z0[i], b->x1[i], b->y1[i], b->z1[i]};
         int pos_ok = 1;
-        for (int k = 0; k < 6; k++)
+        for (int k = 0; k < 9; k++)
             pos_ok = pos_ok && fabs(p[k]) < MAX_COORD;
         ad_ck_expect(c, pos_ok, "particle %zu: position (%g, %g, %g) not finite or beyond %g m", i, b->x[i],
                      b->y[i], b->z[i], MAX_COORD);
@@ -404,7 +422,7 @@ static void read_particles(ad_ck *c, ad_bed *b)
     ad_ck_leave(c);
 }
 
-/* ---- the Verlet list ---- */
+/* ---- the neighbour list: the contact list, then the Verlet list it is filtered from ---- */
 static void write_list(ad_ck *c, ad_bed *b)
 {
     if (!b->list_valid)
@@ -422,41 +440,52 @@ static void write_list(ad_ck *c, ad_bed *b)
     if (has_mr)
         ad_ck_f64v(c, l->mr, 3 * l->n_pairs);
     ad_ck_f64v(c, l->jload, 6 * l->n_pairs);
+    ad_cand *cd = &b->cand; /* built with every contact list (ad_bed_build_list) */
+    ad_ck_size(c, &cd->n_rows);
+    ad_ck_count(c, &cd->n_pairs, CAND_PAIR_BYTES, UINT32_MAX - 1, "Verlet pair count");
+    ad_ck_u32v(c, cd->row_start, cd->n_rows + 1);
+    ad_ck_u32v(c, cd->partner, cd->n_pairs);
     ad_ck_end(c);
 }
 
-/* The index arrays the force pass uses, derived from row_start and partner exactly as
- * ad_bed_build_list derives them (neighbour.c): the reverse index with each pair's j-side
- * slot, and each gather block's span of owner rows. */
-static int derive_index(ad_nlist *l)
+/* 1 if the CSR row starts of rows rows run ascending from 0 to np. */
+static int rows_ascending(const uint32_t *row_start, size_t rows, size_t np)
 {
-    const size_t n = l->n_rows, np = l->n_pairs;
-    uint32_t *cursor = malloc((n + 1) * sizeof *cursor);
-    if (!cursor)
-        return -1;
-    memset(l->rev_start, 0, (n + 1) * sizeof(uint32_t));
-    for (size_t p = 0; p < np; p++)
-        l->rev_start[l->partner[p] + 1]++;
-    for (size_t i = 0; i < n; i++)
-        l->rev_start[i + 1] += l->rev_start[i];
-    memcpy(cursor, l->rev_start, (n + 1) * sizeof *cursor);
-    for (size_t p = 0; p < np; p++)
-        l->jslot[p] = cursor[l->partner[p]]++;
-    free(cursor);
-    for (size_t gb = 0; gb < l->n_gblocks; gb++) {
-        const size_t i0 = gb * AD_BLOCK, i1 = i0 + AD_BLOCK < n ? i0 + AD_BLOCK : n;
-        l->glo[gb] = (uint32_t)i0;
-        l->ghi[gb] = (uint32_t)(i1 - 1);
+    int ok = row_start[0] == 0 && row_start[rows] == np;
+    for (size_t i = 0; i < rows && ok; i++)
+        ok = row_start[i] <= row_start[i + 1];
+    return ok;
+}
+
+/* The Verlet list (after the contact list): rows as the contact list's, each row's partners
+ * strictly ascending (as the grid search sorts them), other particles of those rows. */
+static void read_cand(ad_ck *c, ad_bed *b, size_t n_rows)
+{
+    ad_cand *cd = &b->cand;
+    size_t rows = 0, np = 0;
+    ad_ck_size(c, &rows);
+    ad_ck_count(c, &np, CAND_PAIR_BYTES, UINT32_MAX - 1, "Verlet pair count");
+    if (!ad_ck_expect(c, rows == n_rows, "a Verlet list of %zu rows for a contact list of %zu", rows, n_rows))
+        return;
+    if (ad_cand_reserve(cd, rows, np)) {
+        ad_ck_fail(c, AD_ERR_NOMEM, "no memory for %zu Verlet pairs", np);
+        return;
     }
-    for (size_t i = 0; i < n; i++)
-        for (uint32_t p = l->row_start[i]; p < l->row_start[i + 1]; p++) {
-            const size_t gb = l->partner[p] / AD_BLOCK;
-            if (i < l->glo[gb])
-                l->glo[gb] = (uint32_t)i;
-            if (i > l->ghi[gb])
-                l->ghi[gb] = (uint32_t)i;
+    cd->n_pairs = np;
+    ad_ck_u32v(c, cd->row_start, rows + 1);
+    ad_ck_u32v(c, cd->partner, np);
+    if (!ad_ck_ok(c))
+        return;
+    if (!ad_ck_expect(c, rows_ascending(cd->row_start, rows, np),
+                      "Verlet row starts not ascending from 0 to the %zu pairs", np))
+        return;
+    for (size_t i = 0; i < rows && ad_ck_ok(c); i++)
+        for (uint32_t p = cd->row_start[i]; p < cd->row_start[i + 1] && ad_ck_ok(c); p++) {
+            const uint32_t j = cd->partner[p];
+            ad_ck_expect(c, j < rows && j != i && (p == cd->row_start[i] || cd->partner[p - 1] < j),
+                         "Verlet pair %u: partner %u of particle %zu (%zu rows) out of range or order",
+                         (unsigned)p, (unsigned)j, i, rows);
         }
-    return 0;
 }
 
 static void read_list(ad_ck *c, ad_bed *b)
@@ -479,6 +508,7 @@ static void read_list(ad_ck *c, ad_bed *b)
     l->n_pairs = np;
     l->cap = cap;
     l->n_gblocks = ng - 1;
+    l->rows_cap = n_rows;
     l->row_start = malloc((n_rows + 1) * sizeof(uint32_t));
     l->rev_start = malloc((n_rows + 1) * sizeof(uint32_t));
     l->glo = malloc(ng * sizeof(uint32_t));
@@ -504,18 +534,23 @@ static void read_list(ad_ck *c, ad_bed *b)
     ad_ck_f64v(c, l->jload, 6 * np);
     if (!ad_ck_ok(c))
         return;
-    int ok = l->row_start[0] == 0 && l->row_start[n_rows] == np;
-    for (size_t i = 0; i < n_rows && ok; i++)
-        ok = l->row_start[i] <= l->row_start[i + 1];
-    if (!ad_ck_expect(c, ok, "row starts not ascending from 0 to the %zu pairs", np))
+    if (!ad_ck_expect(c, rows_ascending(l->row_start, n_rows, np), "row starts not ascending from 0 to the %zu pairs",
+                      np))
         return;
     for (size_t p = 0; p < np && ad_ck_ok(c); p++)
         ad_ck_expect(c, l->partner[p] < n_rows && l->touch[p] <= 1, "pair %zu: partner %u of %zu rows, touch %u",
                      p, (unsigned)l->partner[p], n_rows, (unsigned)l->touch[p]);
     ad_ck_expect(c, all_finite(l->xi, 3 * np) && all_finite(l->jload, 6 * np) && (!has_mr || all_finite(l->mr, 3 * np)),
                  "contact history not finite");
-    if (ad_ck_ok(c) && derive_index(l) != 0)
-        ad_ck_fail(c, AD_ERR_NOMEM, "no memory for the reverse index");
+    read_cand(c, b, n_rows);
+    if (ad_ck_ok(c)) { /* the reverse index and gather spans, as the list build derives them */
+        uint32_t *cursor = malloc((n_rows + 1) * sizeof *cursor);
+        if (cursor)
+            ad_nlist_derive_index(l, cursor);
+        else
+            ad_ck_fail(c, AD_ERR_NOMEM, "no memory for the reverse index");
+        free(cursor);
+    }
     ad_ck_leave(c);
 }
 

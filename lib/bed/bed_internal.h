@@ -182,7 +182,13 @@ ad_status ad_bed_refilter_list(ad_bed *b);
 /* The inner skin, m. */
 static inline double ad_bed_inner_skin(const ad_bed *b) { return b->inner_frac * b->skin; }
 void ad_cand_free(ad_cand *c);
+/* Room for n_rows rows (n_rows set) and n_pairs pairs (n_pairs left as it was); 0 or -1. */
+int ad_cand_reserve(ad_cand *c, size_t n_rows, size_t n_pairs);
 ad_status ad_cand_copy(ad_cand *dst, const ad_cand *src);
+/* The index arrays the force pass uses, derived from l's row_start and partner: the reverse
+ * index (rev_start, jslot) and each gather block's span of owner rows (glo, ghi). cursor:
+ * scratch of n_rows + 1. */
+void ad_nlist_derive_index(ad_nlist *l, uint32_t *cursor);
 ad_status ad_nlist_copy(ad_nlist *dst, const ad_nlist *src);
 
 /* forces.c */

@@ -119,7 +119,7 @@ void ad_cand_free(ad_cand *c)
     memset(c, 0, sizeof *c);
 }
 
-static int cand_reserve(ad_cand *c, size_t n_rows, size_t n_pairs)
+int ad_cand_reserve(ad_cand *c, size_t n_rows, size_t n_pairs)
 {
     if (n_rows + 1 > c->rows_cap) {
         uint32_t *a = realloc(c->row_start, (n_rows + 1) * sizeof *a);
@@ -145,7 +145,7 @@ ad_status ad_cand_copy(ad_cand *dst, const ad_cand *src)
     memset(dst, 0, sizeof *dst);
     if (!src->row_start)
         return AD_OK;
-    if (cand_reserve(dst, src->n_rows, src->n_pairs))
+    if (ad_cand_reserve(dst, src->n_rows, src->n_pairs))
         return AD_ERR_NOMEM;
     memcpy(dst->row_start, src->row_start, (src->n_rows + 1) * sizeof(uint32_t));
     if (src->n_pairs)
@@ -190,6 +190,35 @@ static long find_pair(const ad_nlist *l, size_t i, size_t j)
         if (l->partner[p] == j)
             return (long)p;
     return -1;
+}
+
+void ad_nlist_derive_index(ad_nlist *nl, uint32_t *cursor)
+{
+    const size_t n = nl->n_rows, np = nl->n_pairs;
+    /* reverse index: for each particle, the slots of the pairs where it is the partner,
+     * ordered by pair index (stable counting sort; serial, O(pairs), only at rebuilds) */
+    memset(nl->rev_start, 0, (n + 1) * sizeof(uint32_t));
+    for (size_t p = 0; p < np; p++)
+        nl->rev_start[nl->partner[p] + 1]++;
+    for (size_t i = 0; i < n; i++)
+        nl->rev_start[i + 1] += nl->rev_start[i];
+    memcpy(cursor, nl->rev_start, (n + 1) * sizeof *cursor);
+    for (size_t p = 0; p < np; p++)
+        nl->jslot[p] = cursor[nl->partner[p]]++;
+    /* gather blocks: the span of rows whose pairs touch the block's particles */
+    for (size_t gb = 0; gb < nl->n_gblocks; gb++) {
+        const size_t i0 = gb * AD_BLOCK, i1 = i0 + AD_BLOCK < n ? i0 + AD_BLOCK : n;
+        nl->glo[gb] = (uint32_t)i0;
+        nl->ghi[gb] = (uint32_t)(i1 - 1);
+    }
+    for (size_t i = 0; i < n; i++)
+        for (uint32_t p = nl->row_start[i]; p < nl->row_start[i + 1]; p++) {
+            const size_t gb = nl->partner[p] / AD_BLOCK;
+            if (i < nl->glo[gb])
+                nl->glo[gb] = (uint32_t)i;
+            if (i > nl->ghi[gb])
+                nl->ghi[gb] = (uint32_t)i;
+        }
 }
 
 /* Positions the filter reads: the arrays (stride 1) or the packed state (stride 4). */
@@ -281,33 +310,7 @@ static ad_status build_inner(ad_bed *b, const size_t *old_of_new, pos_src ps)
             }
         }
     }
-    /* reverse index: for each particle, the slots of the pairs where it is the partner,
-     * ordered by pair index (stable counting sort; serial, O(pairs), only at rebuilds) */
-    memset(nl->rev_start, 0, (n + 1) * sizeof(uint32_t));
-    for (size_t p = 0; p < np; p++)
-        nl->rev_start[nl->partner[p] + 1]++;
-    for (size_t i = 0; i < n; i++)
-        nl->rev_start[i + 1] += nl->rev_start[i];
-    {
-        uint32_t *cursor = b->cursor;
-        memcpy(cursor, nl->rev_start, (n + 1) * sizeof *cursor);
-        for (size_t p = 0; p < np; p++)
-            nl->jslot[p] = cursor[nl->partner[p]]++;
-    }
-    /* gather blocks: the span of rows whose pairs touch the block's particles */
-    for (size_t gb = 0; gb < nl->n_gblocks; gb++) {
-        const size_t i0 = gb * AD_BLOCK, i1 = i0 + AD_BLOCK < n ? i0 + AD_BLOCK : n;
-        nl->glo[gb] = (uint32_t)i0;
-        nl->ghi[gb] = (uint32_t)(i1 - 1);
-    }
-    for (size_t i = 0; i < n; i++)
-        for (uint32_t p = nl->row_start[i]; p < nl->row_start[i + 1]; p++) {
-            const size_t gb = nl->partner[p] / AD_BLOCK;
-            if (i < nl->glo[gb])
-                nl->glo[gb] = (uint32_t)i;
-            if (i > nl->ghi[gb])
-                nl->ghi[gb] = (uint32_t)i;
-        }
+    ad_nlist_derive_index(nl, b->cursor);
     /* j-side loads: zero until the pair is next evaluated in contact */
     if (np)
         memset(nl->jload, 0, np * 6 * sizeof(double));
@@ -344,7 +347,7 @@ ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new)
         ad_hgrid_insert(gp, (int32_t)i, b->r[i], b->x[i], b->y[i], b->z[i]);
     const ad_hgrid g = *gp; /* a read-only copy for the parallel loops */
     ad_cand *cd = &b->cand;
-    if (cand_reserve(cd, n, 0))
+    if (ad_cand_reserve(cd, n, 0))
         return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for the neighbour list");
     const int nth = b->threads;
     cd->row_start[0] = 0;
@@ -354,7 +357,7 @@ ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new)
     for (size_t i = 0; i < n; i++)
         cd->row_start[i + 1] += cd->row_start[i];
     const size_t np = cd->row_start[n];
-    if (np >= UINT32_MAX || cand_reserve(cd, n, np))
+    if (np >= UINT32_MAX || ad_cand_reserve(cd, n, np))
         return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for %zu neighbour pairs", np);
     cd->n_pairs = np;
 #pragma omp parallel for schedule(static) num_threads(ad_threads(nth)) if (n >= b->par_min)

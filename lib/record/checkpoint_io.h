@@ -19,7 +19,7 @@
 #include "anchordem/types.h"
 #include "common/error.h"
 
-#define AD_CK_FORMAT_VERSION 1u
+#define AD_CK_FORMAT_VERSION 2u
 #define AD_CK_HEADER_BYTES 48u
 #define AD_CK_TRAILER_BYTES 16u
 #define AD_CK_TABLE_ENTRY_BYTES 24u
@@ -31,7 +31,7 @@ enum {
     AD_CK_BED_CORE = 2,       /* bed: def, clock, settings, materials, contact parameters */
     AD_CK_BED_WALLS = 3,      /* bed: walls, shapes and their meshes, with motion state */
     AD_CK_BED_PARTICLES = 4,  /* bed: every per-particle array */
-    AD_CK_BED_LIST = 5,       /* bed: the Verlet list with contact history */
+    AD_CK_BED_LIST = 5,       /* bed: the contact list with contact history, the Verlet list */
     AD_CK_BONDS = 6,          /* bond: bonds, state, constants, broken-bond log */
     AD_CK_PROBE = 7           /* probe: bodies, joints, rows, shapes, coupling */
 };
