@@ -12,6 +12,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "common/morton.h" /* the library's own Morton code (ad_bed_sort_spatial) */
+
 static double bench_now(void)
 {
     struct timespec t;
@@ -34,18 +36,6 @@ typedef struct bench_sphere {
     uint64_t key;
     long line;
 } bench_sphere;
-
-/* 21 bits → every third bit (Morton code) */
-static uint64_t bench_spread3(uint64_t v)
-{
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
-    return v;
-}
 
 static int bench_cmp_sphere(const void *a, const void *b)
 {
@@ -130,9 +120,9 @@ static ad_bed *bench_load_bed_order(const char *path, int threads, double skin_m
         }
         const double inv = 1.0 / (2.0 * rmin);
         for (long q = 0; q < ns; q++)
-            sp[q].key = bench_spread3((uint64_t)((sp[q].x - lo[0]) * inv)) |
-                        bench_spread3((uint64_t)((sp[q].y - lo[1]) * inv)) << 1 |
-                        bench_spread3((uint64_t)((sp[q].z - lo[2]) * inv)) << 2;
+            sp[q].key = ad_morton_spread3((uint64_t)((sp[q].x - lo[0]) * inv)) |
+                        ad_morton_spread3((uint64_t)((sp[q].y - lo[1]) * inv)) << 1 |
+                        ad_morton_spread3((uint64_t)((sp[q].z - lo[2]) * inv)) << 2;
         qsort(sp, (size_t)ns, sizeof *sp, bench_cmp_sphere);
     }
     for (long q = 0; q < ns; q++) {

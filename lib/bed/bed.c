@@ -6,6 +6,7 @@
 #include "bed/bed_internal.h"
 #include "bed/mesh.h"
 #include "bond/bonds.h"
+#include "common/morton.h"
 #include "common/vec3.h"
 
 /* ---- defaults ---- */
@@ -544,18 +545,6 @@ static int cmp_key(const void *a, const void *b)
     return (p->index > q->index) - (p->index < q->index);
 }
 
-static uint64_t spread3(uint64_t v)
-{
-    /* 21 bits → every third bit */
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
-    return v;
-}
-
 ad_status ad_bed_sort_spatial(ad_bed *b)
 {
     if (b->n < 2)
@@ -579,7 +568,7 @@ ad_status ad_bed_sort_spatial(ad_bed *b)
         uint64_t cx = (uint64_t)((b->x[i] - lo[0]) * inv);
         uint64_t cy = (uint64_t)((b->y[i] - lo[1]) * inv);
         uint64_t cz = (uint64_t)((b->z[i] - lo[2]) * inv);
-        k[i].code = spread3(cx) | spread3(cy) << 1 | spread3(cz) << 2;
+        k[i].code = ad_morton_spread3(cx) | ad_morton_spread3(cy) << 1 | ad_morton_spread3(cz) << 2;
         k[i].index = i;
     }
     qsort(k, b->n, sizeof *k, cmp_key);
