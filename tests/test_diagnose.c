@@ -634,7 +634,7 @@ START_TEST(test_emulator_site_strength)
     ck_assert_msg(ad_diagnosis_rescore(d, AD_EFFECT_SITE_STRENGTH, runs, 1, &rs) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     ck_assert_msg(rs.rms_rerun_N < 0.5 * rs.rms_null_N && rs.delta_bic > s.threshold,
                   "re-run RMS %g N vs null %g N, ΔBIC %g", rs.rms_rerun_N, rs.rms_null_N, rs.delta_bic);
-    ck_assert_int_eq(ad_diagnosis_rescore(d, AD_EFFECT_ROPE, runs, 1, &rs), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_rescore(d, AD_EFFECT_COUNT, runs, 1, &rs), AD_ERR_INVALID); /* not a candidate */
     ad_recording_destroy(rerun);
     ad_diagnosis_destroy(d);
     ad_recording_destroy(rec);

@@ -117,7 +117,7 @@ ad_status ad_rig_bracket(const ad_rig_def *def, const ad_bed *bed, const ad_prob
  * centre of mass along the rope), anchor1_force_N and anchor2_force_N (magnitudes of the bed's
  * reaction on each anchor); metadata source, depth_m, inclination_deg, anchor_diameter_m,
  * sample_rate_Hz, rope_stiffness_N_m, rope_speed_m_s, rope_slack_m, probe_mass_kg,
- * platform_gravity_m_s2, scale. The caller destroys *out. */
+ * platform_gravity_m_s2, packing_seed (the cast), scale. The caller destroys *out. */
 ad_status ad_rig_pull_recording(const ad_rig_def *def, const ad_rig_pull *pull, const char *source,
                                 ad_recording **out);
 

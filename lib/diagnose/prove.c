@@ -294,7 +294,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     ad_rig_bank bank;
     AD_TRY(ad_rig_bank_make(&d->diagnose, &model, &bank));
     pv_noise nz;
-    ad_status st = pv_noise_make(&bank, d->sensor.noise_sd_N, &nz);
+    ad_status st = pv_noise_make(&bank, d->sensor.noise_sd_N, !d->lab_casts_from_model, &nz);
     if (st != AD_OK) {
         ad_rig_bank_free(&bank);
         return st;

@@ -33,7 +33,7 @@ void pv_noise_free(pv_noise *n)
     memset(n, 0, sizeof *n);
 }
 
-ad_status pv_noise_make(const ad_rig_bank *b, double sd, pv_noise *o)
+ad_status pv_noise_make(const ad_rig_bank *b, double sd, int with_scatter, pv_noise *o)
 {
     memset(o, 0, sizeof *o);
     const ad_recording *r0 = b->baseline[0];
@@ -65,7 +65,7 @@ ad_status pv_noise_make(const ad_rig_bank *b, double sd, pv_noise *o)
                                       (b->seeds - 1) / (double)o->n
                                 : 0.0;
         for (size_t i = 0; i < o->n; i++)
-            o->sigma[c][i] = sqrt(sd * sd + var * (1.0 + 1.0 / b->seeds));
+            o->sigma[c][i] = sqrt(sd * sd + (with_scatter ? var * (1.0 + 1.0 / b->seeds) : 0.0));
     }
     /* the mean as a recording on the first seed's times */
     const int nc = ad_recording_column_count(r0);

@@ -6,7 +6,8 @@
 
 /* The noise of the proof's data at every time of the first baseline seed: the seeds' mean
  * force (and anchor forces) and σ² = σ_sensor² + (1 + 1/n) × the seeds' variance averaged
- * over the curve (the diagnosis's noise model). */
+ * over the curve (the diagnosis's noise model; with_scatter 0: the sensor's σ alone, as for
+ * a recording compared with the run of its own cast). */
 typedef struct pv_noise {
     size_t n;
     const double *t;       /* the first seed's times (a view) */
@@ -14,7 +15,7 @@ typedef struct pv_noise {
     double *sigma[3];
     ad_recording *mean_rec; /* the mean as a recording (the first seed's metadata) */
 } pv_noise;
-ad_status pv_noise_make(const ad_rig_bank *bank, double sensor_sd_N, pv_noise *out);
+ad_status pv_noise_make(const ad_rig_bank *bank, double sensor_sd_N, int with_scatter, pv_noise *out);
 void pv_noise_free(pv_noise *n);
 
 /* Floors of every effect parameter (ad_rig_proof_report.floor). */

@@ -81,30 +81,41 @@ static ad_status shifted(const ad_recording *run, const ad_recording *base, cons
  * noiseless sensor with the fitted settings. Every other effect is a DEM run with the option
  * switched on. */
 static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, const ad_rig_bank *bank,
-                           int effect, const double *params, ad_recording **out)
+                           int cast, int effect, const double *params, ad_recording **out)
 {
     ad_sensor_def sn = ad_sensor_def_default();
     sn.noise_sd_N = 0.0;
     ad_rig_def r = *rig;
-    r.bed.seed = d->first_seed;
+    r.bed.seed = d->first_seed + (unsigned long)(cast >= 0 ? cast : 0);
     r.threads = d->threads;
     AD_TRY(ad_rig_set_effect(&r, &sn, effect, params));
+    const ad_recording *base = bank->baseline[cast >= 0 ? cast : 0];
     if (effect == AD_EFFECT_SENSOR || effect == AD_EFFECT_DELAY) {
         sn.sample_rate_Hz = r.sample_rate_Hz;
-        sn.anchor_channels = ad_recording_column_index(bank->baseline[0], "anchor1_force_N") >= 0;
-        return ad_sensor_read(&sn, bank->baseline[0], "final run: the baseline through the fitted sensor", out);
+        sn.anchor_channels = ad_recording_column_index(base, "anchor1_force_N") >= 0;
+        if (cast >= 0)
+            return ad_sensor_read(&sn, base, "final run: the cast's run through the fitted sensor", out);
+        /* the seeds' mean through the sensor: the mean first (a zero effect), then read */
+        ad_recording *mean;
+        AD_TRY(shifted(base, base, (const ad_recording *const *)bank->baseline, bank->seeds, &mean));
+        const ad_status st = ad_sensor_read(&sn, mean, "final run: the model's mean through the fitted sensor", out);
+        ad_recording_destroy(mean);
+        return st;
     }
     if (d->log) {
         char line[160];
-        snprintf(line, sizeof line, "model: final run with %s at its fitted values, depth %.0f mm",
-                 ad_effect_name(effect), 1e3 * r.probe.anchor_depth_m);
+        snprintf(line, sizeof line, "model: final run with %s at its fitted values, depth %.0f mm, packing seed %lu",
+                 ad_effect_name(effect), 1e3 * r.probe.anchor_depth_m, r.bed.seed);
         d->log(line, d->user);
     }
     ad_recording *run;
     AD_TRY(ad_rig_simulate(&r, "libanchordem rig simulation: final run at the fitted values", &run, NULL));
+    if (cast >= 0) {
+        *out = run;
+        return AD_OK;
+    }
     /* carried over to the seeds' mean as the bank is */
-    const ad_status st = shifted(run, bank->baseline[0], (const ad_recording *const *)bank->baseline,
-                                 bank->seeds, out);
+    const ad_status st = shifted(run, base, (const ad_recording *const *)bank->baseline, bank->seeds, out);
     ad_recording_destroy(run);
     return st;
 }
@@ -125,19 +136,32 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
     ad_diagnosis *g;
     AD_TRY(ad_diagnosis_create(&d->diagnosis, &g));
     ad_status st = AD_OK;
+    int casts[64];
     for (int i = 0; i < n && st == AD_OK; i++) {
         const ad_rig_bank *b = &banks[i];
         char name[64];
         snprintf(name, sizeof name, "test%02d", i + 1);
-        st = ad_diagnosis_add_condition(g, names && names[i] ? names[i] : name, recs[i],
-                                        (const ad_recording *const *)b->baseline, b->seeds);
+        /* a recording that names its cast (packing_seed) when the model has run that cast:
+           compared with that run alone (a digital twin of the specimen), the bank carried
+           over to it; otherwise with the mean of the model's casts and their scatter */
+        const ad_recording *const *base = (const ad_recording *const *)b->baseline;
+        int n_base = b->seeds;
+        long seed = -1;
+        casts[i] = -1;
+        if (ad_recording_meta(recs[i], "packing_seed") &&
+            ad_recording_meta_int(recs[i], "packing_seed", &seed) == AD_OK && seed >= (long)d->first_seed &&
+            seed < (long)d->first_seed + b->seeds) {
+            casts[i] = (int)(seed - (long)d->first_seed);
+            base = (const ad_recording *const *)&b->baseline[casts[i]];
+            n_base = 1;
+        }
+        st = ad_diagnosis_add_condition(g, names && names[i] ? names[i] : name, recs[i], base, n_base);
         for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
             if (b->runs[e] < 2)
                 continue;
             ad_recording *sh[8] = {0};
             for (int k = 0; k < b->runs[e] && st == AD_OK; k++)
-                st = shifted(b->run[e][k], b->baseline[0], (const ad_recording *const *)b->baseline, b->seeds,
-                             &sh[k]);
+                st = shifted(b->run[e][k], b->baseline[0], base, n_base, &sh[k]);
             if (st == AD_OK)
                 st = ad_diagnosis_add_bank(g, i, e, (const ad_recording *const *)sh, b->value[e], b->runs[e]);
             for (int k = 0; k < b->runs[e]; k++)
@@ -161,7 +185,7 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             }
         ad_recording *runs[64] = {0};
         for (int i = 0; i < n && st == AD_OK && idx >= 0; i++)
-            st = final_run(d, &rigs[i], &banks[i], chosen, c.params, &runs[i]);
+            st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, &runs[i]);
         ad_rescore rs;
         if (st == AD_OK && idx >= 0)
             st = ad_diagnosis_rescore(g, chosen, (const ad_recording *const *)runs, n, &rs);

@@ -159,9 +159,8 @@ static ad_status candidate_features(ad_diagnosis *d, const dg_fit *f, ad_candida
     return AD_OK;
 }
 
-static ad_status run(ad_diagnosis *d)
+static void effective_n(ad_diagnosis *d)
 {
-    AD_TRY(dg_ranges(d));
     d->n_eff = 0;
     for (int i = 0; i < d->n_cond; i++)
         for (int ch = 0; ch < DG_NCH; ch++)
@@ -169,6 +168,12 @@ static ad_status run(ad_diagnosis *d)
                 const double r = d->cond[i].rho[ch];
                 d->n_eff += d->cond[i].n * (1 - r) / (1 + r); /* n_eff = n(1−ρ)/(1+ρ) */
             }
+}
+
+/* The null fit, the mismatch map and every eligible candidate's fit. */
+static ad_status fit_all(ad_diagnosis *d)
+{
+    effective_n(d);
     /* the null: the re-tuned baseline */
     AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, 1, &d->fits[0]));
     double *g[DG_MAX_CONDITIONS * DG_NCH];
@@ -176,6 +181,7 @@ static ad_status run(ad_diagnosis *d)
         for (int ch = 0; ch < DG_NCH; ch++)
             g[i * DG_NCH + ch] = d->cond[i].null_g[ch];
     AD_TRY(dg_fit_curves(d, &d->fits[0], g));
+    d->map_n = 0;
     AD_TRY(dg_map_build(d));
     d->n_cand = 1;
     dg_candidate_fill(d, &d->fits[0], &d->cand[0]);
@@ -191,6 +197,63 @@ static ad_status run(ad_diagnosis *d)
         AD_TRY(candidate_features(d, f, c));
         d->n_cand++;
     }
+    return AD_OK;
+}
+
+/* The noise seen through the best-fitting model (mismatch.md B6: σ_sensor by a difference
+ * estimator when nothing better is known). The difference estimator on rec − baseline takes
+ * every mismatch finer than its lags for noise: a delayed or shifted curve, whose residual is
+ * rough wherever the DEM curve is. Once every candidate is fitted, the residual of the one
+ * with the smallest χ² (the null included) is a better measure of the sensor's noise (as
+ * Mallows' C_p takes σ² from the fullest model): when its RMS is below the first estimate,
+ * σ and ρ are taken from it (the seed scatter added back) and everything is fitted again,
+ * the bootstrap threshold included. Returns 1 in *changed when it did. */
+static ad_status renoise(ad_diagnosis *d, int *changed)
+{
+    *changed = 0;
+    int best = 0;
+    for (int k = 1; k < d->n_cand; k++)
+        if (d->cand[k].chi2 < d->cand[best].chi2)
+            best = k;
+    for (int i = 0; i < d->n_cond; i++) {
+        dg_cond *c = &d->cond[i];
+        double *out[DG_NCH];
+        for (int ch = 0; ch < DG_NCH; ch++)
+            out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
+        AD_TRY(dg_model_eval(d, c, d->fits[best].effect, d->fits[best].theta, d->fits[best].s, out));
+        for (int ch = 0; ch < DG_NCH; ch++) {
+            if (!c->has[ch])
+                continue;
+            double ss = 0, lo = INFINITY, hi = -INFINITY;
+            for (size_t k = 0; k < c->n; k++) {
+                out[ch][k] = c->y[ch][k] - out[ch][k];
+                ss += out[ch][k] * out[ch][k];
+                lo = fmin(lo, c->y[ch][k]);
+                hi = fmax(hi, c->y[ch][k]);
+            }
+            double rho = 0;
+            AD_TRY(ad_ar1_estimate(out[ch], c->n, &rho));
+            rho = fmin(0.95, fmax(0.0, rho));
+            const double seed2 = c->seed_sigma[ch] * c->seed_sigma[ch] * (1.0 + 1.0 / c->n_seeds);
+            const double sg = fmax(sqrt(ss / (double)c->n + seed2), fmax(d->def.sigma_floor_rel * (hi - lo), 1e-300));
+            if (sg < 0.8 * c->sigma[ch]) {
+                c->sigma[ch] = sg;
+                c->rho[ch] = rho;
+                *changed = 1;
+            }
+        }
+    }
+    return AD_OK;
+}
+
+static ad_status run(ad_diagnosis *d)
+{
+    AD_TRY(dg_ranges(d));
+    AD_TRY(fit_all(d));
+    int changed = 0;
+    AD_TRY(renoise(d, &changed));
+    if (changed)
+        AD_TRY(fit_all(d));
     return dg_select(d);
 }
 

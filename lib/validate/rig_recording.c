@@ -20,6 +20,9 @@ static ad_status set_conditions(ad_recording *r, const ad_rig_def *d, const char
     AD_TRY(ad_recording_set_meta_double(r, "rope_speed_m_s", d->rope_speed_m_s));
     AD_TRY(ad_recording_set_meta_double(r, "rope_slack_m", d->rope_slack_m));
     AD_TRY(ad_recording_set_meta_double(r, "platform_gravity_m_s2", d->platform_gravity_m_s2));
+    char seed[32];
+    snprintf(seed, sizeof seed, "%lu", d->bed.seed);
+    AD_TRY(ad_recording_set_meta(r, "packing_seed", seed));
     return ad_recording_set_meta(r, "scale", ad_scale_name(d->scale));
 }
 
