@@ -47,7 +47,7 @@ static const dg_effect_row rows[AD_EFFECT_COUNT] = {
     [AD_EFFECT_RATE] = {"rate", R, 1, {{"damping_factor", "1", "1", 0.1, 10.0, 1.0, 1}},
         "peak and softening change with the bond damping (loading rate)",
         "strength scale", "tests at a second rope speed"},
-    [AD_EFFECT_CLEARANCE] = {"clearance", R, 1, {{"clearance_m", "m", "1", 0.0, 2e-3, 0.0, 0}},
+    [AD_EFFECT_CLEARANCE] = {"clearance", R, 1, {{"clearance_m", "m", "1", 0.0, 1e-3, 0.0, 0}},
         "lower initial stiffness and peak, more gradual softening",
         "anchor compliance (stiffness) and strength scale (peak)",
         "the shape of the softening branch; displacement_m"},
