@@ -50,6 +50,7 @@ typedef struct gen {
     double noise_F, noise_X, noise_A, rho; /* AR(1) noise sd and coefficient */
     unsigned long seed;
     double mass;              /* metadata probe_mass_kg */
+    int no_anchors;           /* 1: only time_s, force_N, displacement_m */
 } gen;
 
 static gen gen_default(void)
@@ -110,7 +111,8 @@ static ad_recording *gen_run(const gen *g)
     }
     static const char *const cols[] = {"time_s", "force_N", "displacement_m", "anchor1_force_N", "anchor2_force_N"};
     ad_recording *r;
-    ck_assert_int_eq(ad_recording_create(cols, 5, &r), AD_OK);
+    const int ncol = g->no_anchors ? 3 : 5;
+    ck_assert_int_eq(ad_recording_create(cols, ncol, &r), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_stiffness_N_m", 2e5), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_speed_m_s", g->v), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "probe_mass_kg", g->mass), AD_OK);
@@ -154,7 +156,7 @@ static ad_recording *gen_run(const gen *g)
                 row[c + 1] += e[c];
             }
         }
-        ck_assert_int_eq(ad_recording_append(r, row), AD_OK);
+        ck_assert_int_eq(ad_recording_append(r, row), AD_OK); /* the first ncol values */
     }
     gsl_rng_free(rng);
     free(tf);
@@ -543,9 +545,53 @@ END_TEST
 
 START_TEST(test_recover_tilt)
 {
+    /* tilted away from the wall: a Coulomb bearing cannot lower the force (toward the wall the
+     * two are confounded at one rope speed: test_confounded_ambiguous) */
     gen g = gen_noisy();
-    g.tilt_N = 2 * 9.81 * sin(3 * PI / 180);
-    check_recovered(AD_EFFECT_TILT, &g, 0, 3.0);
+    g.tilt_N = 2 * 9.81 * sin(-3 * PI / 180);
+    check_recovered(AD_EFFECT_TILT, &g, 0, -3.0);
+}
+END_TEST
+
+/* Confounded pairs come out ambiguous, not confidently wrong (mismatch.md C6). */
+START_TEST(test_confounded_ambiguous)
+{
+    /* a Coulomb-only bearing at one rope speed adds a constant force once the probe moves: the
+     * same signature as a tilt */
+    gen gb = gen_default();
+    gb.n = 1500;
+    ad_recording *base = gen_run(&gb);
+    gen g = gen_noisy();
+    g.mu_N = 0.06 * 2 * 9.81; /* 1.18 N, the force of a 3.4° tilt */
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_AMBIGUOUS, "Coulomb bearing vs tilt: verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    int has_b = 0, has_t = 0;
+    for (int k = 0; k < s.n_tied; k++) {
+        has_b |= s.tied[k] == AD_EFFECT_BEARING;
+        has_t |= s.tied[k] == AD_EFFECT_TILT;
+    }
+    ck_assert_msg(has_b && has_t, "tied: %d candidates, bearing %d, tilt %d (%s)", s.n_tied, has_b, has_t, s.advice);
+    ck_assert_ptr_nonnull(strstr(s.advice, "second rope speed"));
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+    /* a sensor gain without the anchor channels: confounded with the strength scale */
+    gb.no_anchors = 1;
+    base = gen_run(&gb);
+    g = gen_noisy();
+    g.no_anchors = 1;
+    g.gain = 1.15;
+    rec = gen_run(&g);
+    d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_AMBIGUOUS, "gain without anchors: verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    ck_assert_ptr_nonnull(strstr(s.advice, "anchor1_force_N"));
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
 }
 END_TEST
 
@@ -856,6 +902,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_recover_compliance);
     tcase_add_test(fit, test_recover_bearing);
     tcase_add_test(fit, test_recover_tilt);
+    tcase_add_test(fit, test_confounded_ambiguous);
     tcase_add_test(fit, test_null_data);
     tcase_add_test(fit, test_out_of_catalogue);
     tcase_add_test(fit, test_emulator_site_strength);

@@ -46,7 +46,7 @@ ad_status ad_effect_apply(int effect, const double *params, const ad_diag_rig *r
         if (b.ch[c] && !(ch[c] = malloc(b.n * sizeof(double))))
             st = ad_fail(NULL, AD_ERR_NOMEM, "ad_effect_apply: out of memory");
     if (st == AD_OK)
-        st = dg_transform(&b, ref.i_onset, &tp, &r, b.t, b.n, ch, &w);
+        st = dg_transform(&b, &tp, &r, b.t, b.n, ch, &w);
     /* the result: the baseline's columns and metadata, the transformed channels replaced */
     const int nc = ad_recording_column_count(baseline);
     const char *names[AD_RECORDING_MAX_COLUMNS];

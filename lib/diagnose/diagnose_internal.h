@@ -69,9 +69,9 @@ typedef struct dg_work {
     double *tn, *f, *x, *a1, *a2, *xdot;
 } dg_work;
 void dg_work_free(dg_work *w);
-/* Transforms src (whose loading starts at i_onset) and samples it at the grid times
- * tg[0..n): out[c] (NULL to skip) receives channel c. */
-ad_status dg_transform(const dg_trace *src, size_t i_onset, const dg_tparams *p, const dg_rig *rig,
+/* Transforms src and samples it at the grid times tg[0..n): out[c] (NULL to skip) receives
+ * channel c. */
+ad_status dg_transform(const dg_trace *src, const dg_tparams *p, const dg_rig *rig,
                        const double *tg, size_t n, double *const out[DG_NCH], dg_work *w);
 
 /* The catalogue row of an effect, and the fit range of its parameters. */

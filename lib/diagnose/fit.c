@@ -27,18 +27,16 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, int effect, const double *t
     dg_tparams_null(&p);
     p.strength = s;
     const dg_trace *src = &c->base;
-    size_t i_onset = c->ref.i_onset;
     if (effect >= 0 && ad_effect_kind_of(effect) == AD_EFFECT_RERUN) {
         if (!c->emu[effect])
             return ad_fail(&d->err, AD_ERR_STATE, "diagnosis: condition %s has no bank for %s",
                            c->name, ad_effect_name(effect));
         AD_TRY(dg_emulator_eval(c->emu[effect], theta[0], &c->emu_tr));
         src = &c->emu_tr;
-        i_onset = 0;
     } else if (effect >= 0) {
         AD_TRY(dg_tparams_set(effect, theta, &c->rig, &p));
     }
-    return dg_transform(src, i_onset, &p, &c->rig, c->tg, c->n, out, &c->work);
+    return dg_transform(src, &p, &c->rig, c->tg, c->n, out, &c->work);
 }
 
 typedef struct fit_ctx {

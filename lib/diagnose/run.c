@@ -116,6 +116,10 @@ void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c)
          * interval covers is consistent with the bound */
         if (f->ci_hi[k] < d->phys_lo[f->effect][k] || f->ci_lo[k] > d->phys_hi[f->effect][k])
             c->in_bounds = 0;
+        /* pegged at the edge of the fit range: the data want more than the range allows */
+        const double lo = d->fit_lo[f->effect][k], hi = d->fit_hi[f->effect][k], w = 1e-3 * (hi - lo);
+        if (f->theta[k] < lo + w || f->theta[k] > hi - w)
+            c->in_bounds = 0;
     }
     if (!c->identifiable)
         snprintf(c->warning, sizeof c->warning,

@@ -113,6 +113,58 @@ static double force_rms(const ad_diagnosis *d, int which)
     return sqrt(ss / (double)nn);
 }
 
+/* Whether candidate k ties with candidate b: above the threshold, in bounds, and within the
+ * ambiguity band in ΔBIC or fitting as well (χ² within the band) with more parameters — a
+ * parameter count alone does not tell which physics it is. */
+static int ties(const ad_diagnosis *d, int k, int b, double threshold)
+{
+    const ad_candidate *c = &d->cand[k], *bc = &d->cand[b];
+    return k != b && c->delta_bic > threshold && c->in_bounds &&
+           (c->delta_bic >= bc->delta_bic - d->def.ambiguity_delta_bic ||
+            c->chi2 <= bc->chi2 + d->def.ambiguity_delta_bic);
+}
+
+/* Lists b and its ties in s->tied, and the measurements that would tell them apart. */
+static void list_ties(const ad_diagnosis *d, int b, ad_diagnosis_summary *s)
+{
+    const ad_candidate *bc = &d->cand[b];
+    s->effect = bc->effect;
+    s->n_params = bc->n_params;
+    for (int k = 0; k < bc->n_params; k++) {
+        s->params[k] = bc->params[k];
+        s->ci_lo[k] = bc->ci_lo[k];
+        s->ci_hi[k] = bc->ci_hi[k];
+    }
+    s->n_tied = 0;
+    s->tied[s->n_tied++] = bc->effect;
+    for (int k = 1; k < d->n_cand; k++)
+        if (ties(d, k, b, s->threshold))
+            s->tied[s->n_tied++] = d->cand[k].effect;
+    size_t len = (size_t)snprintf(s->advice, sizeof s->advice, "to tell apart:");
+    for (int k = 0; k < s->n_tied && len < sizeof s->advice; k++)
+        len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, " %s: %s;",
+                                ad_effect_name(s->tied[k]), ad_effect_discriminator(s->tied[k]));
+    if (!bc->identifiable && len < sizeof s->advice)
+        snprintf(s->advice + len, sizeof s->advice - len, " %s", bc->warning);
+}
+
+/* Final curves and residual structure of candidate k. */
+static ad_status final_of(ad_diagnosis *d, int k, ad_diagnosis_summary *s)
+{
+    double *g[DG_MAX_CONDITIONS * DG_NCH];
+    double *gf[DG_MAX_CONDITIONS];
+    for (int i = 0; i < d->n_cond; i++) {
+        for (int ch = 0; ch < DG_NCH; ch++)
+            g[i * DG_NCH + ch] = d->cond[i].final_g[ch];
+        gf[i] = d->cond[i].final_g[DG_F];
+    }
+    AD_TRY(dg_fit_curves(d, &d->fits[k], g));
+    AD_TRY(dg_structure(d, gf, &s->ljung_box_p, &s->max_segment_sigma));
+    s->residual_structured = s->ljung_box_p < d->def.ljung_box_p || s->max_segment_sigma > d->def.segment_sigma;
+    s->rms_after_N = force_rms(d, 2);
+    return AD_OK;
+}
+
 ad_status dg_select(ad_diagnosis *d)
 {
     ad_diagnosis_summary *s = &d->summary;
@@ -124,7 +176,10 @@ ad_status dg_select(ad_diagnosis *d)
     s->bootstrap_sets = d->def.bootstrap_sets;
     s->threshold = fmax(q95, d->def.min_threshold);
     s->strength_scale = d->fits[0].s;
-    /* acceptance */
+    s->rms_before_N = force_rms(d, 0);
+    s->rms_null_N = force_rms(d, 1);
+    s->effect = AD_EFFECT_NONE;
+    /* acceptance: ΔBIC beyond the threshold, CI excluding the null, a feature moved */
     int best = -1;
     for (int k = 1; k < d->n_cand; k++) {
         ad_candidate *c = &d->cand[k];
@@ -133,72 +188,71 @@ ad_status dg_select(ad_diagnosis *d)
         if (c->accepted && (best < 0 || c->delta_bic > d->cand[best].delta_bic))
             best = k;
     }
-    /* the final model's curves */
-    const dg_fit *ff = best >= 0 ? &d->fits[best] : &d->fits[0];
-    double *g[DG_MAX_CONDITIONS * DG_NCH];
-    double *gf[DG_MAX_CONDITIONS];
-    for (int i = 0; i < d->n_cond; i++) {
-        for (int ch = 0; ch < DG_NCH; ch++)
-            g[i * DG_NCH + ch] = d->cond[i].final_g[ch];
-        gf[i] = d->cond[i].final_g[DG_F];
-    }
-    AD_TRY(dg_fit_curves(d, ff, g));
-    AD_TRY(dg_structure(d, gf, &s->ljung_box_p, &s->max_segment_sigma));
-    s->residual_structured = s->ljung_box_p < d->def.ljung_box_p || s->max_segment_sigma > d->def.segment_sigma;
-    s->rms_before_N = force_rms(d, 0);
-    s->rms_null_N = force_rms(d, 1);
-    s->rms_after_N = force_rms(d, 2);
-    s->effect = AD_EFFECT_NONE;
     if (best < 0) {
-        s->verdict = s->residual_structured ? AD_VERDICT_UNEXPLAINED : AD_VERDICT_NO_MISMATCH;
+        AD_TRY(final_of(d, 0, s));
+        if (!s->residual_structured) {
+            s->verdict = AD_VERDICT_NO_MISMATCH;
+            snprintf(s->message, sizeof s->message,
+                     "no candidate passes (threshold ΔBIC %.3g); residual at the noise level "
+                     "(Ljung-Box p %.3g, largest PELT segment %.3g sigma)",
+                     s->threshold, s->ljung_box_p, s->max_segment_sigma);
+            return AD_OK;
+        }
+        /* structured, nothing accepted: does a candidate account for it all the same (not
+         * identifiable, or moving no feature beyond the re-tuned baseline's reach)? */
+        const double lb = s->ljung_box_p, seg = s->max_segment_sigma;
+        int plaus = -1;
+        for (int k = 1; k < d->n_cand; k++)
+            if (d->cand[k].delta_bic > s->threshold && d->cand[k].in_bounds &&
+                (plaus < 0 || d->cand[k].delta_bic > d->cand[plaus].delta_bic))
+                plaus = k;
+        if (plaus > 0) {
+            AD_TRY(final_of(d, plaus, s));
+            if (!s->residual_structured) {
+                s->verdict = AD_VERDICT_AMBIGUOUS;
+                list_ties(d, plaus, s);
+                snprintf(s->message, sizeof s->message,
+                         "%s accounts for the structured residual (ΔBIC %.3g > %.3g) but %s",
+                         ad_effect_name(d->cand[plaus].effect), d->cand[plaus].delta_bic, s->threshold,
+                         !d->cand[plaus].identifiable ? "is not identifiable with these channels"
+                         : !d->cand[plaus].ci_excludes_null ? "its interval covers the null value"
+                         : "moves no feature beyond the re-tuned baseline's by the required sigma");
+                return AD_OK;
+            }
+        }
+        AD_TRY(final_of(d, 0, s));
+        s->verdict = AD_VERDICT_UNEXPLAINED;
         snprintf(s->message, sizeof s->message,
-                 s->residual_structured
-                     ? "no candidate passes (threshold ΔBIC %.3g) but the residual is structured "
-                       "(Ljung-Box p %.3g, PELT segment %.3g sigma): physics outside the catalogue"
-                     : "no candidate passes (threshold ΔBIC %.3g); residual at the noise level "
-                       "(Ljung-Box p %.3g, largest PELT segment %.3g sigma)",
-                 s->threshold, s->ljung_box_p, s->max_segment_sigma);
+                 "no candidate passes (threshold ΔBIC %.3g) but the residual is structured "
+                 "(Ljung-Box p %.3g, PELT segment %.3g sigma): physics outside the catalogue",
+                 s->threshold, lb, seg);
         return AD_OK;
     }
+    AD_TRY(final_of(d, best, s));
     const ad_candidate *bc = &d->cand[best];
-    s->effect = bc->effect;
-    s->n_params = bc->n_params;
-    for (int k = 0; k < bc->n_params; k++) {
-        s->params[k] = bc->params[k];
-        s->ci_lo[k] = bc->ci_lo[k];
-        s->ci_hi[k] = bc->ci_hi[k];
-    }
-    s->tied[s->n_tied++] = bc->effect;
-    for (int k = 1; k < d->n_cand; k++)
-        if (k != best && d->cand[k].delta_bic > s->threshold &&
-            d->cand[k].delta_bic >= bc->delta_bic - d->def.ambiguity_delta_bic)
-            s->tied[s->n_tied++] = d->cand[k].effect;
+    list_ties(d, best, s);
     if (s->n_tied > 1 || !bc->identifiable) {
         s->verdict = AD_VERDICT_AMBIGUOUS;
-        size_t len = 0;
-        len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, "to tell apart:");
-        for (int k = 0; k < s->n_tied && len < sizeof s->advice; k++)
-            len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, " %s: %s;",
-                                    ad_effect_name(s->tied[k]), ad_effect_discriminator(s->tied[k]));
-        if (!bc->identifiable && len < sizeof s->advice)
-            snprintf(s->advice + len, sizeof s->advice - len, " %s", bc->warning);
-        snprintf(s->message, sizeof s->message,
-                 "%s fits best (ΔBIC %.3g > %.3g) but %s", ad_effect_name(bc->effect), bc->delta_bic,
-                 s->threshold, s->n_tied > 1 ? "other candidates are within the ambiguity band"
-                                             : "it is not identifiable with these channels");
+        snprintf(s->message, sizeof s->message, "%s fits best (ΔBIC %.3g > %.3g) but %s",
+                 ad_effect_name(bc->effect), bc->delta_bic, s->threshold,
+                 s->n_tied > 1 ? "other candidates fit as well" : "it is not identifiable with these channels");
     } else if (s->residual_structured) {
         s->verdict = AD_VERDICT_UNEXPLAINED;
+        s->advice[0] = '\0';
+        s->effect = AD_EFFECT_NONE; /* the curves after are the partial candidate's */
+        s->n_tied = s->n_params = 0;
         snprintf(s->message, sizeof s->message,
                  "%s improves the fit (ΔBIC %.3g) but leaves a structured residual (Ljung-Box p %.3g, "
                  "PELT segment %.3g sigma): not explained by the catalogue", ad_effect_name(bc->effect),
                  bc->delta_bic, s->ljung_box_p, s->max_segment_sigma);
     } else {
         s->verdict = AD_VERDICT_EXPLAINED;
+        s->advice[0] = '\0';
         snprintf(s->message, sizeof s->message,
                  "explained by %s: ΔBIC %.3g > threshold %.3g, CI excludes the null, moves %s by %.3g sigma",
                  ad_effect_name(bc->effect), bc->delta_bic, s->threshold, bc->feature, bc->feature_sigma);
     }
-    if (d->n_cond >= 2)
+    if (d->n_cond >= 2 && s->verdict != AD_VERDICT_UNEXPLAINED)
         AD_TRY(loco(d, bc->effect, s));
     return AD_OK;
 }

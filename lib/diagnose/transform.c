@@ -21,10 +21,11 @@
  *                 ad_bearing_friction; the probe's speed ẋ from displacement_m, else from
  *                 the rope kinematics ẋ = v − Ḟ/k_r, in the transformed timing by fixed-point
  *                 iteration)
- *   tilt:         F' += m g sin(tilt) in the states after the loading onset (the probe is
+ *   tilt:         F' += m g sin(tilt) in the states where the rope is taut (the probe is
  *                 pressed toward the wall; once the rope is taut it carries that weight too;
  *                 before, the wall does, so nothing is seen — unlike a sensor offset). The
  *                 rope takes the step up while the probe is held: a linear ramp in time.
+ *                 The soil's preload shift W/k0 of the displacement is neglected.
  *   sensor:       F_meas = g F + F0 (applied last, force channel only)
  *   delay:        F_meas(t) = F(t − τ) (force channel only; a sensor or acquisition lag). */
 #include <math.h>
@@ -137,7 +138,7 @@ static void sample(const double *tn, size_t m, const double *const *ys, double *
     }
 }
 
-ad_status dg_transform(const dg_trace *src, size_t i_onset, const dg_tparams *p, const dg_rig *rig,
+ad_status dg_transform(const dg_trace *src, const dg_tparams *p, const dg_rig *rig,
                        const double *tg, size_t n, double *const out[DG_NCH], dg_work *w)
 {
     const size_t m = src->n;
@@ -148,10 +149,27 @@ ad_status dg_transform(const dg_trace *src, size_t i_onset, const dg_tparams *p,
      * speed is taken from the transformed timing by a fixed-point iteration (3 passes;
      * the first from the baseline's timing) */
     const int bearing = p->coulomb != 0.0 || p->viscous_N_s_m != 0.0;
+    /* the last slack state (zero tension) stands for the probe at rest until the rope went
+     * taut: give it the taut moment from the rope equation of the first taut state, so that
+     * the rise between the two starts where it did, not a sample early */
+    size_t j_slack = m, j_taut = m;
+    double t_taut = 0;
+    for (size_t j = 0; j < m; j++)
+        if (fb[j] > 0) {
+            j_taut = j;
+            if (j > 0 && fb[j - 1] <= 0) {
+                t_taut = tb[j] - ((xb ? xb[j] - xb[j - 1] : 0.0) + fb[j] / kr) / v;
+                if (t_taut > tb[j - 1] && t_taut < tb[j])
+                    j_slack = j - 1;
+            }
+            break;
+        }
     for (int pass = 0; pass < (bearing ? 4 : 1); pass++) {
         if (bearing)
             for (size_t j = 0; j < m; j++) {
-                const size_t a = j > 0 ? j - 1 : 0, b = j + 1 < m ? j + 1 : m - 1;
+                /* central differences, except at rest: a state reached without moving from
+                 * the one before has no speed (static friction holds the probe) */
+                const size_t a = j > 0 ? j - 1 : 0, b = j + 1 < m && !(xb && xb[j] == xb[a]) ? j + 1 : j;
                 double dt = pass ? w->tn[b] - w->tn[a] : 0.0;
                 if (!(dt > 0))
                     dt = tb[b] - tb[a];
@@ -167,12 +185,12 @@ ad_status dg_transform(const dg_trace *src, size_t i_onset, const dg_tparams *p,
             double f = fs;
             if (bearing)
                 f += p->coulomb * tanh(w->xdot[j] / rig->v0) + p->viscous_N_s_m * w->xdot[j];
-            if (j >= i_onset)
+            if (j >= j_taut)
                 f += p->tilt_N;
             const double dx = p->compliance_m_N * fs;
             w->f[j] = f;
             w->x[j] = (xb ? xb[j] : 0.0) + dx;
-            w->tn[j] = tb[j] + (p->slack_m + dx + f / kn - fb[j] / kr) / v;
+            w->tn[j] = (j == j_slack ? t_taut : tb[j]) + (p->slack_m + dx + f / kn - fb[j] / kr) / v;
         }
     }
     for (size_t j = 0; j < m; j++) {
