@@ -706,10 +706,20 @@ START_TEST(test_two_conditions_report)
     def.effects = (1u << AD_EFFECT_ROPE) | (1u << AD_EFFECT_DELAY) | (1u << AD_EFFECT_ANCHOR_COMPLIANCE);
     ad_diagnosis *d;
     ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    /* condition 1 has two packing seeds (strength ±1 %): their scatter enters its noise */
+    gen gs = gen_default();
+    gs.fpk = 160 * 1.01;
+    ad_recording *seed2 = gen_run(&gs);
     for (int i = 0; i < 2; i++) {
-        const ad_recording *seeds[1] = {base[i]};
-        ck_assert_int_eq(ad_diagnosis_add_condition(d, i ? "depth 2" : "depth 1", rec[i], seeds, 1), AD_OK);
+        const ad_recording *seeds[2] = {base[i], seed2};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, i ? "depth 2" : "depth 1", rec[i], seeds, i + 1), AD_OK);
     }
+    double sg0, sg1, rho, ss0, ss1;
+    ck_assert_int_eq(ad_diagnosis_noise(d, 0, "force_N", &sg0, &rho, &ss0), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_noise(d, 1, "force_N", &sg1, &rho, &ss1), AD_OK);
+    ck_assert_close(ss0, 0.0, 0.0, "one seed: no seed scatter, N");
+    ck_assert_msg(ss1 > 0.1 && ss1 < 1.6 && sg1 > ss1, "two seeds 1 %% apart: seed scatter %g N, total sigma %g N", ss1, sg1);
+    ad_recording_destroy(seed2);
     ck_assert_int_eq(ad_diagnosis_run(d), AD_OK);
     ad_diagnosis_summary s;
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);

@@ -248,7 +248,10 @@ typedef struct ad_diagnosis_summary {
     double rms_before_N;         /* force_N RMS of rec − baseline over all conditions, N */
     double rms_null_N;           /* after the null fit (re-tuned baseline), N */
     double rms_after_N;          /* after the final model, N */
-    double ljung_box_p;          /* whitened residual of the final model */
+    double ljung_box_p;          /* whitened force residual of the final model, the smallest
+                                    over the conditions × their number (Bonferroni); conditions
+                                    with >= 2 seeds are not tested (their residual holds the
+                                    realisation's smooth difference from the seeds' mean) */
     double max_segment_sigma;    /* largest |mean| / σ of its PELT segments */
     int residual_structured;     /* ljung_box_p < def or max_segment_sigma > def */
     int loco_conditions;         /* conditions held out (0: fewer than 2 conditions or none

@@ -176,8 +176,7 @@ static ad_status rig_value(double given, const char *key, const ad_recording *a,
     return AD_OK;
 }
 
-ad_status dg_rig_resolve(const ad_diag_rig *def, const ad_recording *a, const ad_recording *b,
-                         dg_rig *out)
+ad_status dg_rig_check(const ad_diag_rig *def)
 {
     if (!(def->gravity_m_s2 >= 0) || !isfinite(def->gravity_m_s2) || !(def->bearing_v0_m_s > 0) ||
         !isfinite(def->bearing_v0_m_s) || !(def->probe_mass_kg >= 0) || !(def->rope_stiffness_N_m >= 0) ||
@@ -187,6 +186,13 @@ ad_status dg_rig_resolve(const ad_diag_rig *def, const ad_recording *a, const ad
                        "probe_mass_kg = %g, rope_stiffness_N_m = %g, rope_speed_m_s = %g (>= 0; 0 = "
                        "metadata)", def->gravity_m_s2, def->bearing_v0_m_s, def->probe_mass_kg,
                        def->rope_stiffness_N_m, def->rope_speed_m_s);
+    return AD_OK;
+}
+
+ad_status dg_rig_resolve(const ad_diag_rig *def, const ad_recording *a, const ad_recording *b,
+                         dg_rig *out)
+{
+    AD_TRY(dg_rig_check(def));
     AD_TRY(rig_value(def->rope_stiffness_N_m, "rope_stiffness_N_m", a, b, 1, &out->k_rope));
     AD_TRY(rig_value(def->rope_speed_m_s, "rope_speed_m_s", a, b, 1, &out->v_rope));
     AD_TRY(rig_value(def->probe_mass_kg, "probe_mass_kg", a, b, 0, &out->mass_kg));

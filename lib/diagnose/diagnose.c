@@ -79,7 +79,7 @@ static ad_status check_def(const ad_diagnosis_def *d)
                 "value %g%s", dg_effect(e)->name, p->name, lo, hi, p->unit, p->null_value,
                 p->log_scale ? " and be > 0 (a factor)" : "");
         }
-    return ad_diag_rig_default().bearing_v0_m_s > 0 ? AD_OK : AD_ERR_INVALID;
+    return dg_rig_check(&d->rig);
 }
 
 ad_status ad_diagnosis_create(const ad_diagnosis_def *def, ad_diagnosis **out)

@@ -36,6 +36,7 @@ typedef struct dg_rig {
     double mass_kg, g;      /* probe mass (0 if unknown), gravity */
     double v0;              /* bearing regularisation, m/s */
 } dg_rig;
+ad_status dg_rig_check(const ad_diag_rig *def); /* ranges of the def's fields */
 ad_status dg_rig_resolve(const ad_diag_rig *def, const ad_recording *a, const ad_recording *b,
                          dg_rig *out);
 

@@ -182,8 +182,11 @@ ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, do
             r[k] = c->y[DG_F][k] - g[i][k];
         dg_whiten(r, c->n, c->sigma[DG_F], c->rho[DG_F], e);
         const int h = c->n / 10 < 20 ? (int)(c->n / 10) : 20;
-        double q, p;
-        ad_status st = ad_ljung_box(e, c->n, h, &q, &p);
+        double q, p = 1.0;
+        /* with >= 2 seeds the residual holds the realisation's smooth, correlated difference
+         * from the seeds' mean, which Ljung–Box would always flag: there only segments beyond
+         * segment_sigma of the total σ (noise + seed scatter) count as structure */
+        ad_status st = c->n_seeds >= 2 ? AD_OK : ad_ljung_box(e, c->n, h, &q, &p);
         seg_max sm = {c->sigma[DG_F], 0.0};
         if (st == AD_OK)
             st = segments(r, c->n, c->sigma[DG_F], c->rho[DG_F], seg_track, &sm);
