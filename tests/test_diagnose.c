@@ -500,56 +500,48 @@ static void check_recovered(int effect, const gen *g_rec, int k_check, double tr
     ad_recording_destroy(base);
 }
 
-START_TEST(test_recover_sensor)
-{
-    gen g = gen_noisy();
-    g.offset = 3.0;
-    g.gain = 1.1;
-    check_recovered(AD_EFFECT_SENSOR, &g, 0, 3.0);
-    check_recovered(AD_EFFECT_SENSOR, &g, 1, 1.1);
-}
-END_TEST
+/* Each T effect planted at a clear strength: the generator's field, its value, and the
+ * parameter checked (with its true value). */
+static const struct plant {
+    int effect, k;
+    double truth;
+} plants[] = {
+    {AD_EFFECT_SENSOR, 0, 3.0},              /* offset 3 N (with gain 1.1) */
+    {AD_EFFECT_SENSOR, 1, 1.1},              /* gain 1.1 (with offset 3 N) */
+    {AD_EFFECT_DELAY, 0, 2e-3},              /* 2 ms: a tenth of the rise */
+    {AD_EFFECT_ROPE, 0, 0.4},                /* rope 0.4 × 2e5 N/m */
+    {AD_EFFECT_ANCHOR_COMPLIANCE, 0, 4e-6},  /* k_a = 2.5e5 N/m */
+    {AD_EFFECT_BEARING, 0, 0.25},            /* μ 0.25 (4.9 N) with c = 50 N s/m */
+    {AD_EFFECT_TILT, 0, -3.0},               /* away from the wall: a Coulomb bearing cannot
+                                                lower the force (toward it the two are
+                                                confounded at one speed: see below) */
+};
 
-START_TEST(test_recover_delay)
+START_TEST(test_recover_planted)
 {
+    const struct plant *pl = &plants[_i];
     gen g = gen_noisy();
-    g.delay = 2e-3;
-    check_recovered(AD_EFFECT_DELAY, &g, 0, 2e-3);
-}
-END_TEST
-
-START_TEST(test_recover_rope)
-{
-    gen g = gen_noisy();
-    g.k_rope = 0.4 * 2e5;
-    check_recovered(AD_EFFECT_ROPE, &g, 0, 0.4);
-}
-END_TEST
-
-START_TEST(test_recover_compliance)
-{
-    gen g = gen_noisy();
-    g.compliance = 4e-6;
-    check_recovered(AD_EFFECT_ANCHOR_COMPLIANCE, &g, 0, 4e-6);
-}
-END_TEST
-
-START_TEST(test_recover_bearing)
-{
-    gen g = gen_noisy();
-    g.mu_N = 0.25 * 2 * 9.81;
-    g.visc = 50;
-    check_recovered(AD_EFFECT_BEARING, &g, 0, 0.25);
-}
-END_TEST
-
-START_TEST(test_recover_tilt)
-{
-    /* tilted away from the wall: a Coulomb bearing cannot lower the force (toward the wall the
-     * two are confounded at one rope speed: test_confounded_ambiguous) */
-    gen g = gen_noisy();
-    g.tilt_N = 2 * 9.81 * sin(-3 * PI / 180);
-    check_recovered(AD_EFFECT_TILT, &g, 0, -3.0);
+    switch (pl->effect) {
+    case AD_EFFECT_SENSOR:
+        g.offset = 3.0, g.gain = 1.1;
+        break;
+    case AD_EFFECT_DELAY:
+        g.delay = pl->truth;
+        break;
+    case AD_EFFECT_ROPE:
+        g.k_rope = pl->truth * 2e5;
+        break;
+    case AD_EFFECT_ANCHOR_COMPLIANCE:
+        g.compliance = pl->truth;
+        break;
+    case AD_EFFECT_BEARING:
+        g.mu_N = pl->truth * 2 * 9.81, g.visc = 50;
+        break;
+    default:
+        g.tilt_N = 2 * 9.81 * sin(pl->truth * PI / 180);
+        break;
+    }
+    check_recovered(pl->effect, &g, pl->k, pl->truth);
 }
 END_TEST
 
@@ -834,7 +826,9 @@ START_TEST(test_bad_input)
     ad_effect_param ep;
     ck_assert_int_eq(ad_effect_param_info(AD_EFFECT_COUNT, 0, &ep), AD_ERR_INVALID);
     ck_assert_int_eq(ad_effect_param_info(AD_EFFECT_TILT, 1, &ep), AD_ERR_INVALID);
-    ck_assert_int_eq(ad_diagnosis_candidate_get(d, 0, NULL), AD_ERR_STATE);
+    ad_candidate cnd;
+    ck_assert_int_eq(ad_diagnosis_candidate_get(d, 0, &cnd), AD_ERR_STATE);
+    ck_assert_int_eq(ad_diagnosis_candidate_get(d, 0, NULL), AD_ERR_NULL);
     ad_diagnosis_destroy(d);
     ad_diagnosis_destroy(NULL);
     ad_recording_destroy(nof);
@@ -906,12 +900,7 @@ Suite *suite_diagnose(void)
     suite_add_tcase(s, tr);
     TCase *fit = tcase_create("recovery");
     tcase_set_timeout(fit, AD_TEST_TIMEOUT_S);
-    tcase_add_test(fit, test_recover_sensor);
-    tcase_add_test(fit, test_recover_delay);
-    tcase_add_test(fit, test_recover_rope);
-    tcase_add_test(fit, test_recover_compliance);
-    tcase_add_test(fit, test_recover_bearing);
-    tcase_add_test(fit, test_recover_tilt);
+    tcase_add_loop_test(fit, test_recover_planted, 0, (int)(sizeof plants / sizeof plants[0]));
     tcase_add_test(fit, test_confounded_ambiguous);
     tcase_add_test(fit, test_null_data);
     tcase_add_test(fit, test_out_of_catalogue);

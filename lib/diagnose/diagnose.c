@@ -367,10 +367,11 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, cons
 }
 
 /* ---- results ---- */
-static ad_status need_run(const ad_diagnosis *d, const char *what)
+/* The checks of every read-out: a handle that has run, an out pointer. */
+static ad_status need_run(const ad_diagnosis *d, const char *what, const void *out)
 {
-    if (!d)
-        return ad_fail(NULL, AD_ERR_NULL, "%s: d is NULL", what);
+    if (!d || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "%s: %s is NULL", what, !d ? "d" : "out");
     if (!d->ran)
         return ad_fail(NULL, AD_ERR_STATE, "%s: call ad_diagnosis_run first", what);
     return AD_OK;
@@ -378,9 +379,7 @@ static ad_status need_run(const ad_diagnosis *d, const char *what)
 
 ad_status ad_diagnosis_summary_get(const ad_diagnosis *d, ad_diagnosis_summary *out)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_summary_get"));
-    if (!out)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_summary_get: out is NULL");
+    AD_TRY(need_run(d, "ad_diagnosis_summary_get", out));
     *out = d->summary;
     return AD_OK;
 }
@@ -389,9 +388,7 @@ int ad_diagnosis_candidate_count(const ad_diagnosis *d) { return d && d->ran ? d
 
 ad_status ad_diagnosis_candidate_get(const ad_diagnosis *d, int index, ad_candidate *out)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_candidate_get"));
-    if (!out)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_candidate_get: out is NULL");
+    AD_TRY(need_run(d, "ad_diagnosis_candidate_get", out));
     if (index < 0 || index >= d->n_cand)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_candidate_get: index = %d; must be in 0..%d",
                        index, d->n_cand - 1);
@@ -403,9 +400,7 @@ size_t ad_diagnosis_map_count(const ad_diagnosis *d) { return d && d->ran ? d->m
 
 ad_status ad_diagnosis_map_get(const ad_diagnosis *d, size_t index, ad_mismatch *out)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_map_get"));
-    if (!out)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_map_get: out is NULL");
+    AD_TRY(need_run(d, "ad_diagnosis_map_get", out));
     if (index >= d->map_n)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_map_get: index = %zu; the map has %zu entries",
                        index, d->map_n);
@@ -450,9 +445,9 @@ double dg_rms(const double *a, const double *b, size_t lo, size_t hi)
 ad_status ad_diagnosis_phase_rms(const ad_diagnosis *d, int condition, int phase, double *before_N,
                                  double *after_N)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_phase_rms"));
-    if (!before_N || !after_N)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_phase_rms: NULL argument");
+    AD_TRY(need_run(d, "ad_diagnosis_phase_rms", before_N));
+    if (!after_N)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_phase_rms: after_N is NULL");
     if (condition < 0 || condition >= d->n_cond || phase < 0 || phase >= AD_PHASE_COUNT)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_phase_rms: condition %d (0..%d), phase %d (0..%d)",
                        condition, d->n_cond - 1, phase, AD_PHASE_COUNT - 1);

@@ -43,10 +43,9 @@ ad_status dg_rig_resolve(const ad_diag_rig *def, const ad_recording *a, const ad
 /* Reference quantities of a curve (bounds are relative to them). */
 typedef struct dg_ref {
     double peak_N, peak_time_s, peak_x_m, k0_N_m;
-    size_t i_onset, i_peak;
 } dg_ref;
-/* Peak, its time and displacement, onset index (force >= frac·peak) and initial stiffness
- * (force against displacement, else time, least squares between 10 and 50 % of the peak). */
+/* Peak, its time (from the start) and displacement, and initial stiffness (force against
+ * displacement, else time, least squares between 10 and 50 % of the peak): dg_features_of. */
 void dg_reference(const dg_trace *tr, double onset_frac, dg_ref *out);
 
 /* What the state transform does: the union of every T effect and the strength scale. */
@@ -189,8 +188,8 @@ ad_status dg_map_push(ad_diagnosis *d, const ad_mismatch *m);
 /* Structure of the force residual of model curves g (per condition): Ljung–Box p (min over
  * conditions, Bonferroni-corrected) and the largest PELT segment |mean|/σ. */
 ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, double *seg_sigma);
-/* Model curves of a fit on every condition into g[i·DG_NCH + ch]. */
-ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, double **g);
+/* Model curves of a fit on every condition into their null_g (final = 0) or final_g (1). */
+ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */
 void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c);
 /* Selection: bootstrap threshold, acceptance and verdict. */

@@ -77,14 +77,14 @@ static int eligible(const ad_diagnosis *d, int e)
     return 1;
 }
 
-/* Model curves of fit f on every condition into g (per condition arrays, channel ch). */
-ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, double **g_per_cond_ch)
+/* Model curves of fit f on every condition into null_g or final_g. */
+ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final)
 {
     for (int i = 0; i < d->n_cond; i++) {
         dg_cond *c = &d->cond[i];
         double *out[DG_NCH];
         for (int ch = 0; ch < DG_NCH; ch++)
-            out[ch] = c->has[ch] ? g_per_cond_ch[i * DG_NCH + ch] : NULL;
+            out[ch] = !c->has[ch] ? NULL : final ? c->final_g[ch] : c->null_g[ch];
         AD_TRY(dg_model_eval(d, c, f->effect, f->theta, f->s, out));
     }
     return AD_OK;
@@ -175,11 +175,7 @@ static ad_status run(ad_diagnosis *d)
             }
     /* the null: the re-tuned baseline */
     AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, 1, &d->fits[0]));
-    double *g[DG_MAX_CONDITIONS * DG_NCH];
-    for (int i = 0; i < d->n_cond; i++)
-        for (int ch = 0; ch < DG_NCH; ch++)
-            g[i * DG_NCH + ch] = d->cond[i].null_g[ch];
-    AD_TRY(dg_fit_curves(d, &d->fits[0], g));
+    AD_TRY(dg_fit_curves(d, &d->fits[0], 0));
     AD_TRY(dg_map_build(d));
     d->n_cand = 1;
     dg_candidate_fill(d, &d->fits[0], &d->cand[0]);

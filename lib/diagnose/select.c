@@ -151,14 +151,10 @@ static void list_ties(const ad_diagnosis *d, int b, ad_diagnosis_summary *s)
 /* Final curves and residual structure of candidate k. */
 static ad_status final_of(ad_diagnosis *d, int k, ad_diagnosis_summary *s)
 {
-    double *g[DG_MAX_CONDITIONS * DG_NCH];
     double *gf[DG_MAX_CONDITIONS];
-    for (int i = 0; i < d->n_cond; i++) {
-        for (int ch = 0; ch < DG_NCH; ch++)
-            g[i * DG_NCH + ch] = d->cond[i].final_g[ch];
+    for (int i = 0; i < d->n_cond; i++)
         gf[i] = d->cond[i].final_g[DG_F];
-    }
-    AD_TRY(dg_fit_curves(d, &d->fits[k], g));
+    AD_TRY(dg_fit_curves(d, &d->fits[k], 1));
     AD_TRY(dg_structure(d, gf, &s->ljung_box_p, &s->max_segment_sigma));
     s->residual_structured = s->ljung_box_p < d->def.ljung_box_p || s->max_segment_sigma > d->def.segment_sigma;
     s->rms_after_N = force_rms(d, 2);

@@ -3,8 +3,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <gsl/gsl_fit.h>
-
 #include "diagnose/diagnose_internal.h"
 
 const char *const dg_channel_names[DG_NCH] = {"force_N", "displacement_m", "anchor1_force_N",
@@ -75,34 +73,11 @@ double dg_interp_at(const double *t, const double *y, size_t n, double q, size_t
 
 void dg_reference(const dg_trace *tr, double onset_frac, dg_ref *out)
 {
-    memset(out, 0, sizeof *out);
-    const double *f = tr->ch[DG_F];
-    size_t ip = 0;
-    for (size_t i = 1; i < tr->n; i++)
-        if (f[i] > f[ip])
-            ip = i;
-    out->i_peak = ip;
-    out->peak_N = f[ip];
-    out->peak_time_s = tr->t[ip] - tr->t[0];
-    const double *x = tr->ch[DG_X];
-    out->peak_x_m = x ? x[ip] - x[0] : NAN;
-    size_t i0 = 0;
-    while (i0 < ip && f[i0] < onset_frac * f[ip])
-        i0++;
-    out->i_onset = i0;
-    /* initial stiffness: least squares of force against displacement (else time) over the
-     * rows between 10 and 50 % of the peak before it */
-    const double *a = x ? x : tr->t;
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    size_t m = 0;
-    for (size_t i = i0; i <= ip; i++)
-        if (f[i] >= 0.1 * f[ip] && f[i] <= 0.5 * f[ip]) {
-            sx += a[i];
-            sy += f[i];
-            sxx += a[i] * a[i];
-            sxy += a[i] * f[i];
-            m++;
-        }
-    const double den = m * sxx - sx * sx;
-    out->k0_N_m = m >= 2 && den > 0 ? (m * sxy - sx * sy) / den : NAN;
+    const double *ch[DG_NCH] = {tr->ch[DG_F], tr->ch[DG_X], tr->ch[DG_A1], tr->ch[DG_A2]};
+    dg_features f;
+    dg_features_of(tr->t, ch, tr->n, onset_frac, &f);
+    out->peak_N = f.peak_N;
+    out->peak_time_s = f.peak_time_s - tr->t[0];
+    out->peak_x_m = f.has_x ? f.peak_x_m : NAN;
+    out->k0_N_m = f.k0;
 }
