@@ -545,6 +545,30 @@ START_TEST(test_recover_planted)
 }
 END_TEST
 
+/* Two effects at once: the forward step adds the second on top of the first. */
+START_TEST(test_two_effects)
+{
+    gen gb = gen_default();
+    gb.n = 1500;
+    ad_recording *base = gen_run(&gb);
+    gen g = gen_noisy();
+    g.k_rope = 0.4 * 2e5;
+    g.offset = 2.0;
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_ROPE && s.effect2 == AD_EFFECT_SENSOR,
+                  "rope + offset: verdict %s, effects %s + %s (%s)", ad_verdict_name(s.verdict),
+                  ad_effect_name(s.effect), ad_effect_name(s.effect2), s.message);
+    ck_assert_msg(fabs(s.params[0] - 0.4) <= TOL_PARAM_REL * 0.6, "rope factor %g, planted 0.4", s.params[0]);
+    ck_assert_msg(fabs(s.params2[0] - 2.0) <= TOL_PARAM_REL * 2.0, "offset %g N, planted 2", s.params2[0]);
+    ck_assert_msg(s.ci_lo2[0] <= 2.0 && 2.0 <= s.ci_hi2[0], "offset CI [%g, %g] misses 2", s.ci_lo2[0], s.ci_hi2[0]);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* Confounded pairs come out ambiguous, not confidently wrong (mismatch.md C6). */
 START_TEST(test_confounded_ambiguous)
 {
@@ -901,6 +925,7 @@ Suite *suite_diagnose(void)
     TCase *fit = tcase_create("recovery");
     tcase_set_timeout(fit, AD_TEST_TIMEOUT_S);
     tcase_add_loop_test(fit, test_recover_planted, 0, (int)(sizeof plants / sizeof plants[0]));
+    tcase_add_test(fit, test_two_effects);
     tcase_add_test(fit, test_confounded_ambiguous);
     tcase_add_test(fit, test_null_data);
     tcase_add_test(fit, test_out_of_catalogue);

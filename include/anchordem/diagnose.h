@@ -184,6 +184,8 @@ typedef struct ad_diagnosis_def {
                                    default 1e-3 */
     double onset_fraction;      /* loading onset: force reaches this fraction of its peak;
                                    default 0.05 */
+    int second_effect;          /* 1: when the chosen effect leaves a structured residual, try a
+                                   second one on top of it (forward step); default 1 */
     double bound_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS]; /* absolute bounds replacing the
                                    catalogue's; NaN (the default) keeps the catalogue's */
     double bound_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
@@ -241,6 +243,11 @@ typedef struct ad_diagnosis_summary {
     int tied[AD_EFFECT_COUNT];
     double params[AD_EFFECT_MAX_PARAMS], ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS];
     int n_params;                /* of effect (0 for none) */
+    int effect2;                 /* a second effect added by the forward step (the first
+                                    held fixed); AD_EFFECT_NONE if none */
+    int n_params2;
+    double params2[AD_EFFECT_MAX_PARAMS], ci_lo2[AD_EFFECT_MAX_PARAMS], ci_hi2[AD_EFFECT_MAX_PARAMS];
+    double delta_bic2;           /* BIC(first alone) − BIC(first + second) */
     double threshold;            /* ΔBIC an effect must exceed */
     double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data */
     int bootstrap_sets;

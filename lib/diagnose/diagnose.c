@@ -27,6 +27,7 @@ ad_diagnosis_def ad_diagnosis_def_default(void)
     d.cond_limit = 1e8;
     d.sigma_floor_rel = 1e-3;
     d.onset_fraction = 0.05;
+    d.second_effect = 1;
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
             d.bound_lo[e][k] = d.bound_hi[e][k] = NAN;
@@ -65,6 +66,8 @@ static ad_status check_def(const ad_diagnosis_def *d)
         "diagnosis: sigma_floor_rel = %g; must be in [0, 1)", d->sigma_floor_rel);
     REQ(d->onset_fraction > 0 && d->onset_fraction < 0.5,
         "diagnosis: onset_fraction = %g; must be in (0, 0.5)", d->onset_fraction);
+    REQ(d->second_effect == 0 || d->second_effect == 1, "diagnosis: second_effect = %d; must be 0 or 1",
+        d->second_effect);
     REQ((d->effects & ~AD_EFFECT_ALL) == 0, "diagnosis: effects = 0x%x; only bits 0..%d exist",
         d->effects, AD_EFFECT_COUNT - 1);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)

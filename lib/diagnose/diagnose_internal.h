@@ -12,6 +12,7 @@
 #define DG_MAXP (AD_EFFECT_MAX_PARAMS + 1) /* fitted parameters: s + the effect's */
 #define DG_Z95 1.959963984540054          /* two-sided 95 % normal quantile */
 #define DG_EMU_MAX_POINTS 2000            /* points of an emulated curve */
+#define DG_PAIR_SLOT (AD_EFFECT_COUNT + 1) /* fits[] slot of the forward step's pair */
 
 /* channels, in this order everywhere */
 enum { DG_F = 0, DG_X = 1, DG_A1 = 2, DG_A2 = 3, DG_NCH = 4 };
@@ -146,11 +147,14 @@ typedef struct dg_cond {
     dg_work work;
 } dg_cond;
 
-/* One fit. */
+/* One fit; fixed_effect (AD_EFFECT_NONE if none) is a first effect held at fixed_theta while
+ * effect is fitted on top of it (the forward step). */
 typedef struct dg_fit {
     int effect, np, ok;
     double theta[AD_EFFECT_MAX_PARAMS], ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS];
     double s, s_sd, chi2, max_corr, cond;
+    int fixed_effect;
+    double fixed_theta[AD_EFFECT_MAX_PARAMS];
 } dg_fit;
 
 struct ad_diagnosis {
@@ -165,21 +169,25 @@ struct ad_diagnosis {
     double phys_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], phys_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
     int n_cand;
     ad_candidate cand[AD_EFFECT_COUNT + 1];
-    dg_fit fits[AD_EFFECT_COUNT + 1];
+    dg_fit fits[AD_EFFECT_COUNT + 2]; /* null, candidates, then DG_PAIR_SLOT */
     ad_diagnosis_summary summary;
     ad_mismatch *map;
     size_t map_n, map_cap;
     int rescored;
     ad_rescore rescore;
+    int has_pair;           /* the forward step found a second effect */
+    dg_fit pair;            /* its fit, the first effect fixed in */
+    ad_candidate pair_cand;
 };
 
-/* The model of effect with parameters (theta, s) on condition c's grid into out[c]. */
-ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, int effect, const double *theta, double s,
-                        double *const out[DG_NCH]);
-/* Fits effect (AD_EFFECT_NONE: the null) on the conditions with use[i] != 0 (NULL: all), to
- * data[i·DG_NCH + ch] (NULL: the recordings), from `starts` starting points. */
-ad_status dg_fit_run(ad_diagnosis *d, int effect, const int *use, double *const *data, int starts,
-                     dg_fit *out);
+/* The model of fit m (its effect, parameters, s and fixed first effect) on condition c's grid
+ * into out[c]. */
+ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *const out[DG_NCH]);
+/* Fits effect (AD_EFFECT_NONE: the null) on top of fixed's effect at its parameters (fixed
+ * NULL: none) on the conditions with use[i] != 0 (NULL: all), to data[i·DG_NCH + ch] (NULL: the
+ * recordings), from `starts` starting points. */
+ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int *use, double *const *data,
+                     int starts, dg_fit *out);
 /* Fit ranges for the def and the conditions added. */
 ad_status dg_ranges(ad_diagnosis *d);
 /* The mismatch map and the structure of a residual. */
@@ -192,6 +200,11 @@ ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, do
 ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */
 void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c);
+/* Feature shift of fit f against the null curves (or the final curves), and its force RMS,
+ * into cand. */
+ad_status dg_candidate_features(ad_diagnosis *d, const dg_fit *f, int against_final, ad_candidate *cand);
+/* Whether effect e can be fitted with these conditions and this def. */
+int dg_eligible(const ad_diagnosis *d, int e);
 /* Selection: bootstrap threshold, acceptance and verdict. */
 ad_status dg_select(ad_diagnosis *d);
 double dg_rms(const double *a, const double *b, size_t lo, size_t hi);

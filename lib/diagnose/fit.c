@@ -20,21 +20,30 @@
 
 #define FIT_BAD_RESIDUAL 1e6 /* stands for a non-finite model value */
 
-ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, int effect, const double *theta, double s,
-                        double *const out[DG_NCH])
+ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *const out[DG_NCH])
 {
     dg_tparams p;
     dg_tparams_null(&p);
-    p.strength = s;
+    p.strength = m->s;
     const dg_trace *src = &c->base;
-    if (effect >= 0 && ad_effect_kind_of(effect) == AD_EFFECT_RERUN) {
-        if (!c->emu[effect])
-            return ad_fail(&d->err, AD_ERR_STATE, "diagnosis: condition %s has no bank for %s",
-                           c->name, ad_effect_name(effect));
-        AD_TRY(dg_emulator_eval(c->emu[effect], theta[0], &c->emu_tr));
+    const int effects[2] = {m->fixed_effect, m->effect};
+    const double *thetas[2] = {m->fixed_theta, m->theta};
+    for (int k = 0; k < 2; k++) {
+        const int e = effects[k];
+        if (e < 0)
+            continue;
+        if (ad_effect_kind_of(e) == AD_EFFECT_TRANSFORM) {
+            AD_TRY(dg_tparams_set(e, thetas[k], &c->rig, &p));
+            continue;
+        }
+        if (!c->emu[e])
+            return ad_fail(&d->err, AD_ERR_STATE, "diagnosis: condition %s has no bank for %s", c->name,
+                           ad_effect_name(e));
+        if (src != &c->base)
+            return ad_fail(&d->err, AD_ERR_INVALID, "diagnosis: two R effects (%s, %s) cannot be combined",
+                           ad_effect_name(effects[0]), ad_effect_name(e));
+        AD_TRY(dg_emulator_eval(c->emu[e], thetas[k][0], &c->emu_tr));
         src = &c->emu_tr;
-    } else if (effect >= 0) {
-        AD_TRY(dg_tparams_set(effect, theta, &c->rig, &p));
     }
     return dg_transform(src, &p, &c->rig, c->tg, c->n, out, &c->work);
 }
@@ -42,6 +51,7 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, int effect, const double *t
 typedef struct fit_ctx {
     ad_diagnosis *d;
     int effect, np;
+    const dg_fit *fixed;
     const int *use;
     double *const *data;
     double lo[DG_MAXP], hi[DG_MAXP];
@@ -69,10 +79,15 @@ static int residuals(const gsl_vector *z, void *params, gsl_vector *f)
 {
     fit_ctx *x = params;
     ad_diagnosis *d = x->d;
-    const double s = z_to_value(x, 0, gsl_vector_get(z, 0));
-    double th[AD_EFFECT_MAX_PARAMS] = {0, 0};
+    dg_fit m = {.effect = x->effect, .fixed_effect = AD_EFFECT_NONE};
+    m.s = z_to_value(x, 0, gsl_vector_get(z, 0));
+    const double s = m.s;
     for (int k = 0; k < x->np; k++)
-        th[k] = z_to_value(x, k + 1, gsl_vector_get(z, (size_t)k + 1));
+        m.theta[k] = z_to_value(x, k + 1, gsl_vector_get(z, (size_t)k + 1));
+    if (x->fixed) {
+        m.fixed_effect = x->fixed->effect;
+        memcpy(m.fixed_theta, x->fixed->theta, sizeof m.fixed_theta);
+    }
     size_t row = 0;
     for (int i = 0; i < d->n_cond; i++) {
         if (x->use && !x->use[i])
@@ -81,7 +96,7 @@ static int residuals(const gsl_vector *z, void *params, gsl_vector *f)
         double *out[DG_NCH];
         for (int ch = 0; ch < DG_NCH; ch++)
             out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
-        ad_status st = dg_model_eval(d, c, x->effect, th, s, out);
+        ad_status st = dg_model_eval(d, c, &m, out);
         if (st != AD_OK && x->st == AD_OK)
             x->st = st;
         for (int ch = 0; ch < DG_NCH; ch++) {
@@ -133,11 +148,14 @@ static double condition_number(const gsl_matrix *J)
     return cond;
 }
 
-ad_status dg_fit_run(ad_diagnosis *d, int effect, const int *use, double *const *data, int starts,
-                     dg_fit *out)
+ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int *use, double *const *data,
+                     int starts, dg_fit *out)
 {
     memset(out, 0, sizeof *out);
-    fit_ctx x = {.d = d, .effect = effect, .use = use, .data = data, .st = AD_OK};
+    out->fixed_effect = fixed ? fixed->effect : AD_EFFECT_NONE;
+    if (fixed)
+        memcpy(out->fixed_theta, fixed->theta, sizeof out->fixed_theta);
+    fit_ctx x = {.d = d, .effect = effect, .fixed = fixed, .use = use, .data = data, .st = AD_OK};
     x.np = effect >= 0 ? ad_effect_param_count(effect) : 0;
     const double sd = d->def.strength_prior_sd;
     x.lo[0] = 1.0 - 6.0 * sd > 0.05 ? 1.0 - 6.0 * sd : 0.05;

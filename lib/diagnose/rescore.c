@@ -47,7 +47,7 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
             dg_reference(&tr[i], d->def.onset_fraction, &d->cond[i].ref);
         }
         dg_fit f;
-        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, 1, &f);
+        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, NULL, 1, &f);
         double ss = 0;
         size_t nn = 0;
         for (int i = 0; st == AD_OK && i < n; i++) {
@@ -55,7 +55,7 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
             double *o[DG_NCH];
             for (int ch = 0; ch < DG_NCH; ch++)
                 o[ch] = c->has[ch] ? c->scratch[ch] : NULL;
-            st = dg_model_eval(d, c, AD_EFFECT_NONE, f.theta, f.s, o);
+            st = dg_model_eval(d, c, &f, o);
             for (size_t j = 0; st == AD_OK && j < c->n; j++)
                 ss += (c->y[DG_F][j] - o[DG_F][j]) * (c->y[DG_F][j] - o[DG_F][j]);
             nn += c->n;

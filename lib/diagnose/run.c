@@ -61,7 +61,7 @@ ad_status dg_ranges(ad_diagnosis *d)
 }
 
 /* Whether effect e can be fitted here. */
-static int eligible(const ad_diagnosis *d, int e)
+int dg_eligible(const ad_diagnosis *d, int e)
 {
     if (!(d->def.effects & (1u << e)))
         return 0;
@@ -85,7 +85,7 @@ ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final)
         double *out[DG_NCH];
         for (int ch = 0; ch < DG_NCH; ch++)
             out[ch] = !c->has[ch] ? NULL : final ? c->final_g[ch] : c->null_g[ch];
-        AD_TRY(dg_model_eval(d, c, f->effect, f->theta, f->s, out));
+        AD_TRY(dg_model_eval(d, c, f, out));
     }
     return AD_OK;
 }
@@ -128,8 +128,7 @@ void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c)
                  f->cond, ad_effect_discriminator(f->effect));
 }
 
-/* Feature shift of candidate f against the null curves, and its force RMS. */
-static ad_status candidate_features(ad_diagnosis *d, const dg_fit *f, ad_candidate *cand)
+ad_status dg_candidate_features(ad_diagnosis *d, const dg_fit *f, int against_final, ad_candidate *cand)
 {
     double ss = 0;
     size_t nn = 0;
@@ -140,9 +139,9 @@ static ad_status candidate_features(ad_diagnosis *d, const dg_fit *f, ad_candida
         for (int ch = 0; ch < DG_NCH; ch++) {
             out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
             cm[ch] = out[ch];
-            cn[ch] = c->has[ch] ? c->null_g[ch] : NULL;
+            cn[ch] = !c->has[ch] ? NULL : against_final ? c->final_g[ch] : c->null_g[ch];
         }
-        AD_TRY(dg_model_eval(d, c, f->effect, f->theta, f->s, out));
+        AD_TRY(dg_model_eval(d, c, f, out));
         dg_features fm, fnull, sg;
         dg_features_of(c->tg, cm, c->n, d->def.onset_fraction, &fm);
         dg_features_of(c->tg, cn, c->n, d->def.onset_fraction, &fnull);
@@ -174,21 +173,21 @@ static ad_status run(ad_diagnosis *d)
                 d->n_eff += d->cond[i].n * (1 - r) / (1 + r); /* n_eff = n(1−ρ)/(1+ρ) */
             }
     /* the null: the re-tuned baseline */
-    AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, 1, &d->fits[0]));
+    AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, NULL, 1, &d->fits[0]));
     AD_TRY(dg_fit_curves(d, &d->fits[0], 0));
     AD_TRY(dg_map_build(d));
     d->n_cand = 1;
     dg_candidate_fill(d, &d->fits[0], &d->cand[0]);
-    AD_TRY(candidate_features(d, &d->fits[0], &d->cand[0]));
+    AD_TRY(dg_candidate_features(d, &d->fits[0], 0, &d->cand[0]));
     for (int e = 0; e < AD_EFFECT_COUNT; e++) {
-        if (!eligible(d, e))
+        if (!dg_eligible(d, e))
             continue;
         dg_fit *f = &d->fits[d->n_cand];
-        AD_TRY(dg_fit_run(d, e, NULL, NULL, d->def.starts, f));
+        AD_TRY(dg_fit_run(d, e, NULL, NULL, NULL, d->def.starts, f));
         ad_candidate *c = &d->cand[d->n_cand];
         dg_candidate_fill(d, f, c);
         c->delta_bic = d->cand[0].bic - c->bic;
-        AD_TRY(candidate_features(d, f, c));
+        AD_TRY(dg_candidate_features(d, f, 0, c));
         d->n_cand++;
     }
     return dg_select(d);

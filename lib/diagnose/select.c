@@ -49,10 +49,10 @@ static ad_status bootstrap(ad_diagnosis *d, double *q95)
             }
         }
         dg_fit f0, fk;
-        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, data, 1, &f0);
+        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, data, 1, &f0);
         double mx = -INFINITY;
         for (int k = 1; st == AD_OK && k < d->n_cand; k++) {
-            st = dg_fit_run(d, d->cand[k].effect, NULL, data, 1, &fk);
+            st = dg_fit_run(d, d->cand[k].effect, NULL, NULL, data, 1, &fk);
             const double delta = f0.chi2 - fk.chi2 - fk.np * ln_neff;
             mx = delta > mx ? delta : mx;
         }
@@ -79,16 +79,16 @@ static ad_status loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s)
         for (int i = 0; i < d->n_cond; i++)
             use[i] = i != h;
         dg_fit f0, f1;
-        AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, use, NULL, 1, &f0));
-        AD_TRY(dg_fit_run(d, effect, use, NULL, d->def.starts, &f1));
+        AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, use, NULL, 1, &f0));
+        AD_TRY(dg_fit_run(d, effect, NULL, use, NULL, d->def.starts, &f1));
         dg_cond *c = &d->cond[h];
         double *out[DG_NCH];
         for (int ch = 0; ch < DG_NCH; ch++)
             out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
-        AD_TRY(dg_model_eval(d, c, AD_EFFECT_NONE, f0.theta, f0.s, out));
+        AD_TRY(dg_model_eval(d, c, &f0, out));
         for (size_t k = 0; k < c->n; k++)
             ss0 += (c->y[DG_F][k] - out[DG_F][k]) * (c->y[DG_F][k] - out[DG_F][k]);
-        AD_TRY(dg_model_eval(d, c, effect, f1.theta, f1.s, out));
+        AD_TRY(dg_model_eval(d, c, &f1, out));
         for (size_t k = 0; k < c->n; k++)
             ss1 += (c->y[DG_F][k] - out[DG_F][k]) * (c->y[DG_F][k] - out[DG_F][k]);
         nn += c->n;
@@ -161,6 +161,73 @@ static ad_status final_of(ad_diagnosis *d, int k, ad_diagnosis_summary *s)
     return AD_OK;
 }
 
+/* The forward step (mismatch.md B2.6): with the chosen effect held at its fit, fit every other
+ * candidate on top; the best whose ΔBIC against the first alone passes the same threshold, whose
+ * interval excludes its null, that is in bounds and moves a feature beyond the first's curves,
+ * joins if it leaves the residual unstructured. */
+static ad_status forward_step(ad_diagnosis *d, int best, ad_diagnosis_summary *s)
+{
+    const dg_fit *f1 = &d->fits[best];
+    const int e1 = f1->effect;
+    const double ln_neff = log(d->n_eff);
+    int found = 0;
+    dg_fit f2, bestf;
+    ad_candidate c2, bestc;
+    for (int k = 1; k < d->n_cand; k++) {
+        const int e2 = d->cand[k].effect;
+        if (e2 == e1 || (ad_effect_kind_of(e1) == AD_EFFECT_RERUN && ad_effect_kind_of(e2) == AD_EFFECT_RERUN))
+            continue;
+        AD_TRY(dg_fit_run(d, e2, f1, NULL, NULL, d->def.starts, &f2));
+        dg_candidate_fill(d, &f2, &c2);
+        c2.delta_bic = f1->chi2 - f2.chi2 - f2.np * ln_neff;
+        AD_TRY(dg_candidate_features(d, &f2, 1, &c2));
+        c2.accepted = c2.delta_bic > s->threshold && c2.ci_excludes_null && c2.in_bounds &&
+                      c2.feature_sigma > d->def.feature_sigma;
+        if (c2.accepted && (!found || c2.delta_bic > bestc.delta_bic)) {
+            found = 1;
+            bestf = f2;
+            bestc = c2;
+        }
+    }
+    if (!found)
+        return AD_OK;
+    /* the first was fitted without the second: refit each with the other held, twice (block
+     * coordinate descent; each interval is conditional on the other effect) */
+    dg_fit f1b = *f1;
+    for (int round = 0; round < 2; round++) {
+        AD_TRY(dg_fit_run(d, e1, &bestf, NULL, NULL, d->def.starts, &f1b));
+        AD_TRY(dg_fit_run(d, bestf.effect, &f1b, NULL, NULL, d->def.starts, &bestf));
+    }
+    dg_candidate_fill(d, &bestf, &bestc);
+    bestc.delta_bic = f1->chi2 - bestf.chi2 - bestf.np * ln_neff;
+    /* the pair's curves become the final ones if they leave no structure */
+    d->fits[DG_PAIR_SLOT] = bestf;
+    ad_diagnosis_summary trial = *s;
+    AD_TRY(final_of(d, DG_PAIR_SLOT, &trial));
+    if (trial.residual_structured) {
+        AD_TRY(final_of(d, best, s)); /* back to the first alone */
+        return AD_OK;
+    }
+    *s = trial;
+    for (int k = 0; k < f1b.np; k++) {
+        s->params[k] = f1b.theta[k];
+        s->ci_lo[k] = f1b.ci_lo[k];
+        s->ci_hi[k] = f1b.ci_hi[k];
+    }
+    d->has_pair = 1;
+    d->pair = bestf;
+    d->pair_cand = bestc;
+    s->effect2 = bestc.effect;
+    s->n_params2 = bestc.n_params;
+    for (int k = 0; k < bestc.n_params; k++) {
+        s->params2[k] = bestc.params[k];
+        s->ci_lo2[k] = bestc.ci_lo[k];
+        s->ci_hi2[k] = bestc.ci_hi[k];
+    }
+    s->delta_bic2 = bestc.delta_bic;
+    return AD_OK;
+}
+
 ad_status dg_select(ad_diagnosis *d)
 {
     ad_diagnosis_summary *s = &d->summary;
@@ -175,6 +242,7 @@ ad_status dg_select(ad_diagnosis *d)
     s->rms_before_N = force_rms(d, 0);
     s->rms_null_N = force_rms(d, 1);
     s->effect = AD_EFFECT_NONE;
+    s->effect2 = AD_EFFECT_NONE;
     /* acceptance: ΔBIC beyond the threshold, CI excluding the null, a feature moved */
     int best = -1;
     for (int k = 1; k < d->n_cand; k++) {
@@ -227,6 +295,8 @@ ad_status dg_select(ad_diagnosis *d)
     AD_TRY(final_of(d, best, s));
     const ad_candidate *bc = &d->cand[best];
     list_ties(d, best, s);
+    if (s->residual_structured && d->def.second_effect)
+        AD_TRY(forward_step(d, best, s));
     if (s->n_tied > 1 || !bc->identifiable) {
         s->verdict = AD_VERDICT_AMBIGUOUS;
         snprintf(s->message, sizeof s->message, "%s fits best (ΔBIC %.3g > %.3g) but %s",
@@ -244,9 +314,15 @@ ad_status dg_select(ad_diagnosis *d)
     } else {
         s->verdict = AD_VERDICT_EXPLAINED;
         s->advice[0] = '\0';
-        snprintf(s->message, sizeof s->message,
-                 "explained by %s: ΔBIC %.3g > threshold %.3g, CI excludes the null, moves %s by %.3g sigma",
-                 ad_effect_name(bc->effect), bc->delta_bic, s->threshold, bc->feature, bc->feature_sigma);
+        if (s->effect2 >= 0)
+            snprintf(s->message, sizeof s->message,
+                     "explained by %s (ΔBIC %.3g) and %s on top of it (ΔBIC %.3g; threshold %.3g)",
+                     ad_effect_name(bc->effect), bc->delta_bic, ad_effect_name(s->effect2), s->delta_bic2,
+                     s->threshold);
+        else
+            snprintf(s->message, sizeof s->message,
+                     "explained by %s: ΔBIC %.3g > threshold %.3g, CI excludes the null, moves %s by %.3g sigma",
+                     ad_effect_name(bc->effect), bc->delta_bic, s->threshold, bc->feature, bc->feature_sigma);
     }
     if (d->n_cond >= 2 && s->verdict != AD_VERDICT_UNEXPLAINED)
         AD_TRY(loco(d, bc->effect, s));

@@ -49,6 +49,8 @@ static void write_md(const ad_diagnosis *d, FILE *f)
     fprintf(f, "# Diagnosis\n\nVerdict: **%s**", ad_verdict_name(s->verdict));
     if (s->effect >= 0)
         fprintf(f, " — %s", ad_effect_name(s->effect));
+    if (s->effect2 >= 0)
+        fprintf(f, " + %s", ad_effect_name(s->effect2));
     fprintf(f, "\n\n%s.\n\n", s->message);
     if (s->advice[0])
         fprintf(f, "Advice: %s\n\n", s->advice);
@@ -87,6 +89,22 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                 c->n_params ? "" : "—", c->strength_scale, c->strength_scale_sd, c->delta_bic, c->max_corr,
                 c->condition_number, c->ci_excludes_null ? "yes" : "no", c->feature_sigma, c->feature,
                 c->accepted ? "**yes**" : "no", c->rms_after_N);
+    }
+    if (d->has_pair) {
+        const ad_candidate *c = &d->pair_cand;
+        fprintf(f, "\nForward step: %s on top of %s, ΔBIC %.4g against %s alone:", ad_effect_name(c->effect),
+                ad_effect_name(d->pair.fixed_effect), c->delta_bic, ad_effect_name(d->pair.fixed_effect));
+        for (int j = 0; j < c->n_params; j++) {
+            const ad_effect_param *p = &dg_effect(c->effect)->p[j];
+            fprintf(f, " %s = %.4g [%.4g, %.4g] %s;", p->name, c->params[j], c->ci_lo[j], c->ci_hi[j], p->unit);
+        }
+        const int e1 = d->pair.fixed_effect;
+        fprintf(f, " %s refitted with it:", ad_effect_name(e1));
+        for (int j = 0; j < ad_effect_param_count(e1); j++) {
+            const ad_effect_param *p = &dg_effect(e1)->p[j];
+            fprintf(f, " %s = %.4g %s;", p->name, d->pair.fixed_theta[j], p->unit);
+        }
+        fprintf(f, " force RMS %.4g N.\n", c->rms_after_N);
     }
     fprintf(f, "\n## Warnings\n\n");
     int nw = 0;
