@@ -720,6 +720,7 @@ START_TEST(test_two_conditions_report)
     }
     ad_diagnosis_def def = test_def();
     def.effects = (1u << AD_EFFECT_ROPE) | (1u << AD_EFFECT_DELAY) | (1u << AD_EFFECT_ANCHOR_COMPLIANCE);
+    def.threshold = 10.0; /* given: no bootstrap */
     ad_diagnosis *d;
     ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
     /* condition 1 has two packing seeds (strength ±1 %): their scatter enters its noise */
@@ -740,6 +741,8 @@ START_TEST(test_two_conditions_report)
     ad_diagnosis_summary s;
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_ROPE, "%s", s.message);
+    ck_assert_close(s.threshold, 10.0, 0.0, "the given threshold");
+    ck_assert_int_eq(s.bootstrap_sets, 0);
     ck_assert_int_eq(s.loco_conditions, 2);
     ck_assert_msg(s.loco_rms_effect_N < 0.5 * s.loco_rms_null_N, "held-out RMS %g N with the rope, %g N without",
                   s.loco_rms_effect_N, s.loco_rms_null_N);
@@ -790,6 +793,10 @@ START_TEST(test_bad_input)
     ad_diagnosis_def def = test_def();
     ad_diagnosis *d;
     ck_assert_int_eq(ad_diagnosis_create(NULL, &d), AD_ERR_NULL);
+    def.threshold = -1;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "threshold = -1; must be >= 0"));
+    def = test_def();
     def.strength_prior_sd = 0.7;
     ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_last_error(), "strength_prior_sd = 0.7; must be in (0, 0.5]"));

@@ -163,6 +163,9 @@ typedef struct ad_diagnosis_def {
     double strength_prior_sd;   /* sd of the baseline's strength scale from the calibration,
                                    relative; default 0.05; in (0, 0.5] */
     int bootstrap_sets;         /* null datasets for the threshold; default 200; >= 10 */
+    double threshold;           /* >= 0: use this ΔBIC threshold and skip the bootstrap (one
+                                   calibrated on a representative case, to save time in a proof
+                                   run); default NaN: bootstrap */
     unsigned long seed;         /* bootstrap generator seed (gsl_rng_mt19937); default 1 */
     int starts;                 /* fit starts per candidate: the null point + Sobol points;
                                    default 4; 1..64 */
@@ -249,8 +252,9 @@ typedef struct ad_diagnosis_summary {
     double params2[AD_EFFECT_MAX_PARAMS], ci_lo2[AD_EFFECT_MAX_PARAMS], ci_hi2[AD_EFFECT_MAX_PARAMS];
     double delta_bic2;           /* BIC(first alone) − BIC(first + second) */
     double threshold;            /* ΔBIC an effect must exceed */
-    double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data */
-    int bootstrap_sets;
+    double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data (NaN when
+                                    def.threshold was given) */
+    int bootstrap_sets;          /* 0 when def.threshold was given */
     double strength_scale;       /* the null fit's s */
     double rms_before_N;         /* force_N RMS of rec − baseline over all conditions, N */
     double rms_null_N;           /* after the null fit (re-tuned baseline), N */

@@ -15,6 +15,7 @@ ad_diagnosis_def ad_diagnosis_def_default(void)
     d.effects = AD_EFFECT_ALL;
     d.strength_prior_sd = 0.05;
     d.bootstrap_sets = 200;
+    d.threshold = NAN;
     d.seed = 1;
     d.starts = 4;
     d.max_points = 1000;
@@ -46,6 +47,8 @@ static ad_status check_def(const ad_diagnosis_def *d)
         "diagnosis: strength_prior_sd = %g; must be in (0, 0.5]", d->strength_prior_sd);
     REQ(d->bootstrap_sets >= 10 && d->bootstrap_sets <= 100000,
         "diagnosis: bootstrap_sets = %d; must be in 10..100000", d->bootstrap_sets);
+    REQ(isnan(d->threshold) || (d->threshold >= 0 && isfinite(d->threshold)),
+        "diagnosis: threshold = %g; must be >= 0 (or NaN: bootstrap)", d->threshold);
     REQ(d->starts >= 1 && d->starts <= 64, "diagnosis: starts = %d; must be in 1..64", d->starts);
     REQ(d->max_points >= 50 && d->max_points <= 1000000,
         "diagnosis: max_points = %zu; must be in 50..1000000", d->max_points);

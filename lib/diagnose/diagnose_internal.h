@@ -94,9 +94,8 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
                              dg_emulator **out);
 void dg_emulator_destroy(dg_emulator *e);
 void dg_emulator_span(const dg_emulator *e, double *lo, double *hi);
-/* The emulated curve at p into out (allocated by the emulator's size, see _points). */
-size_t dg_emulator_points(const dg_emulator *e);
-const int *dg_emulator_has(const dg_emulator *e);
+/* The emulated curve at p into out (room for DG_EMU_MAX_POINTS points; the channels present in
+ * both out and the bank). */
 ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out);
 
 /* ---- noise, features ---- */
@@ -192,7 +191,6 @@ ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int
 ad_status dg_ranges(ad_diagnosis *d);
 /* The mismatch map and the structure of a residual. */
 ad_status dg_map_build(ad_diagnosis *d);
-ad_status dg_map_push(ad_diagnosis *d, const ad_mismatch *m);
 /* Structure of the force residual of model curves g (per condition): Ljung–Box p (min over
  * conditions, Bonferroni-corrected) and the largest PELT segment |mean|/σ. */
 ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, double *seg_sigma);

@@ -26,8 +26,6 @@ struct dg_emulator {
     gsl_interp **interp; /* DG_NCH × m + 2, NULL where a channel is absent; then tpk, tend */
 };
 
-size_t dg_emulator_points(const dg_emulator *e) { return e->m; }
-const int *dg_emulator_has(const dg_emulator *e) { return e->has; }
 void dg_emulator_span(const dg_emulator *e, double *lo, double *hi)
 {
     *lo = e->p[0];

@@ -10,7 +10,7 @@
 
 #define MAP_MAX_CP 256
 
-ad_status dg_map_push(ad_diagnosis *d, const ad_mismatch *m)
+static ad_status map_push(ad_diagnosis *d, const ad_mismatch *m)
 {
     if (d->map_n == d->map_cap) {
         size_t cap = d->map_cap ? 2 * d->map_cap : 32;
@@ -46,7 +46,7 @@ static ad_status push(ad_diagnosis *d, int cond, int ch, int phase, const char *
     m.size_sigma = sigma > 0 ? delta / sigma : NAN;
     m.t_start_s = t0;
     m.t_end_s = t1;
-    return dg_map_push(d, &m);
+    return map_push(d, &m);
 }
 
 /* PELT segments (mean cost) of the residual r of one channel; the σ of a segment mean of AR(1)

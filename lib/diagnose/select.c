@@ -232,12 +232,17 @@ ad_status dg_select(ad_diagnosis *d)
 {
     ad_diagnosis_summary *s = &d->summary;
     memset(s, 0, sizeof *s);
-    double q95 = 0;
-    if (d->n_cand > 1)
-        AD_TRY(bootstrap(d, &q95));
-    s->bootstrap_q95 = q95;
-    s->bootstrap_sets = d->def.bootstrap_sets;
-    s->threshold = fmax(q95, d->def.min_threshold);
+    if (!isnan(d->def.threshold)) {
+        s->bootstrap_q95 = NAN;
+        s->threshold = d->def.threshold;
+    } else {
+        double q95 = 0;
+        if (d->n_cand > 1)
+            AD_TRY(bootstrap(d, &q95));
+        s->bootstrap_q95 = q95;
+        s->bootstrap_sets = d->def.bootstrap_sets;
+        s->threshold = fmax(q95, d->def.min_threshold);
+    }
     s->strength_scale = d->fits[0].s;
     s->rms_before_N = force_rms(d, 0);
     s->rms_null_N = force_rms(d, 1);

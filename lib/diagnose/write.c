@@ -54,7 +54,7 @@ static void write_md(const ad_diagnosis *d, FILE *f)
     fprintf(f, "\n\n%s.\n\n", s->message);
     if (s->advice[0])
         fprintf(f, "Advice: %s\n\n", s->advice);
-    fprintf(f, "Threshold ΔBIC %.4g (bootstrap 95th percentile %.4g over %d null datasets, at least %.4g); "
+    fprintf(f, "Threshold ΔBIC %.4g (bootstrap 95th percentile %.4g over %d null datasets, at least %.4g; NaN and 0: given in the def); "
                "n_eff %.1f; strength scale of the null fit %.4f.\n\n",
             s->threshold, s->bootstrap_q95, s->bootstrap_sets, d->def.min_threshold, d->n_eff, s->strength_scale);
     fprintf(f, "Force RMS: before %.4g N, re-tuned baseline %.4g N, final %.4g N. Final residual: Ljung-Box "
