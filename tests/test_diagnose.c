@@ -622,6 +622,18 @@ START_TEST(test_null_data)
     ck_assert_int_eq(ad_diagnosis_noise(d, 0, "force_N", &sigma, &rho, &ss), AD_OK);
     ck_assert_rel(sigma, 0.3, 0.15, "force noise sd of the residual, N");
     ck_assert_close(rho, 0.5, TOL_RHO_DIFF + 0.05, "force noise AR(1) coefficient");
+    /* deterministic: the same def gives bit-identical results */
+    ad_diagnosis_summary s2;
+    ad_diagnosis *d2 = diagnose(rec, base, &s2);
+    ck_assert_msg(s2.threshold == s.threshold && s2.bootstrap_q95 == s.bootstrap_q95,
+                  "threshold %.17g vs %.17g on a second run", s2.threshold, s.threshold);
+    for (int k = 0; k < ad_diagnosis_candidate_count(d); k++) {
+        ad_candidate c1, c2;
+        ck_assert_int_eq(ad_diagnosis_candidate_get(d, k, &c1), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_candidate_get(d2, k, &c2), AD_OK);
+        ck_assert_msg(c1.chi2 == c2.chi2 && c1.params[0] == c2.params[0], "candidate %d differs on a second run", k);
+    }
+    ad_diagnosis_destroy(d2);
     ad_diagnosis_destroy(d);
     ad_recording_destroy(rec);
     ad_recording_destroy(base);
