@@ -51,6 +51,7 @@ typedef struct gen {
     unsigned long seed;
     double mass;              /* metadata probe_mass_kg */
     int no_anchors;           /* 1: only time_s, force_N, displacement_m */
+    double depth;             /* metadata depth_m (default 0.02) */
 } gen;
 
 static gen gen_default(void)
@@ -116,7 +117,7 @@ static ad_recording *gen_run(const gen *g)
     ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_stiffness_N_m", 2e5), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_speed_m_s", g->v), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "probe_mass_kg", g->mass), AD_OK);
-    ck_assert_int_eq(ad_recording_set_meta_double(r, "depth_m", 0.02), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(r, "depth_m", g->depth > 0 ? g->depth : 0.02), AD_OK);
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     gsl_rng_set(rng, g->seed);
     double e[4] = {0, 0, 0, 0};
@@ -670,6 +671,59 @@ START_TEST(test_out_of_catalogue)
 }
 END_TEST
 
+/* ---- the mismatch map ---- */
+static const ad_mismatch *map_find(const ad_diagnosis *d, int cond, const char *kind, ad_mismatch *m)
+{
+    for (size_t i = 0; i < ad_diagnosis_map_count(d); i++) {
+        ck_assert_int_eq(ad_diagnosis_map_get(d, i, m), AD_OK);
+        if (m->condition == cond && !strcmp(m->kind, kind))
+            return m;
+    }
+    return NULL;
+}
+
+START_TEST(test_mismatch_map)
+{
+    /* three depths; the recordings carry a 2 ms delay and a strength that grows with depth
+     * (peak error +20 N per cm), no offset: no candidate fitted, the map alone */
+    ad_diagnosis_def def = test_def();
+    def.effects = 0;
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    ad_recording *base[3], *rec[3];
+    for (int i = 0; i < 3; i++) {
+        gen g = gen_default();
+        g.depth = 0.01 * (i + 1);
+        base[i] = gen_run(&g);
+        g = gen_noisy();
+        g.depth = 0.01 * (i + 1);
+        g.seed = 40 + i;
+        g.delay = 2e-3;
+        g.strength = 1.0 + 0.2 * (i + 1); /* the soil law peaks at fpk = 100 N */
+        rec[i] = gen_run(&g);
+        const ad_recording *seeds[1] = {base[i]};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, "depth", rec[i], seeds, 1), AD_OK);
+    }
+    ck_assert_int_eq(ad_diagnosis_run(d), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_candidate_count(d), 1);
+    ad_mismatch m;
+    for (int i = 0; i < 3; i++) {
+        ck_assert_ptr_nonnull(map_find(d, i, "offset_before_contact", &m));
+        ck_assert_close(m.delta, 0.0, 4 * m.sigma, "no offset before contact, N (4 sigma)");
+        ck_assert_ptr_nonnull(map_find(d, i, "onset_delay_s", &m));
+        ck_assert_close(m.delta, 2e-3, 2.5e-4, "onset delay, s (one sample)");
+        ck_assert_int_eq(m.phase, AD_PHASE_TOE);
+    }
+    ck_assert_ptr_nonnull(map_find(d, -1, "depth_trend_peak", &m));
+    ck_assert_rel(m.delta, 20.0 / 0.01, 0.05, "peak error against depth, N/m");
+    ad_diagnosis_destroy(d);
+    for (int i = 0; i < 3; i++) {
+        ad_recording_destroy(base[i]);
+        ad_recording_destroy(rec[i]);
+    }
+}
+END_TEST
+
 /* ---- an R effect through its emulator ---- */
 START_TEST(test_emulator_site_strength)
 {
@@ -948,6 +1002,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_confounded_ambiguous);
     tcase_add_test(fit, test_null_data);
     tcase_add_test(fit, test_out_of_catalogue);
+    tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
