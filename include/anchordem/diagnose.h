@@ -38,11 +38,13 @@ typedef enum ad_effect {
     AD_EFFECT_SENSOR = 0,         /* T: offset_N, gain — force sensor offset and gain */
     AD_EFFECT_DELAY = 1,          /* T: delay_s — the force channel lags */
     AD_EFFECT_ROPE = 2,           /* T: stiffness_factor, slack_m — loading line in series */
-    AD_EFFECT_ANCHOR_COMPLIANCE = 3, /* T: compliance_m_N — series spring at the anchor
-                                        joints, seen in displacement_m too */
+    AD_EFFECT_ANCHOR_COMPLIANCE = 3, /* T: compliance_m_N = 1/k_a (k_a the anchor joint
+                                        stiffness, N/m) — a series spring at the anchor joints,
+                                        seen in displacement_m too */
     AD_EFFECT_BEARING = 4,        /* T: coulomb, viscous_N_s_m — air-bearing friction, drag */
     AD_EFFECT_TILT = 5,           /* T: tilt_deg — platform tilt toward the wall */
-    AD_EFFECT_RATE = 6,           /* R: damping_factor — bond damping (loading rate) */
+    AD_EFFECT_RATE = 6,           /* R: damping_factor — the bond damping ratio over the
+                                     baseline's (loading-rate dependence) */
     AD_EFFECT_CLEARANCE = 7,      /* R: clearance_m — drilled-hole clearance */
     AD_EFFECT_SITE_STRENGTH = 8,  /* R: anchor2_factor — strength factor at anchor 2 */
     AD_EFFECT_COUNT = 9
