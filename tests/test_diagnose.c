@@ -619,6 +619,9 @@ START_TEST(test_null_data)
     ad_diagnosis_summary s;
     ad_diagnosis *d = diagnose(rec, base, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "null data: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    /* no banks: the three R effects are skipped, every T effect fitted */
+    ck_assert_uint_eq(s.skipped, (1u << AD_EFFECT_RATE) | (1u << AD_EFFECT_CLEARANCE) | (1u << AD_EFFECT_SITE_STRENGTH));
+    ck_assert_int_eq(ad_diagnosis_candidate_count(d), 7);
     double sigma, rho, ss;
     ck_assert_int_eq(ad_diagnosis_noise(d, 0, "force_N", &sigma, &rho, &ss), AD_OK);
     ck_assert_rel(sigma, 0.3, 0.15, "force noise sd of the residual, N");

@@ -253,6 +253,9 @@ typedef struct ad_diagnosis_summary {
     int n_params2;
     double params2[AD_EFFECT_MAX_PARAMS], ci_lo2[AD_EFFECT_MAX_PARAMS], ci_hi2[AD_EFFECT_MAX_PARAMS];
     double delta_bic2;           /* BIC(first alone) − BIC(first + second) */
+    unsigned skipped;            /* enabled effects not fitted (bit 1u << e): an R effect
+                                    without a bank for every condition, tilt and bearing without
+                                    the probe mass, a bound that cannot be resolved */
     double threshold;            /* ΔBIC an effect must exceed */
     double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data (NaN when
                                     def.threshold was given) */

@@ -179,9 +179,12 @@ static ad_status run(ad_diagnosis *d)
     d->n_cand = 1;
     dg_candidate_fill(d, &d->fits[0], &d->cand[0]);
     AD_TRY(dg_candidate_features(d, &d->fits[0], 0, &d->cand[0]));
+    unsigned skipped = 0;
     for (int e = 0; e < AD_EFFECT_COUNT; e++) {
-        if (!dg_eligible(d, e))
+        if (!dg_eligible(d, e)) {
+            skipped |= d->def.effects & (1u << e);
             continue;
+        }
         dg_fit *f = &d->fits[d->n_cand];
         AD_TRY(dg_fit_run(d, e, NULL, NULL, NULL, d->def.starts, f));
         ad_candidate *c = &d->cand[d->n_cand];
@@ -190,7 +193,9 @@ static ad_status run(ad_diagnosis *d)
         AD_TRY(dg_candidate_features(d, f, 0, c));
         d->n_cand++;
     }
-    return dg_select(d);
+    AD_TRY(dg_select(d));
+    d->summary.skipped = skipped;
+    return AD_OK;
 }
 
 ad_status ad_diagnosis_run(ad_diagnosis *d)

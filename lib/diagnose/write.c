@@ -57,6 +57,13 @@ static void write_md(const ad_diagnosis *d, FILE *f)
     fprintf(f, "Threshold ΔBIC %.4g (bootstrap 95th percentile %.4g over %d null datasets, at least %.4g; NaN and 0: given in the def); "
                "n_eff %.1f; strength scale of the null fit %.4f.\n\n",
             s->threshold, s->bootstrap_q95, s->bootstrap_sets, d->def.min_threshold, d->n_eff, s->strength_scale);
+    if (s->skipped) {
+        fprintf(f, "Not fitted (no bank for every condition, no probe mass, or no bound):");
+        for (int e = 0; e < AD_EFFECT_COUNT; e++)
+            if (s->skipped & (1u << e))
+                fprintf(f, " %s", ad_effect_name(e));
+        fprintf(f, ".\n\n");
+    }
     fprintf(f, "Force RMS: before %.4g N, re-tuned baseline %.4g N, final %.4g N. Final residual: Ljung-Box "
                "p %.3g, largest PELT segment %.3g σ (%s).\n\n",
             s->rms_before_N, s->rms_null_N, s->rms_after_N, s->ljung_box_p, s->max_segment_sigma,
