@@ -167,6 +167,12 @@ static ad_recording *gen_run(const gen *g)
     return r;
 }
 
+static void destroy_all(ad_recording **r, int n)
+{
+    for (int i = 0; i < n; i++)
+        ad_recording_destroy(r[i]);
+}
+
 static gen gen_noisy(void)
 {
     gen g = gen_default();
@@ -720,10 +726,8 @@ START_TEST(test_mismatch_map)
     ck_assert_ptr_nonnull(map_find(d, -1, "depth_trend_peak", &m));
     ck_assert_rel(m.delta, 20.0 / 0.01, 0.05, "peak error against depth, N/m");
     ad_diagnosis_destroy(d);
-    for (int i = 0; i < 3; i++) {
-        ad_recording_destroy(base[i]);
-        ad_recording_destroy(rec[i]);
-    }
+    destroy_all(base, 3);
+    destroy_all(rec, 3);
 }
 END_TEST
 
@@ -769,8 +773,7 @@ START_TEST(test_emulator_site_strength)
     ad_recording_destroy(rerun);
     ad_diagnosis_destroy(d);
     ad_recording_destroy(rec);
-    ad_recording_destroy(bank[0]);
-    ad_recording_destroy(bank[1]);
+    destroy_all(bank, 2);
     ad_recording_destroy(base);
 }
 END_TEST
@@ -849,10 +852,8 @@ START_TEST(test_two_conditions_report)
     }
     ck_assert_int_eq(rmdir(dir), 0);
     ad_diagnosis_destroy(d);
-    for (int i = 0; i < 2; i++) {
-        ad_recording_destroy(base[i]);
-        ad_recording_destroy(rec[i]);
-    }
+    destroy_all(base, 2);
+    destroy_all(rec, 2);
 }
 END_TEST
 
