@@ -222,8 +222,9 @@ int ad_diagnosis_condition_count(const ad_diagnosis *d);
  * at parameter values values[0..k) (distinct, within the catalogue's bounds), with the
  * baseline's columns. The baseline itself stands for the null value when no run has it. The
  * emulator interpolates the curves in the parameter (gsl_interp_steffen with >= 3 values,
- * linear otherwise) at each point of a grid in time normalised by each run's peak time, and
- * the peak time itself; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (a T
+ * linear otherwise) at each point of a grid of normalised time (t/t_peak before each run's
+ * force peak, 1 + (t − t_peak)/(t_end − t_peak) after it), and the peak time and duration
+ * themselves; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (a T
  * effect, k < 2, a value out of bounds or repeated, a missing column), AD_ERR_STATE (a bank
  * for this effect and condition exists; after run), AD_ERR_NULL, AD_ERR_NOMEM. */
 ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
@@ -235,8 +236,9 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
  * and every enabled candidate fitted jointly with s over all conditions (gsl_multifit_nlinear
  * trust region, Sobol multi-start, bounded by logit transforms), ΔBIC against the null with
  * n_eff = n(1−ρ)/(1+ρ), the threshold from bootstrap_sets null datasets (95th percentile of
- * max ΔBIC), the verdict and, with >= 2 conditions, a leave-one-condition-out check of the
- * chosen effect. Deterministic for a given def. AD_ERR_STATE (no condition; run twice),
+ * max ΔBIC, or def.threshold), the verdict, a second effect by a forward step when the first
+ * leaves a structured residual (def.second_effect) and, with >= 2 conditions, a
+ * leave-one-condition-out check of the chosen effect. Deterministic for a given def. AD_ERR_STATE (no condition; run twice),
  * AD_ERR_NUMERIC, AD_ERR_NOMEM. */
 ad_status ad_diagnosis_run(ad_diagnosis *d);
 
@@ -248,8 +250,9 @@ typedef struct ad_diagnosis_summary {
     int tied[AD_EFFECT_COUNT];
     double params[AD_EFFECT_MAX_PARAMS], ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS];
     int n_params;                /* of effect (0 for none) */
-    int effect2;                 /* a second effect added by the forward step (the first
-                                    held fixed); AD_EFFECT_NONE if none */
+    int effect2;                 /* a second effect added by the forward step (fitted with
+                                    the first held, then both refitted in turn; params then
+                                    holds the first's refit); AD_EFFECT_NONE if none */
     int n_params2;
     double params2[AD_EFFECT_MAX_PARAMS], ci_lo2[AD_EFFECT_MAX_PARAMS], ci_hi2[AD_EFFECT_MAX_PARAMS];
     double delta_bic2;           /* BIC(first alone) − BIC(first + second) */
