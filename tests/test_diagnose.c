@@ -713,6 +713,17 @@ START_TEST(test_mismatch_map)
         const ad_recording *seeds[1] = {base[i]};
         ck_assert_int_eq(ad_diagnosis_add_condition(d, "depth", rec[i], seeds, 1), AD_OK);
     }
+    /* the size of an effect in feature sigma (the detection floor is where it reaches 2) */
+    const double rope_null[2] = {1.0, 0.0}, rope_soft[2] = {0.4, 0.0}, rope_slight[2] = {0.999, 0.0};
+    double z0, z1, z2;
+    char feat[64];
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_ROPE, rope_null, &z0, feat, sizeof feat), AD_OK);
+    ck_assert_close(z0, 0.0, 1e-9, "rope at its null value: no shift, sigma");
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_ROPE, rope_soft, &z1, feat, sizeof feat), AD_OK);
+    ck_assert_msg(z1 > 5 && strstr(feat, "peak_time_s"), "rope 0.4: %g sigma (%s): the peak comes later", z1, feat);
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_ROPE, rope_slight, &z2, NULL, 0), AD_OK);
+    ck_assert_msg(z2 < 2 && z2 < z1, "rope 0.999: %g sigma, below the floor", z2);
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_CLEARANCE, rope_null, &z2, NULL, 0), AD_ERR_STATE);
     ck_assert_int_eq(ad_diagnosis_run(d), AD_OK);
     ck_assert_int_eq(ad_diagnosis_candidate_count(d), 1);
     ad_mismatch m;

@@ -347,6 +347,17 @@ typedef struct ad_rescore {
 ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs,
                                int n, ad_rescore *out);
 
+/* The size of effect at params (absolute, ad_effect_param_info order) on the conditions added
+ * so far: the largest shift of a feature (peak, its time and displacement, stiffness, onset,
+ * residual level, offset before contact, anchor asymmetry) of the transformed (or emulated)
+ * baseline against the baseline, in units of the feature's σ from the recordings' noise model;
+ * *feature (cap bytes, may be NULL) names it ("peak_N@depth_10"). The detection floor of the
+ * proof protocol is the strength where this reaches 2. Needs no run. AD_ERR_STATE (no
+ * condition), AD_ERR_INVALID (an unknown effect, tilt or bearing without the probe mass, an R
+ * effect without a bank), AD_ERR_NULL. */
+ad_status ad_diagnosis_effect_shift(ad_diagnosis *d, int effect, const double *params, double *shift_sigma,
+                                    char *feature, size_t cap);
+
 /* Writes into dir (created if missing): diagnosis.md (noise model, mismatch map, candidate
  * table with ΔBIC and parameters ± CI, verdict, warnings, per-phase RMS, leave-one-out, the
  * re-score), per condition <name>_curves.csv (time_s, recorded, baseline, null fit, final
