@@ -147,7 +147,7 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
                              "be distinct", ad_effect_name(effect), psorted[i]);
     if (st == AD_OK) {
         memcpy(pv, psorted, K * sizeof *pv);
-        e->m = 2 * rows < DG_EMU_MAX_POINTS ? 2 * rows : DG_EMU_MAX_POINTS;
+        e->m = 2 * rows < 100 ? 100 : 2 * rows < DG_EMU_MAX_POINTS ? 2 * rows : DG_EMU_MAX_POINTS;
         e->tau = malloc(e->m * sizeof *e->tau);
         e->interp = calloc(DG_NCH * e->m + 2, sizeof *e->interp);
         if (!e->tau || !e->interp)
