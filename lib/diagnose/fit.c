@@ -158,8 +158,10 @@ ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int
     fit_ctx x = {.d = d, .effect = effect, .fixed = fixed, .use = use, .data = data, .st = AD_OK};
     x.np = effect >= 0 ? ad_effect_param_count(effect) : 0;
     const double sd = d->def.strength_prior_sd;
-    x.lo[0] = 1.0 - 6.0 * sd > 0.05 ? 1.0 - 6.0 * sd : 0.05;
-    x.hi[0] = 1.0 + 6.0 * sd;
+    /* the prior is the strength scale's regulariser; its range only keeps it positive and must
+     * not bind (a pegged s has no derivative and would spoil every covariance) */
+    x.lo[0] = 1.0 - 20.0 * sd > 0.05 ? 1.0 - 20.0 * sd : 0.05;
+    x.hi[0] = 1.0 + 20.0 * sd;
     for (int k = 0; k < x.np; k++) {
         x.lo[k + 1] = d->fit_lo[effect][k];
         x.hi[k + 1] = d->fit_hi[effect][k];

@@ -57,6 +57,11 @@ static void write_md(const ad_diagnosis *d, FILE *f)
     fprintf(f, "Threshold ΔBIC %.4g (bootstrap 95th percentile %.4g over %d null datasets, at least %.4g; NaN and 0: given in the def); "
                "n_eff %.1f; strength scale of the null fit %.4f.\n\n",
             s->threshold, s->bootstrap_q95, s->bootstrap_sets, d->def.min_threshold, d->n_eff, s->strength_scale);
+    const double zs = (s->strength_scale - 1.0) / d->def.strength_prior_sd;
+    if (fabs(zs) > 3)
+        fprintf(f, "**Warning:** the re-tuned baseline needs a strength scale of %.4g, %.3g σ of the "
+                   "calibration's uncertainty (%.3g): the calibration itself is off for these tests.\n\n",
+                s->strength_scale, zs, d->def.strength_prior_sd);
     if (s->skipped) {
         fprintf(f, "Not fitted (no bank for every condition, no probe mass, or no bound):");
         for (int e = 0; e < AD_EFFECT_COUNT; e++)
@@ -127,7 +132,10 @@ static void write_md(const ad_diagnosis *d, FILE *f)
         for (int p = 0; p < AD_PHASE_COUNT; p++) {
             double b, a;
             ad_diagnosis_phase_rms(d, i, p, &b, &a);
-            fprintf(f, "| %s | %s | %.4g | %.4g |\n", d->cond[i].name, ad_phase_name(p), b, a);
+            if (isnan(b))
+                fprintf(f, "| %s | %s | — | — |\n", d->cond[i].name, ad_phase_name(p));
+            else
+                fprintf(f, "| %s | %s | %.4g | %.4g |\n", d->cond[i].name, ad_phase_name(p), b, a);
         }
     fprintf(f, "\n## Leave one condition out\n\n");
     if (s->loco_conditions)
