@@ -2,6 +2,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/types.h>
@@ -73,12 +74,27 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                "p %.3g, largest PELT segment %.3g σ (%s).\n\n",
             s->rms_before_N, s->rms_null_N, s->rms_after_N, s->ljung_box_p, s->max_segment_sigma,
             s->residual_structured ? "structured" : "unstructured");
-    fprintf(f, "## Noise model\n\n| condition | channel | σ | ρ (AR(1)) | seed σ |\n|---|---|---|---|---|\n");
+    fprintf(f, "## Noise model\n\nσ and ρ of the noise from second differences of the residual (with the "
+               "seeds' scatter); the last column is the lag-1 autocorrelation of the residual after the "
+               "re-tuned baseline, near 1 where a mismatch is left.\n\n"
+               "| condition | channel | σ | ρ (AR(1)) | seed σ | ρ of the null-fit residual |\n"
+               "|---|---|---|---|---|---|\n");
     for (int i = 0; i < d->n_cond; i++)
-        for (int ch = 0; ch < DG_NCH; ch++)
-            if (d->cond[i].has[ch])
-                fprintf(f, "| %s | %s | %.4g | %.3f | %.4g |\n", d->cond[i].name, dg_channel_names[ch],
-                        d->cond[i].sigma[ch], d->cond[i].rho[ch], d->cond[i].seed_sigma[ch]);
+        for (int ch = 0; ch < DG_NCH; ch++) {
+            const dg_cond *c = &d->cond[i];
+            if (!c->has[ch])
+                continue;
+            double rho_null = NAN;
+            double *r = malloc(c->n * sizeof *r);
+            if (r) {
+                for (size_t k = 0; k < c->n; k++)
+                    r[k] = c->y[ch][k] - c->null_g[ch][k];
+                ad_ar1_estimate(r, c->n, &rho_null);
+                free(r);
+            }
+            fprintf(f, "| %s | %s | %.4g | %.3f | %.4g | %.3f |\n", c->name, dg_channel_names[ch], c->sigma[ch],
+                    c->rho[ch], c->seed_sigma[ch], rho_null);
+        }
     fprintf(f, "\n## Mismatch map (recorded − simulated)\n\n| condition | channel | phase | kind | Δ | σ | Δ/σ | "
                "t from, s | t to, s |\n|---|---|---|---|---|---|---|---|---|\n");
     for (size_t k = 0; k < d->map_n; k++) {
