@@ -50,6 +50,8 @@ typedef struct gen {
     double noise_F, noise_X, noise_A, rho; /* AR(1) noise sd and coefficient */
     unsigned long seed;
     double mass;              /* metadata probe_mass_kg */
+    int no_anchors;           /* 1: only time_s, force_N, displacement_m */
+    double depth;             /* metadata depth_m (default 0.02) */
 } gen;
 
 static gen gen_default(void)
@@ -110,11 +112,12 @@ static ad_recording *gen_run(const gen *g)
     }
     static const char *const cols[] = {"time_s", "force_N", "displacement_m", "anchor1_force_N", "anchor2_force_N"};
     ad_recording *r;
-    ck_assert_int_eq(ad_recording_create(cols, 5, &r), AD_OK);
+    const int ncol = g->no_anchors ? 3 : 5;
+    ck_assert_int_eq(ad_recording_create(cols, ncol, &r), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_stiffness_N_m", 2e5), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "rope_speed_m_s", g->v), AD_OK);
     ck_assert_int_eq(ad_recording_set_meta_double(r, "probe_mass_kg", g->mass), AD_OK);
-    ck_assert_int_eq(ad_recording_set_meta_double(r, "depth_m", 0.02), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(r, "depth_m", g->depth > 0 ? g->depth : 0.02), AD_OK);
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     gsl_rng_set(rng, g->seed);
     double e[4] = {0, 0, 0, 0};
@@ -154,7 +157,7 @@ static ad_recording *gen_run(const gen *g)
                 row[c + 1] += e[c];
             }
         }
-        ck_assert_int_eq(ad_recording_append(r, row), AD_OK);
+        ck_assert_int_eq(ad_recording_append(r, row), AD_OK); /* the first ncol values */
     }
     gsl_rng_free(rng);
     free(tf);
@@ -162,6 +165,12 @@ static ad_recording *gen_run(const gen *g)
     free(xf);
     free(af);
     return r;
+}
+
+static void destroy_all(ad_recording **r, int n)
+{
+    for (int i = 0; i < n; i++)
+        ad_recording_destroy(r[i]);
 }
 
 static gen gen_noisy(void)
@@ -498,54 +507,114 @@ static void check_recovered(int effect, const gen *g_rec, int k_check, double tr
     ad_recording_destroy(base);
 }
 
-START_TEST(test_recover_sensor)
+/* Each T effect planted at a clear strength: the generator's field, its value, and the
+ * parameter checked (with its true value). */
+static const struct plant {
+    int effect, k;
+    double truth;
+} plants[] = {
+    {AD_EFFECT_SENSOR, 0, 3.0},              /* offset 3 N (with gain 1.1) */
+    {AD_EFFECT_SENSOR, 1, 1.1},              /* gain 1.1 (with offset 3 N) */
+    {AD_EFFECT_DELAY, 0, 2e-3},              /* 2 ms: a tenth of the rise */
+    {AD_EFFECT_ROPE, 0, 0.4},                /* rope 0.4 × 2e5 N/m */
+    {AD_EFFECT_ANCHOR_COMPLIANCE, 0, 4e-6},  /* k_a = 2.5e5 N/m */
+    {AD_EFFECT_BEARING, 0, 0.25},            /* μ 0.25 (4.9 N) with c = 50 N s/m */
+    {AD_EFFECT_TILT, 0, -3.0},               /* away from the wall: a Coulomb bearing cannot
+                                                lower the force (toward it the two are
+                                                confounded at one speed: see below) */
+};
+
+START_TEST(test_recover_planted)
 {
+    const struct plant *pl = &plants[_i];
     gen g = gen_noisy();
-    g.offset = 3.0;
-    g.gain = 1.1;
-    check_recovered(AD_EFFECT_SENSOR, &g, 0, 3.0);
-    check_recovered(AD_EFFECT_SENSOR, &g, 1, 1.1);
+    switch (pl->effect) {
+    case AD_EFFECT_SENSOR:
+        g.offset = 3.0, g.gain = 1.1;
+        break;
+    case AD_EFFECT_DELAY:
+        g.delay = pl->truth;
+        break;
+    case AD_EFFECT_ROPE:
+        g.k_rope = pl->truth * 2e5;
+        break;
+    case AD_EFFECT_ANCHOR_COMPLIANCE:
+        g.compliance = pl->truth;
+        break;
+    case AD_EFFECT_BEARING:
+        g.mu_N = pl->truth * 2 * 9.81, g.visc = 50;
+        break;
+    default:
+        g.tilt_N = 2 * 9.81 * sin(pl->truth * PI / 180);
+        break;
+    }
+    check_recovered(pl->effect, &g, pl->k, pl->truth);
 }
 END_TEST
 
-START_TEST(test_recover_delay)
+/* Two effects at once: the forward step adds the second on top of the first. */
+START_TEST(test_two_effects)
 {
-    gen g = gen_noisy();
-    g.delay = 2e-3;
-    check_recovered(AD_EFFECT_DELAY, &g, 0, 2e-3);
-}
-END_TEST
-
-START_TEST(test_recover_rope)
-{
+    gen gb = gen_default();
+    gb.n = 1500;
+    ad_recording *base = gen_run(&gb);
     gen g = gen_noisy();
     g.k_rope = 0.4 * 2e5;
-    check_recovered(AD_EFFECT_ROPE, &g, 0, 0.4);
+    g.offset = 2.0;
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_ROPE && s.effect2 == AD_EFFECT_SENSOR,
+                  "rope + offset: verdict %s, effects %s + %s (%s)", ad_verdict_name(s.verdict),
+                  ad_effect_name(s.effect), ad_effect_name(s.effect2), s.message);
+    ck_assert_msg(fabs(s.params[0] - 0.4) <= TOL_PARAM_REL * 0.6, "rope factor %g, planted 0.4", s.params[0]);
+    ck_assert_msg(fabs(s.params2[0] - 2.0) <= TOL_PARAM_REL * 2.0, "offset %g N, planted 2", s.params2[0]);
+    ck_assert_msg(s.ci_lo2[0] <= 2.0 && 2.0 <= s.ci_hi2[0], "offset CI [%g, %g] misses 2", s.ci_lo2[0], s.ci_hi2[0]);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
 }
 END_TEST
 
-START_TEST(test_recover_compliance)
+/* Confounded pairs come out ambiguous, not confidently wrong (mismatch.md C6). */
+START_TEST(test_confounded_ambiguous)
 {
+    /* a Coulomb-only bearing at one rope speed adds a constant force once the probe moves: the
+     * same signature as a tilt */
+    gen gb = gen_default();
+    gb.n = 1500;
+    ad_recording *base = gen_run(&gb);
     gen g = gen_noisy();
-    g.compliance = 4e-6;
-    check_recovered(AD_EFFECT_ANCHOR_COMPLIANCE, &g, 0, 4e-6);
-}
-END_TEST
-
-START_TEST(test_recover_bearing)
-{
-    gen g = gen_noisy();
-    g.mu_N = 0.25 * 2 * 9.81;
-    g.visc = 50;
-    check_recovered(AD_EFFECT_BEARING, &g, 0, 0.25);
-}
-END_TEST
-
-START_TEST(test_recover_tilt)
-{
-    gen g = gen_noisy();
-    g.tilt_N = 2 * 9.81 * sin(3 * PI / 180);
-    check_recovered(AD_EFFECT_TILT, &g, 0, 3.0);
+    g.mu_N = 0.06 * 2 * 9.81; /* 1.18 N, the force of a 3.4° tilt */
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_AMBIGUOUS, "Coulomb bearing vs tilt: verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    int has_b = 0, has_t = 0;
+    for (int k = 0; k < s.n_tied; k++) {
+        has_b |= s.tied[k] == AD_EFFECT_BEARING;
+        has_t |= s.tied[k] == AD_EFFECT_TILT;
+    }
+    ck_assert_msg(has_b && has_t, "tied: %d candidates, bearing %d, tilt %d (%s)", s.n_tied, has_b, has_t, s.advice);
+    ck_assert_ptr_nonnull(strstr(s.advice, "second rope speed"));
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+    /* a sensor gain without the anchor channels: confounded with the strength scale */
+    gb.no_anchors = 1;
+    base = gen_run(&gb);
+    g = gen_noisy();
+    g.no_anchors = 1;
+    g.gain = 1.15;
+    rec = gen_run(&g);
+    d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_AMBIGUOUS, "gain without anchors: verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    ck_assert_ptr_nonnull(strstr(s.advice, "anchor1_force_N"));
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
 }
 END_TEST
 
@@ -556,10 +625,25 @@ START_TEST(test_null_data)
     ad_diagnosis_summary s;
     ad_diagnosis *d = diagnose(rec, base, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "null data: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    /* no banks: the three R effects are skipped, every T effect fitted */
+    ck_assert_uint_eq(s.skipped, (1u << AD_EFFECT_RATE) | (1u << AD_EFFECT_CLEARANCE) | (1u << AD_EFFECT_SITE_STRENGTH));
+    ck_assert_int_eq(ad_diagnosis_candidate_count(d), 7);
     double sigma, rho, ss;
     ck_assert_int_eq(ad_diagnosis_noise(d, 0, "force_N", &sigma, &rho, &ss), AD_OK);
     ck_assert_rel(sigma, 0.3, 0.15, "force noise sd of the residual, N");
     ck_assert_close(rho, 0.5, TOL_RHO_DIFF + 0.05, "force noise AR(1) coefficient");
+    /* deterministic: the same def gives bit-identical results */
+    ad_diagnosis_summary s2;
+    ad_diagnosis *d2 = diagnose(rec, base, &s2);
+    ck_assert_msg(s2.threshold == s.threshold && s2.bootstrap_q95 == s.bootstrap_q95,
+                  "threshold %.17g vs %.17g on a second run", s2.threshold, s.threshold);
+    for (int k = 0; k < ad_diagnosis_candidate_count(d); k++) {
+        ad_candidate c1, c2;
+        ck_assert_int_eq(ad_diagnosis_candidate_get(d, k, &c1), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_candidate_get(d2, k, &c2), AD_OK);
+        ck_assert_msg(c1.chi2 == c2.chi2 && c1.params[0] == c2.params[0], "candidate %d differs on a second run", k);
+    }
+    ad_diagnosis_destroy(d2);
     ad_diagnosis_destroy(d);
     ad_recording_destroy(rec);
     ad_recording_destroy(base);
@@ -593,6 +677,68 @@ START_TEST(test_out_of_catalogue)
         ad_recording_destroy(rec);
     }
     ad_recording_destroy(base);
+}
+END_TEST
+
+/* ---- the mismatch map ---- */
+static const ad_mismatch *map_find(const ad_diagnosis *d, int cond, const char *kind, ad_mismatch *m)
+{
+    for (size_t i = 0; i < ad_diagnosis_map_count(d); i++) {
+        ck_assert_int_eq(ad_diagnosis_map_get(d, i, m), AD_OK);
+        if (m->condition == cond && !strcmp(m->kind, kind))
+            return m;
+    }
+    return NULL;
+}
+
+START_TEST(test_mismatch_map)
+{
+    /* three depths; the recordings carry a 2 ms delay and a strength that grows with depth
+     * (peak error +20 N per cm), no offset: no candidate fitted, the map alone */
+    ad_diagnosis_def def = test_def();
+    def.effects = 0;
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    ad_recording *base[3], *rec[3];
+    for (int i = 0; i < 3; i++) {
+        gen g = gen_default();
+        g.depth = 0.01 * (i + 1);
+        base[i] = gen_run(&g);
+        g = gen_noisy();
+        g.depth = 0.01 * (i + 1);
+        g.seed = 40 + i;
+        g.delay = 2e-3;
+        g.strength = 1.0 + 0.2 * (i + 1); /* the soil law peaks at fpk = 100 N */
+        rec[i] = gen_run(&g);
+        const ad_recording *seeds[1] = {base[i]};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, "depth", rec[i], seeds, 1), AD_OK);
+    }
+    /* the size of an effect in feature sigma (the detection floor is where it reaches 2) */
+    const double rope_null[2] = {1.0, 0.0}, rope_soft[2] = {0.4, 0.0}, rope_slight[2] = {0.999, 0.0};
+    double z0, z1, z2;
+    char feat[64];
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_ROPE, rope_null, &z0, feat, sizeof feat), AD_OK);
+    ck_assert_close(z0, 0.0, 1e-9, "rope at its null value: no shift, sigma");
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_ROPE, rope_soft, &z1, feat, sizeof feat), AD_OK);
+    ck_assert_msg(z1 > 5 && strstr(feat, "peak_time_s"), "rope 0.4: %g sigma (%s): the peak comes later", z1, feat);
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_ROPE, rope_slight, &z2, NULL, 0), AD_OK);
+    ck_assert_msg(z2 < 2 && z2 < z1, "rope 0.999: %g sigma, below the floor", z2);
+    ck_assert_int_eq(ad_diagnosis_effect_shift(d, AD_EFFECT_CLEARANCE, rope_null, &z2, NULL, 0), AD_ERR_STATE);
+    ck_assert_int_eq(ad_diagnosis_run(d), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_candidate_count(d), 1);
+    ad_mismatch m;
+    for (int i = 0; i < 3; i++) {
+        ck_assert_ptr_nonnull(map_find(d, i, "offset_before_contact", &m));
+        ck_assert_close(m.delta, 0.0, 4 * m.sigma, "no offset before contact, N (4 sigma)");
+        ck_assert_ptr_nonnull(map_find(d, i, "onset_delay_s", &m));
+        ck_assert_close(m.delta, 2e-3, 2.5e-4, "onset delay, s (one sample)");
+        ck_assert_int_eq(m.phase, AD_PHASE_TOE);
+    }
+    ck_assert_ptr_nonnull(map_find(d, -1, "depth_trend_peak", &m));
+    ck_assert_rel(m.delta, 20.0 / 0.01, 0.05, "peak error against depth, N/m");
+    ad_diagnosis_destroy(d);
+    destroy_all(base, 3);
+    destroy_all(rec, 3);
 }
 END_TEST
 
@@ -638,8 +784,7 @@ START_TEST(test_emulator_site_strength)
     ad_recording_destroy(rerun);
     ad_diagnosis_destroy(d);
     ad_recording_destroy(rec);
-    ad_recording_destroy(bank[0]);
-    ad_recording_destroy(bank[1]);
+    destroy_all(bank, 2);
     ad_recording_destroy(base);
 }
 END_TEST
@@ -658,16 +803,29 @@ START_TEST(test_two_conditions_report)
     }
     ad_diagnosis_def def = test_def();
     def.effects = (1u << AD_EFFECT_ROPE) | (1u << AD_EFFECT_DELAY) | (1u << AD_EFFECT_ANCHOR_COMPLIANCE);
+    def.threshold = 10.0; /* given: no bootstrap */
     ad_diagnosis *d;
     ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    /* condition 1 has two packing seeds (strength ±1 %): their scatter enters its noise */
+    gen gs = gen_default();
+    gs.fpk = 160 * 1.01;
+    ad_recording *seed2 = gen_run(&gs);
     for (int i = 0; i < 2; i++) {
-        const ad_recording *seeds[1] = {base[i]};
-        ck_assert_int_eq(ad_diagnosis_add_condition(d, i ? "depth 2" : "depth 1", rec[i], seeds, 1), AD_OK);
+        const ad_recording *seeds[2] = {base[i], seed2};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, i ? "depth 2" : "depth 1", rec[i], seeds, i + 1), AD_OK);
     }
+    double sg0, sg1, rho, ss0, ss1;
+    ck_assert_int_eq(ad_diagnosis_noise(d, 0, "force_N", &sg0, &rho, &ss0), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_noise(d, 1, "force_N", &sg1, &rho, &ss1), AD_OK);
+    ck_assert_close(ss0, 0.0, 0.0, "one seed: no seed scatter, N");
+    ck_assert_msg(ss1 > 0.1 && ss1 < 1.6 && sg1 > ss1, "two seeds 1 %% apart: seed scatter %g N, total sigma %g N", ss1, sg1);
+    ad_recording_destroy(seed2);
     ck_assert_int_eq(ad_diagnosis_run(d), AD_OK);
     ad_diagnosis_summary s;
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_ROPE, "%s", s.message);
+    ck_assert_close(s.threshold, 10.0, 0.0, "the given threshold");
+    ck_assert_int_eq(s.bootstrap_sets, 0);
     ck_assert_int_eq(s.loco_conditions, 2);
     ck_assert_msg(s.loco_rms_effect_N < 0.5 * s.loco_rms_null_N, "held-out RMS %g N with the rope, %g N without",
                   s.loco_rms_effect_N, s.loco_rms_null_N);
@@ -705,10 +863,8 @@ START_TEST(test_two_conditions_report)
     }
     ck_assert_int_eq(rmdir(dir), 0);
     ad_diagnosis_destroy(d);
-    for (int i = 0; i < 2; i++) {
-        ad_recording_destroy(base[i]);
-        ad_recording_destroy(rec[i]);
-    }
+    destroy_all(base, 2);
+    destroy_all(rec, 2);
 }
 END_TEST
 
@@ -718,6 +874,10 @@ START_TEST(test_bad_input)
     ad_diagnosis_def def = test_def();
     ad_diagnosis *d;
     ck_assert_int_eq(ad_diagnosis_create(NULL, &d), AD_ERR_NULL);
+    def.threshold = -1;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "threshold = -1; must be >= 0"));
+    def = test_def();
     def.strength_prior_sd = 0.7;
     ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_last_error(), "strength_prior_sd = 0.7; must be in (0, 0.5]"));
@@ -778,7 +938,9 @@ START_TEST(test_bad_input)
     ad_effect_param ep;
     ck_assert_int_eq(ad_effect_param_info(AD_EFFECT_COUNT, 0, &ep), AD_ERR_INVALID);
     ck_assert_int_eq(ad_effect_param_info(AD_EFFECT_TILT, 1, &ep), AD_ERR_INVALID);
-    ck_assert_int_eq(ad_diagnosis_candidate_get(d, 0, NULL), AD_ERR_STATE);
+    ad_candidate cnd;
+    ck_assert_int_eq(ad_diagnosis_candidate_get(d, 0, &cnd), AD_ERR_STATE);
+    ck_assert_int_eq(ad_diagnosis_candidate_get(d, 0, NULL), AD_ERR_NULL);
     ad_diagnosis_destroy(d);
     ad_diagnosis_destroy(NULL);
     ad_recording_destroy(nof);
@@ -850,14 +1012,12 @@ Suite *suite_diagnose(void)
     suite_add_tcase(s, tr);
     TCase *fit = tcase_create("recovery");
     tcase_set_timeout(fit, AD_TEST_TIMEOUT_S);
-    tcase_add_test(fit, test_recover_sensor);
-    tcase_add_test(fit, test_recover_delay);
-    tcase_add_test(fit, test_recover_rope);
-    tcase_add_test(fit, test_recover_compliance);
-    tcase_add_test(fit, test_recover_bearing);
-    tcase_add_test(fit, test_recover_tilt);
+    tcase_add_loop_test(fit, test_recover_planted, 0, (int)(sizeof plants / sizeof plants[0]));
+    tcase_add_test(fit, test_two_effects);
+    tcase_add_test(fit, test_confounded_ambiguous);
     tcase_add_test(fit, test_null_data);
     tcase_add_test(fit, test_out_of_catalogue);
+    tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);

@@ -38,11 +38,13 @@ typedef enum ad_effect {
     AD_EFFECT_SENSOR = 0,         /* T: offset_N, gain — force sensor offset and gain */
     AD_EFFECT_DELAY = 1,          /* T: delay_s — the force channel lags */
     AD_EFFECT_ROPE = 2,           /* T: stiffness_factor, slack_m — loading line in series */
-    AD_EFFECT_ANCHOR_COMPLIANCE = 3, /* T: compliance_m_N — series spring at the anchor
-                                        joints, seen in displacement_m too */
+    AD_EFFECT_ANCHOR_COMPLIANCE = 3, /* T: compliance_m_N = 1/k_a (k_a the anchor joint
+                                        stiffness, N/m) — a series spring at the anchor joints,
+                                        seen in displacement_m too */
     AD_EFFECT_BEARING = 4,        /* T: coulomb, viscous_N_s_m — air-bearing friction, drag */
     AD_EFFECT_TILT = 5,           /* T: tilt_deg — platform tilt toward the wall */
-    AD_EFFECT_RATE = 6,           /* R: damping_factor — bond damping (loading rate) */
+    AD_EFFECT_RATE = 6,           /* R: damping_factor — the bond damping ratio over the
+                                     baseline's (loading-rate dependence) */
     AD_EFFECT_CLEARANCE = 7,      /* R: clearance_m — drilled-hole clearance */
     AD_EFFECT_SITE_STRENGTH = 8,  /* R: anchor2_factor — strength factor at anchor 2 */
     AD_EFFECT_COUNT = 9
@@ -163,6 +165,9 @@ typedef struct ad_diagnosis_def {
     double strength_prior_sd;   /* sd of the baseline's strength scale from the calibration,
                                    relative; default 0.05; in (0, 0.5] */
     int bootstrap_sets;         /* null datasets for the threshold; default 200; >= 10 */
+    double threshold;           /* >= 0: use this ΔBIC threshold and skip the bootstrap (one
+                                   calibrated on a representative case, to save time in a proof
+                                   run); default NaN: bootstrap */
     unsigned long seed;         /* bootstrap generator seed (gsl_rng_mt19937); default 1 */
     int starts;                 /* fit starts per candidate: the null point + Sobol points;
                                    default 4; 1..64 */
@@ -184,6 +189,8 @@ typedef struct ad_diagnosis_def {
                                    default 1e-3 */
     double onset_fraction;      /* loading onset: force reaches this fraction of its peak;
                                    default 0.05 */
+    int second_effect;          /* 1: when the chosen effect leaves a structured residual, try a
+                                   second one on top of it (forward step); default 1 */
     double bound_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS]; /* absolute bounds replacing the
                                    catalogue's; NaN (the default) keeps the catalogue's */
     double bound_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
@@ -215,8 +222,9 @@ int ad_diagnosis_condition_count(const ad_diagnosis *d);
  * at parameter values values[0..k) (distinct, within the catalogue's bounds), with the
  * baseline's columns. The baseline itself stands for the null value when no run has it. The
  * emulator interpolates the curves in the parameter (gsl_interp_steffen with >= 3 values,
- * linear otherwise) at each point of a grid in time normalised by each run's peak time, and
- * the peak time itself; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (a T
+ * linear otherwise) at each point of a grid of normalised time (t/t_peak before each run's
+ * force peak, 1 + (t − t_peak)/(t_end − t_peak) after it), and the peak time and duration
+ * themselves; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (a T
  * effect, k < 2, a value out of bounds or repeated, a missing column), AD_ERR_STATE (a bank
  * for this effect and condition exists; after run), AD_ERR_NULL, AD_ERR_NOMEM. */
 ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
@@ -228,8 +236,9 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
  * and every enabled candidate fitted jointly with s over all conditions (gsl_multifit_nlinear
  * trust region, Sobol multi-start, bounded by logit transforms), ΔBIC against the null with
  * n_eff = n(1−ρ)/(1+ρ), the threshold from bootstrap_sets null datasets (95th percentile of
- * max ΔBIC), the verdict and, with >= 2 conditions, a leave-one-condition-out check of the
- * chosen effect. Deterministic for a given def. AD_ERR_STATE (no condition; run twice),
+ * max ΔBIC, or def.threshold), the verdict, a second effect by a forward step when the first
+ * leaves a structured residual (def.second_effect) and, with >= 2 conditions, a
+ * leave-one-condition-out check of the chosen effect. Deterministic for a given def. AD_ERR_STATE (no condition; run twice),
  * AD_ERR_NUMERIC, AD_ERR_NOMEM. */
 ad_status ad_diagnosis_run(ad_diagnosis *d);
 
@@ -241,14 +250,27 @@ typedef struct ad_diagnosis_summary {
     int tied[AD_EFFECT_COUNT];
     double params[AD_EFFECT_MAX_PARAMS], ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS];
     int n_params;                /* of effect (0 for none) */
+    int effect2;                 /* a second effect added by the forward step (fitted with
+                                    the first held, then both refitted in turn; params then
+                                    holds the first's refit); AD_EFFECT_NONE if none */
+    int n_params2;
+    double params2[AD_EFFECT_MAX_PARAMS], ci_lo2[AD_EFFECT_MAX_PARAMS], ci_hi2[AD_EFFECT_MAX_PARAMS];
+    double delta_bic2;           /* BIC(first alone) − BIC(first + second) */
+    unsigned skipped;            /* enabled effects not fitted (bit 1u << e): an R effect
+                                    without a bank for every condition, tilt and bearing without
+                                    the probe mass, a bound that cannot be resolved */
     double threshold;            /* ΔBIC an effect must exceed */
-    double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data */
-    int bootstrap_sets;
+    double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data (NaN when
+                                    def.threshold was given) */
+    int bootstrap_sets;          /* 0 when def.threshold was given */
     double strength_scale;       /* the null fit's s */
     double rms_before_N;         /* force_N RMS of rec − baseline over all conditions, N */
     double rms_null_N;           /* after the null fit (re-tuned baseline), N */
     double rms_after_N;          /* after the final model, N */
-    double ljung_box_p;          /* whitened residual of the final model */
+    double ljung_box_p;          /* whitened force residual of the final model, the smallest
+                                    over the conditions × their number (Bonferroni); conditions
+                                    with >= 2 seeds are not tested (their residual holds the
+                                    realisation's smooth difference from the seeds' mean) */
     double max_segment_sigma;    /* largest |mean| / σ of its PELT segments */
     int residual_structured;     /* ljung_box_p < def or max_segment_sigma > def */
     int loco_conditions;         /* conditions held out (0: fewer than 2 conditions or none
@@ -325,6 +347,17 @@ typedef struct ad_rescore {
 } ad_rescore;
 ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs,
                                int n, ad_rescore *out);
+
+/* The size of effect at params (absolute, ad_effect_param_info order) on the conditions added
+ * so far: the largest shift of a feature (peak, its time and displacement, stiffness, onset,
+ * residual level, offset before contact, anchor asymmetry) of the transformed (or emulated)
+ * baseline against the baseline, in units of the feature's σ from the recordings' noise model;
+ * *feature (cap bytes, may be NULL) names it ("peak_N@depth_10"). The detection floor of the
+ * proof protocol is the strength where this reaches 2. Needs no run. AD_ERR_STATE (no
+ * condition), AD_ERR_INVALID (an unknown effect, tilt or bearing without the probe mass, an R
+ * effect without a bank), AD_ERR_NULL. */
+ad_status ad_diagnosis_effect_shift(ad_diagnosis *d, int effect, const double *params, double *shift_sigma,
+                                    char *feature, size_t cap);
 
 /* Writes into dir (created if missing): diagnosis.md (noise model, mismatch map, candidate
  * table with ΔBIC and parameters ± CI, verdict, warnings, per-phase RMS, leave-one-out, the

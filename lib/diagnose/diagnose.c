@@ -15,6 +15,7 @@ ad_diagnosis_def ad_diagnosis_def_default(void)
     d.effects = AD_EFFECT_ALL;
     d.strength_prior_sd = 0.05;
     d.bootstrap_sets = 200;
+    d.threshold = NAN;
     d.seed = 1;
     d.starts = 4;
     d.max_points = 1000;
@@ -27,6 +28,7 @@ ad_diagnosis_def ad_diagnosis_def_default(void)
     d.cond_limit = 1e8;
     d.sigma_floor_rel = 1e-3;
     d.onset_fraction = 0.05;
+    d.second_effect = 1;
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
             d.bound_lo[e][k] = d.bound_hi[e][k] = NAN;
@@ -45,6 +47,8 @@ static ad_status check_def(const ad_diagnosis_def *d)
         "diagnosis: strength_prior_sd = %g; must be in (0, 0.5]", d->strength_prior_sd);
     REQ(d->bootstrap_sets >= 10 && d->bootstrap_sets <= 100000,
         "diagnosis: bootstrap_sets = %d; must be in 10..100000", d->bootstrap_sets);
+    REQ(isnan(d->threshold) || (d->threshold >= 0 && isfinite(d->threshold)),
+        "diagnosis: threshold = %g; must be >= 0 (or NaN: bootstrap)", d->threshold);
     REQ(d->starts >= 1 && d->starts <= 64, "diagnosis: starts = %d; must be in 1..64", d->starts);
     REQ(d->max_points >= 50 && d->max_points <= 1000000,
         "diagnosis: max_points = %zu; must be in 50..1000000", d->max_points);
@@ -65,6 +69,8 @@ static ad_status check_def(const ad_diagnosis_def *d)
         "diagnosis: sigma_floor_rel = %g; must be in [0, 1)", d->sigma_floor_rel);
     REQ(d->onset_fraction > 0 && d->onset_fraction < 0.5,
         "diagnosis: onset_fraction = %g; must be in (0, 0.5)", d->onset_fraction);
+    REQ(d->second_effect == 0 || d->second_effect == 1, "diagnosis: second_effect = %d; must be 0 or 1",
+        d->second_effect);
     REQ((d->effects & ~AD_EFFECT_ALL) == 0, "diagnosis: effects = 0x%x; only bits 0..%d exist",
         d->effects, AD_EFFECT_COUNT - 1);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
@@ -79,7 +85,7 @@ static ad_status check_def(const ad_diagnosis_def *d)
                 "value %g%s", dg_effect(e)->name, p->name, lo, hi, p->unit, p->null_value,
                 p->log_scale ? " and be > 0 (a factor)" : "");
         }
-    return ad_diag_rig_default().bearing_v0_m_s > 0 ? AD_OK : AD_ERR_INVALID;
+    return dg_rig_check(&d->rig);
 }
 
 ad_status ad_diagnosis_create(const ad_diagnosis_def *def, ad_diagnosis **out)
@@ -367,10 +373,11 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, cons
 }
 
 /* ---- results ---- */
-static ad_status need_run(const ad_diagnosis *d, const char *what)
+/* The checks of every read-out: a handle that has run, an out pointer. */
+static ad_status need_run(const ad_diagnosis *d, const char *what, const void *out)
 {
-    if (!d)
-        return ad_fail(NULL, AD_ERR_NULL, "%s: d is NULL", what);
+    if (!d || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "%s: %s is NULL", what, !d ? "d" : "out");
     if (!d->ran)
         return ad_fail(NULL, AD_ERR_STATE, "%s: call ad_diagnosis_run first", what);
     return AD_OK;
@@ -378,9 +385,7 @@ static ad_status need_run(const ad_diagnosis *d, const char *what)
 
 ad_status ad_diagnosis_summary_get(const ad_diagnosis *d, ad_diagnosis_summary *out)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_summary_get"));
-    if (!out)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_summary_get: out is NULL");
+    AD_TRY(need_run(d, "ad_diagnosis_summary_get", out));
     *out = d->summary;
     return AD_OK;
 }
@@ -389,9 +394,7 @@ int ad_diagnosis_candidate_count(const ad_diagnosis *d) { return d && d->ran ? d
 
 ad_status ad_diagnosis_candidate_get(const ad_diagnosis *d, int index, ad_candidate *out)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_candidate_get"));
-    if (!out)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_candidate_get: out is NULL");
+    AD_TRY(need_run(d, "ad_diagnosis_candidate_get", out));
     if (index < 0 || index >= d->n_cand)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_candidate_get: index = %d; must be in 0..%d",
                        index, d->n_cand - 1);
@@ -403,9 +406,7 @@ size_t ad_diagnosis_map_count(const ad_diagnosis *d) { return d && d->ran ? d->m
 
 ad_status ad_diagnosis_map_get(const ad_diagnosis *d, size_t index, ad_mismatch *out)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_map_get"));
-    if (!out)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_map_get: out is NULL");
+    AD_TRY(need_run(d, "ad_diagnosis_map_get", out));
     if (index >= d->map_n)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_map_get: index = %zu; the map has %zu entries",
                        index, d->map_n);
@@ -450,9 +451,9 @@ double dg_rms(const double *a, const double *b, size_t lo, size_t hi)
 ad_status ad_diagnosis_phase_rms(const ad_diagnosis *d, int condition, int phase, double *before_N,
                                  double *after_N)
 {
-    AD_TRY(need_run(d, "ad_diagnosis_phase_rms"));
-    if (!before_N || !after_N)
-        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_phase_rms: NULL argument");
+    AD_TRY(need_run(d, "ad_diagnosis_phase_rms", before_N));
+    if (!after_N)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_phase_rms: after_N is NULL");
     if (condition < 0 || condition >= d->n_cond || phase < 0 || phase >= AD_PHASE_COUNT)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_phase_rms: condition %d (0..%d), phase %d (0..%d)",
                        condition, d->n_cond - 1, phase, AD_PHASE_COUNT - 1);

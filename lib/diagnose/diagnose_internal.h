@@ -12,6 +12,7 @@
 #define DG_MAXP (AD_EFFECT_MAX_PARAMS + 1) /* fitted parameters: s + the effect's */
 #define DG_Z95 1.959963984540054          /* two-sided 95 % normal quantile */
 #define DG_EMU_MAX_POINTS 2000            /* points of an emulated curve */
+#define DG_PAIR_SLOT (AD_EFFECT_COUNT + 1) /* fits[] slot of the forward step's pair */
 
 /* channels, in this order everywhere */
 enum { DG_F = 0, DG_X = 1, DG_A1 = 2, DG_A2 = 3, DG_NCH = 4 };
@@ -36,16 +37,16 @@ typedef struct dg_rig {
     double mass_kg, g;      /* probe mass (0 if unknown), gravity */
     double v0;              /* bearing regularisation, m/s */
 } dg_rig;
+ad_status dg_rig_check(const ad_diag_rig *def); /* ranges of the def's fields */
 ad_status dg_rig_resolve(const ad_diag_rig *def, const ad_recording *a, const ad_recording *b,
                          dg_rig *out);
 
 /* Reference quantities of a curve (bounds are relative to them). */
 typedef struct dg_ref {
     double peak_N, peak_time_s, peak_x_m, k0_N_m;
-    size_t i_onset, i_peak;
 } dg_ref;
-/* Peak, its time and displacement, onset index (force >= frac·peak) and initial stiffness
- * (force against displacement, else time, least squares between 10 and 50 % of the peak). */
+/* Peak, its time (from the start) and displacement, and initial stiffness (force against
+ * displacement, else time, least squares between 10 and 50 % of the peak): dg_features_of. */
 void dg_reference(const dg_trace *tr, double onset_frac, dg_ref *out);
 
 /* What the state transform does: the union of every T effect and the strength scale. */
@@ -69,9 +70,9 @@ typedef struct dg_work {
     double *tn, *f, *x, *a1, *a2, *xdot;
 } dg_work;
 void dg_work_free(dg_work *w);
-/* Transforms src (whose loading starts at i_onset) and samples it at the grid times
- * tg[0..n): out[c] (NULL to skip) receives channel c. */
-ad_status dg_transform(const dg_trace *src, size_t i_onset, const dg_tparams *p, const dg_rig *rig,
+/* Transforms src and samples it at the grid times tg[0..n): out[c] (NULL to skip) receives
+ * channel c. */
+ad_status dg_transform(const dg_trace *src, const dg_tparams *p, const dg_rig *rig,
                        const double *tg, size_t n, double *const out[DG_NCH], dg_work *w);
 
 /* The catalogue row of an effect, and the fit range of its parameters. */
@@ -93,9 +94,8 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
                              dg_emulator **out);
 void dg_emulator_destroy(dg_emulator *e);
 void dg_emulator_span(const dg_emulator *e, double *lo, double *hi);
-/* The emulated curve at p into out (allocated by the emulator's size, see _points). */
-size_t dg_emulator_points(const dg_emulator *e);
-const int *dg_emulator_has(const dg_emulator *e);
+/* The emulated curve at p into out (room for DG_EMU_MAX_POINTS points; the channels present in
+ * both out and the bank). */
 ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out);
 
 /* ---- noise, features ---- */
@@ -146,11 +146,14 @@ typedef struct dg_cond {
     dg_work work;
 } dg_cond;
 
-/* One fit. */
+/* One fit; fixed_effect (AD_EFFECT_NONE if none) is a first effect held at fixed_theta while
+ * effect is fitted on top of it (the forward step). */
 typedef struct dg_fit {
     int effect, np, ok;
     double theta[AD_EFFECT_MAX_PARAMS], ci_lo[AD_EFFECT_MAX_PARAMS], ci_hi[AD_EFFECT_MAX_PARAMS];
     double s, s_sd, chi2, max_corr, cond;
+    int fixed_effect;
+    double fixed_theta[AD_EFFECT_MAX_PARAMS];
 } dg_fit;
 
 struct ad_diagnosis {
@@ -165,33 +168,41 @@ struct ad_diagnosis {
     double phys_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], phys_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
     int n_cand;
     ad_candidate cand[AD_EFFECT_COUNT + 1];
-    dg_fit fits[AD_EFFECT_COUNT + 1];
+    dg_fit fits[AD_EFFECT_COUNT + 2]; /* null, candidates, then DG_PAIR_SLOT */
     ad_diagnosis_summary summary;
     ad_mismatch *map;
     size_t map_n, map_cap;
     int rescored;
     ad_rescore rescore;
+    int has_pair;           /* the forward step found a second effect */
+    dg_fit pair;            /* its fit, the first effect fixed in */
+    ad_candidate pair_cand;
 };
 
-/* The model of effect with parameters (theta, s) on condition c's grid into out[c]. */
-ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, int effect, const double *theta, double s,
-                        double *const out[DG_NCH]);
-/* Fits effect (AD_EFFECT_NONE: the null) on the conditions with use[i] != 0 (NULL: all), to
- * data[i·DG_NCH + ch] (NULL: the recordings), from `starts` starting points. */
-ad_status dg_fit_run(ad_diagnosis *d, int effect, const int *use, double *const *data, int starts,
-                     dg_fit *out);
+/* The model of fit m (its effect, parameters, s and fixed first effect) on condition c's grid
+ * into out[c]. */
+ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *const out[DG_NCH]);
+/* Fits effect (AD_EFFECT_NONE: the null) on top of fixed's effect at its parameters (fixed
+ * NULL: none) on the conditions with use[i] != 0 (NULL: all), to data[i·DG_NCH + ch] (NULL: the
+ * recordings), from `starts` starting points. */
+ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int *use, double *const *data,
+                     int starts, dg_fit *out);
 /* Fit ranges for the def and the conditions added. */
 ad_status dg_ranges(ad_diagnosis *d);
 /* The mismatch map and the structure of a residual. */
 ad_status dg_map_build(ad_diagnosis *d);
-ad_status dg_map_push(ad_diagnosis *d, const ad_mismatch *m);
 /* Structure of the force residual of model curves g (per condition): Ljung–Box p (min over
  * conditions, Bonferroni-corrected) and the largest PELT segment |mean|/σ. */
 ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, double *seg_sigma);
-/* Model curves of a fit on every condition into g[i·DG_NCH + ch]. */
-ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, double **g);
+/* Model curves of a fit on every condition into their null_g (final = 0) or final_g (1). */
+ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */
 void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c);
+/* Feature shift of fit f against the null curves (or the final curves), and its force RMS,
+ * into cand. */
+ad_status dg_candidate_features(ad_diagnosis *d, const dg_fit *f, int against_final, ad_candidate *cand);
+/* Whether effect e can be fitted with these conditions and this def. */
+int dg_eligible(const ad_diagnosis *d, int e);
 /* Selection: bootstrap threshold, acceptance and verdict. */
 ad_status dg_select(ad_diagnosis *d);
 double dg_rms(const double *a, const double *b, size_t lo, size_t hi);

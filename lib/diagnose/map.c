@@ -10,7 +10,7 @@
 
 #define MAP_MAX_CP 256
 
-ad_status dg_map_push(ad_diagnosis *d, const ad_mismatch *m)
+static ad_status map_push(ad_diagnosis *d, const ad_mismatch *m)
 {
     if (d->map_n == d->map_cap) {
         size_t cap = d->map_cap ? 2 * d->map_cap : 32;
@@ -46,7 +46,7 @@ static ad_status push(ad_diagnosis *d, int cond, int ch, int phase, const char *
     m.size_sigma = sigma > 0 ? delta / sigma : NAN;
     m.t_start_s = t0;
     m.t_end_s = t1;
-    return dg_map_push(d, &m);
+    return map_push(d, &m);
 }
 
 /* PELT segments (mean cost) of the residual r of one channel; the σ of a segment mean of AR(1)
@@ -182,8 +182,11 @@ ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, do
             r[k] = c->y[DG_F][k] - g[i][k];
         dg_whiten(r, c->n, c->sigma[DG_F], c->rho[DG_F], e);
         const int h = c->n / 10 < 20 ? (int)(c->n / 10) : 20;
-        double q, p;
-        ad_status st = ad_ljung_box(e, c->n, h, &q, &p);
+        double q, p = 1.0;
+        /* with >= 2 seeds the residual holds the realisation's smooth, correlated difference
+         * from the seeds' mean, which Ljung–Box would always flag: there only segments beyond
+         * segment_sigma of the total σ (noise + seed scatter) count as structure */
+        ad_status st = c->n_seeds >= 2 ? AD_OK : ad_ljung_box(e, c->n, h, &q, &p);
         seg_max sm = {c->sigma[DG_F], 0.0};
         if (st == AD_OK)
             st = segments(r, c->n, c->sigma[DG_F], c->rho[DG_F], seg_track, &sm);

@@ -61,7 +61,7 @@ ad_status dg_ranges(ad_diagnosis *d)
 }
 
 /* Whether effect e can be fitted here. */
-static int eligible(const ad_diagnosis *d, int e)
+int dg_eligible(const ad_diagnosis *d, int e)
 {
     if (!(d->def.effects & (1u << e)))
         return 0;
@@ -77,15 +77,15 @@ static int eligible(const ad_diagnosis *d, int e)
     return 1;
 }
 
-/* Model curves of fit f on every condition into g (per condition arrays, channel ch). */
-ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, double **g_per_cond_ch)
+/* Model curves of fit f on every condition into null_g or final_g. */
+ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final)
 {
     for (int i = 0; i < d->n_cond; i++) {
         dg_cond *c = &d->cond[i];
         double *out[DG_NCH];
         for (int ch = 0; ch < DG_NCH; ch++)
-            out[ch] = c->has[ch] ? g_per_cond_ch[i * DG_NCH + ch] : NULL;
-        AD_TRY(dg_model_eval(d, c, f->effect, f->theta, f->s, out));
+            out[ch] = !c->has[ch] ? NULL : final ? c->final_g[ch] : c->null_g[ch];
+        AD_TRY(dg_model_eval(d, c, f, out));
     }
     return AD_OK;
 }
@@ -116,6 +116,10 @@ void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c)
          * interval covers is consistent with the bound */
         if (f->ci_hi[k] < d->phys_lo[f->effect][k] || f->ci_lo[k] > d->phys_hi[f->effect][k])
             c->in_bounds = 0;
+        /* pegged at the edge of the fit range: the data want more than the range allows */
+        const double lo = d->fit_lo[f->effect][k], hi = d->fit_hi[f->effect][k], w = 1e-3 * (hi - lo);
+        if (f->theta[k] < lo + w || f->theta[k] > hi - w)
+            c->in_bounds = 0;
     }
     if (!c->identifiable)
         snprintf(c->warning, sizeof c->warning,
@@ -124,8 +128,7 @@ void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c)
                  f->cond, ad_effect_discriminator(f->effect));
 }
 
-/* Feature shift of candidate f against the null curves, and its force RMS. */
-static ad_status candidate_features(ad_diagnosis *d, const dg_fit *f, ad_candidate *cand)
+ad_status dg_candidate_features(ad_diagnosis *d, const dg_fit *f, int against_final, ad_candidate *cand)
 {
     double ss = 0;
     size_t nn = 0;
@@ -136,9 +139,9 @@ static ad_status candidate_features(ad_diagnosis *d, const dg_fit *f, ad_candida
         for (int ch = 0; ch < DG_NCH; ch++) {
             out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
             cm[ch] = out[ch];
-            cn[ch] = c->has[ch] ? c->null_g[ch] : NULL;
+            cn[ch] = !c->has[ch] ? NULL : against_final ? c->final_g[ch] : c->null_g[ch];
         }
-        AD_TRY(dg_model_eval(d, c, f->effect, f->theta, f->s, out));
+        AD_TRY(dg_model_eval(d, c, f, out));
         dg_features fm, fnull, sg;
         dg_features_of(c->tg, cm, c->n, d->def.onset_fraction, &fm);
         dg_features_of(c->tg, cn, c->n, d->def.onset_fraction, &fnull);
@@ -170,31 +173,31 @@ static void effective_n(ad_diagnosis *d)
             }
 }
 
-/* The null fit, the mismatch map and every eligible candidate's fit. */
-static ad_status fit_all(ad_diagnosis *d)
+/* The null fit, the mismatch map and every eligible candidate's fit; the enabled effects
+   that could not be fitted into *skipped. */
+static ad_status fit_all(ad_diagnosis *d, unsigned *skipped)
 {
     effective_n(d);
     /* the null: the re-tuned baseline */
-    AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, 1, &d->fits[0]));
-    double *g[DG_MAX_CONDITIONS * DG_NCH];
-    for (int i = 0; i < d->n_cond; i++)
-        for (int ch = 0; ch < DG_NCH; ch++)
-            g[i * DG_NCH + ch] = d->cond[i].null_g[ch];
-    AD_TRY(dg_fit_curves(d, &d->fits[0], g));
+    AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, NULL, 1, &d->fits[0]));
+    AD_TRY(dg_fit_curves(d, &d->fits[0], 0));
     d->map_n = 0;
     AD_TRY(dg_map_build(d));
     d->n_cand = 1;
     dg_candidate_fill(d, &d->fits[0], &d->cand[0]);
-    AD_TRY(candidate_features(d, &d->fits[0], &d->cand[0]));
+    AD_TRY(dg_candidate_features(d, &d->fits[0], 0, &d->cand[0]));
+    *skipped = 0;
     for (int e = 0; e < AD_EFFECT_COUNT; e++) {
-        if (!eligible(d, e))
+        if (!dg_eligible(d, e)) {
+            *skipped |= d->def.effects & (1u << e);
             continue;
+        }
         dg_fit *f = &d->fits[d->n_cand];
-        AD_TRY(dg_fit_run(d, e, NULL, NULL, d->def.starts, f));
+        AD_TRY(dg_fit_run(d, e, NULL, NULL, NULL, d->def.starts, f));
         ad_candidate *c = &d->cand[d->n_cand];
         dg_candidate_fill(d, f, c);
         c->delta_bic = d->cand[0].bic - c->bic;
-        AD_TRY(candidate_features(d, f, c));
+        AD_TRY(dg_candidate_features(d, f, 0, c));
         d->n_cand++;
     }
     return AD_OK;
@@ -202,12 +205,12 @@ static ad_status fit_all(ad_diagnosis *d)
 
 /* The noise seen through the best-fitting model (mismatch.md B6: σ_sensor by a difference
  * estimator when nothing better is known). The difference estimator on rec − baseline takes
- * every mismatch finer than its lags for noise: a delayed or shifted curve, whose residual is
- * rough wherever the DEM curve is. Once every candidate is fitted, the residual of the one
+ * every mismatch finer than its lags for noise: a delayed or shifted DEM curve, whose residual
+ * is rough wherever the DEM curve is. Once every candidate is fitted, the residual of the one
  * with the smallest χ² (the null included) is a better measure of the sensor's noise (as
- * Mallows' C_p takes σ² from the fullest model): when its RMS is below the first estimate,
- * σ and ρ are taken from it (the seed scatter added back) and everything is fitted again,
- * the bootstrap threshold included. Returns 1 in *changed when it did. */
+ * Mallows' C_p takes σ² from the fullest model): where its RMS is below 0.8 of the first
+ * estimate, σ and ρ are taken from it (the seed scatter added back) and everything is fitted
+ * again, the bootstrap threshold included. *changed = 1 when it did. */
 static ad_status renoise(ad_diagnosis *d, int *changed)
 {
     *changed = 0;
@@ -220,7 +223,7 @@ static ad_status renoise(ad_diagnosis *d, int *changed)
         double *out[DG_NCH];
         for (int ch = 0; ch < DG_NCH; ch++)
             out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
-        AD_TRY(dg_model_eval(d, c, d->fits[best].effect, d->fits[best].theta, d->fits[best].s, out));
+        AD_TRY(dg_model_eval(d, c, &d->fits[best], out));
         for (int ch = 0; ch < DG_NCH; ch++) {
             if (!c->has[ch])
                 continue;
@@ -249,12 +252,15 @@ static ad_status renoise(ad_diagnosis *d, int *changed)
 static ad_status run(ad_diagnosis *d)
 {
     AD_TRY(dg_ranges(d));
-    AD_TRY(fit_all(d));
+    unsigned skipped = 0;
+    AD_TRY(fit_all(d, &skipped));
     int changed = 0;
     AD_TRY(renoise(d, &changed));
     if (changed)
-        AD_TRY(fit_all(d));
-    return dg_select(d);
+        AD_TRY(fit_all(d, &skipped));
+    AD_TRY(dg_select(d));
+    d->summary.skipped = skipped;
+    return AD_OK;
 }
 
 ad_status ad_diagnosis_run(ad_diagnosis *d)

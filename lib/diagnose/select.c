@@ -49,10 +49,10 @@ static ad_status bootstrap(ad_diagnosis *d, double *q95)
             }
         }
         dg_fit f0, fk;
-        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, data, 1, &f0);
+        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, data, 1, &f0);
         double mx = -INFINITY;
         for (int k = 1; st == AD_OK && k < d->n_cand; k++) {
-            st = dg_fit_run(d, d->cand[k].effect, NULL, data, 1, &fk);
+            st = dg_fit_run(d, d->cand[k].effect, NULL, NULL, data, 1, &fk);
             const double delta = f0.chi2 - fk.chi2 - fk.np * ln_neff;
             mx = delta > mx ? delta : mx;
         }
@@ -79,16 +79,16 @@ static ad_status loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s)
         for (int i = 0; i < d->n_cond; i++)
             use[i] = i != h;
         dg_fit f0, f1;
-        AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, use, NULL, 1, &f0));
-        AD_TRY(dg_fit_run(d, effect, use, NULL, d->def.starts, &f1));
+        AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, use, NULL, 1, &f0));
+        AD_TRY(dg_fit_run(d, effect, NULL, use, NULL, d->def.starts, &f1));
         dg_cond *c = &d->cond[h];
         double *out[DG_NCH];
         for (int ch = 0; ch < DG_NCH; ch++)
             out[ch] = c->has[ch] ? c->scratch[ch] : NULL;
-        AD_TRY(dg_model_eval(d, c, AD_EFFECT_NONE, f0.theta, f0.s, out));
+        AD_TRY(dg_model_eval(d, c, &f0, out));
         for (size_t k = 0; k < c->n; k++)
             ss0 += (c->y[DG_F][k] - out[DG_F][k]) * (c->y[DG_F][k] - out[DG_F][k]);
-        AD_TRY(dg_model_eval(d, c, effect, f1.theta, f1.s, out));
+        AD_TRY(dg_model_eval(d, c, &f1, out));
         for (size_t k = 0; k < c->n; k++)
             ss1 += (c->y[DG_F][k] - out[DG_F][k]) * (c->y[DG_F][k] - out[DG_F][k]);
         nn += c->n;
@@ -113,18 +113,142 @@ static double force_rms(const ad_diagnosis *d, int which)
     return sqrt(ss / (double)nn);
 }
 
+/* Whether candidate k ties with candidate b: above the threshold, in bounds, and within the
+ * ambiguity band in ΔBIC or fitting as well (χ² within the band) with more parameters — a
+ * parameter count alone does not tell which physics it is. */
+static int ties(const ad_diagnosis *d, int k, int b, double threshold)
+{
+    const ad_candidate *c = &d->cand[k], *bc = &d->cand[b];
+    return k != b && c->delta_bic > threshold && c->in_bounds &&
+           (c->delta_bic >= bc->delta_bic - d->def.ambiguity_delta_bic ||
+            c->chi2 <= bc->chi2 + d->def.ambiguity_delta_bic);
+}
+
+/* Lists b and its ties in s->tied, and the measurements that would tell them apart. */
+static void list_ties(const ad_diagnosis *d, int b, ad_diagnosis_summary *s)
+{
+    const ad_candidate *bc = &d->cand[b];
+    s->effect = bc->effect;
+    s->n_params = bc->n_params;
+    for (int k = 0; k < bc->n_params; k++) {
+        s->params[k] = bc->params[k];
+        s->ci_lo[k] = bc->ci_lo[k];
+        s->ci_hi[k] = bc->ci_hi[k];
+    }
+    s->n_tied = 0;
+    s->tied[s->n_tied++] = bc->effect;
+    for (int k = 1; k < d->n_cand; k++)
+        if (ties(d, k, b, s->threshold))
+            s->tied[s->n_tied++] = d->cand[k].effect;
+    size_t len = (size_t)snprintf(s->advice, sizeof s->advice, "to tell apart:");
+    for (int k = 0; k < s->n_tied && len < sizeof s->advice; k++)
+        len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, " %s: %s;",
+                                ad_effect_name(s->tied[k]), ad_effect_discriminator(s->tied[k]));
+    if (!bc->identifiable && len < sizeof s->advice)
+        snprintf(s->advice + len, sizeof s->advice - len, " %s", bc->warning);
+}
+
+/* Final curves and residual structure of candidate k. */
+static ad_status final_of(ad_diagnosis *d, int k, ad_diagnosis_summary *s)
+{
+    double *gf[DG_MAX_CONDITIONS];
+    for (int i = 0; i < d->n_cond; i++)
+        gf[i] = d->cond[i].final_g[DG_F];
+    AD_TRY(dg_fit_curves(d, &d->fits[k], 1));
+    AD_TRY(dg_structure(d, gf, &s->ljung_box_p, &s->max_segment_sigma));
+    s->residual_structured = s->ljung_box_p < d->def.ljung_box_p || s->max_segment_sigma > d->def.segment_sigma;
+    s->rms_after_N = force_rms(d, 2);
+    return AD_OK;
+}
+
+/* The forward step (mismatch.md B2.6): with the chosen effect held at its fit, fit every other
+ * candidate on top; the best whose ΔBIC against the first alone passes the same threshold, whose
+ * interval excludes its null, that is in bounds and moves a feature beyond the first's curves,
+ * joins if it leaves the residual unstructured. */
+static ad_status forward_step(ad_diagnosis *d, int best, ad_diagnosis_summary *s)
+{
+    const dg_fit *f1 = &d->fits[best];
+    const int e1 = f1->effect;
+    const double ln_neff = log(d->n_eff);
+    int found = 0;
+    dg_fit f2, bestf;
+    ad_candidate c2, bestc;
+    for (int k = 1; k < d->n_cand; k++) {
+        const int e2 = d->cand[k].effect;
+        if (e2 == e1 || (ad_effect_kind_of(e1) == AD_EFFECT_RERUN && ad_effect_kind_of(e2) == AD_EFFECT_RERUN))
+            continue;
+        AD_TRY(dg_fit_run(d, e2, f1, NULL, NULL, d->def.starts, &f2));
+        dg_candidate_fill(d, &f2, &c2);
+        c2.delta_bic = f1->chi2 - f2.chi2 - f2.np * ln_neff;
+        AD_TRY(dg_candidate_features(d, &f2, 1, &c2));
+        c2.accepted = c2.delta_bic > s->threshold && c2.ci_excludes_null && c2.in_bounds &&
+                      c2.feature_sigma > d->def.feature_sigma;
+        if (c2.accepted && (!found || c2.delta_bic > bestc.delta_bic)) {
+            found = 1;
+            bestf = f2;
+            bestc = c2;
+        }
+    }
+    if (!found)
+        return AD_OK;
+    /* the first was fitted without the second: refit each with the other held, twice (block
+     * coordinate descent; each interval is conditional on the other effect) */
+    dg_fit f1b = *f1;
+    for (int round = 0; round < 2; round++) {
+        AD_TRY(dg_fit_run(d, e1, &bestf, NULL, NULL, d->def.starts, &f1b));
+        AD_TRY(dg_fit_run(d, bestf.effect, &f1b, NULL, NULL, d->def.starts, &bestf));
+    }
+    dg_candidate_fill(d, &bestf, &bestc);
+    bestc.delta_bic = f1->chi2 - bestf.chi2 - bestf.np * ln_neff;
+    /* the pair's curves become the final ones if they leave no structure */
+    d->fits[DG_PAIR_SLOT] = bestf;
+    ad_diagnosis_summary trial = *s;
+    AD_TRY(final_of(d, DG_PAIR_SLOT, &trial));
+    if (trial.residual_structured) {
+        AD_TRY(final_of(d, best, s)); /* back to the first alone */
+        return AD_OK;
+    }
+    *s = trial;
+    for (int k = 0; k < f1b.np; k++) {
+        s->params[k] = f1b.theta[k];
+        s->ci_lo[k] = f1b.ci_lo[k];
+        s->ci_hi[k] = f1b.ci_hi[k];
+    }
+    d->has_pair = 1;
+    d->pair = bestf;
+    d->pair_cand = bestc;
+    s->effect2 = bestc.effect;
+    s->n_params2 = bestc.n_params;
+    for (int k = 0; k < bestc.n_params; k++) {
+        s->params2[k] = bestc.params[k];
+        s->ci_lo2[k] = bestc.ci_lo[k];
+        s->ci_hi2[k] = bestc.ci_hi[k];
+    }
+    s->delta_bic2 = bestc.delta_bic;
+    return AD_OK;
+}
+
 ad_status dg_select(ad_diagnosis *d)
 {
     ad_diagnosis_summary *s = &d->summary;
     memset(s, 0, sizeof *s);
-    double q95 = 0;
-    if (d->n_cand > 1)
-        AD_TRY(bootstrap(d, &q95));
-    s->bootstrap_q95 = q95;
-    s->bootstrap_sets = d->def.bootstrap_sets;
-    s->threshold = fmax(q95, d->def.min_threshold);
+    if (!isnan(d->def.threshold)) {
+        s->bootstrap_q95 = NAN;
+        s->threshold = d->def.threshold;
+    } else {
+        double q95 = 0;
+        if (d->n_cand > 1)
+            AD_TRY(bootstrap(d, &q95));
+        s->bootstrap_q95 = q95;
+        s->bootstrap_sets = d->def.bootstrap_sets;
+        s->threshold = fmax(q95, d->def.min_threshold);
+    }
     s->strength_scale = d->fits[0].s;
-    /* acceptance */
+    s->rms_before_N = force_rms(d, 0);
+    s->rms_null_N = force_rms(d, 1);
+    s->effect = AD_EFFECT_NONE;
+    s->effect2 = AD_EFFECT_NONE;
+    /* acceptance: ΔBIC beyond the threshold, CI excluding the null, a feature moved */
     int best = -1;
     for (int k = 1; k < d->n_cand; k++) {
         ad_candidate *c = &d->cand[k];
@@ -133,72 +257,79 @@ ad_status dg_select(ad_diagnosis *d)
         if (c->accepted && (best < 0 || c->delta_bic > d->cand[best].delta_bic))
             best = k;
     }
-    /* the final model's curves */
-    const dg_fit *ff = best >= 0 ? &d->fits[best] : &d->fits[0];
-    double *g[DG_MAX_CONDITIONS * DG_NCH];
-    double *gf[DG_MAX_CONDITIONS];
-    for (int i = 0; i < d->n_cond; i++) {
-        for (int ch = 0; ch < DG_NCH; ch++)
-            g[i * DG_NCH + ch] = d->cond[i].final_g[ch];
-        gf[i] = d->cond[i].final_g[DG_F];
-    }
-    AD_TRY(dg_fit_curves(d, ff, g));
-    AD_TRY(dg_structure(d, gf, &s->ljung_box_p, &s->max_segment_sigma));
-    s->residual_structured = s->ljung_box_p < d->def.ljung_box_p || s->max_segment_sigma > d->def.segment_sigma;
-    s->rms_before_N = force_rms(d, 0);
-    s->rms_null_N = force_rms(d, 1);
-    s->rms_after_N = force_rms(d, 2);
-    s->effect = AD_EFFECT_NONE;
     if (best < 0) {
-        s->verdict = s->residual_structured ? AD_VERDICT_UNEXPLAINED : AD_VERDICT_NO_MISMATCH;
+        AD_TRY(final_of(d, 0, s));
+        if (!s->residual_structured) {
+            s->verdict = AD_VERDICT_NO_MISMATCH;
+            snprintf(s->message, sizeof s->message,
+                     "no candidate passes (threshold ΔBIC %.3g); residual at the noise level "
+                     "(Ljung-Box p %.3g, largest PELT segment %.3g sigma)",
+                     s->threshold, s->ljung_box_p, s->max_segment_sigma);
+            return AD_OK;
+        }
+        /* structured, nothing accepted: does a candidate account for it all the same (not
+         * identifiable, or moving no feature beyond the re-tuned baseline's reach)? */
+        const double lb = s->ljung_box_p, seg = s->max_segment_sigma;
+        int plaus = -1;
+        for (int k = 1; k < d->n_cand; k++)
+            if (d->cand[k].delta_bic > s->threshold && d->cand[k].in_bounds &&
+                (plaus < 0 || d->cand[k].delta_bic > d->cand[plaus].delta_bic))
+                plaus = k;
+        if (plaus > 0) {
+            AD_TRY(final_of(d, plaus, s));
+            if (!s->residual_structured) {
+                s->verdict = AD_VERDICT_AMBIGUOUS;
+                list_ties(d, plaus, s);
+                snprintf(s->message, sizeof s->message,
+                         "%s accounts for the structured residual (ΔBIC %.3g > %.3g) but %s",
+                         ad_effect_name(d->cand[plaus].effect), d->cand[plaus].delta_bic, s->threshold,
+                         !d->cand[plaus].identifiable ? "is not identifiable with these channels"
+                         : !d->cand[plaus].ci_excludes_null ? "its interval covers the null value"
+                         : "moves no feature beyond the re-tuned baseline's by the required sigma");
+                return AD_OK;
+            }
+        }
+        AD_TRY(final_of(d, 0, s));
+        s->verdict = AD_VERDICT_UNEXPLAINED;
         snprintf(s->message, sizeof s->message,
-                 s->residual_structured
-                     ? "no candidate passes (threshold ΔBIC %.3g) but the residual is structured "
-                       "(Ljung-Box p %.3g, PELT segment %.3g sigma): physics outside the catalogue"
-                     : "no candidate passes (threshold ΔBIC %.3g); residual at the noise level "
-                       "(Ljung-Box p %.3g, largest PELT segment %.3g sigma)",
-                 s->threshold, s->ljung_box_p, s->max_segment_sigma);
+                 "no candidate passes (threshold ΔBIC %.3g) but the residual is structured "
+                 "(Ljung-Box p %.3g, PELT segment %.3g sigma): physics outside the catalogue",
+                 s->threshold, lb, seg);
         return AD_OK;
     }
+    AD_TRY(final_of(d, best, s));
     const ad_candidate *bc = &d->cand[best];
-    s->effect = bc->effect;
-    s->n_params = bc->n_params;
-    for (int k = 0; k < bc->n_params; k++) {
-        s->params[k] = bc->params[k];
-        s->ci_lo[k] = bc->ci_lo[k];
-        s->ci_hi[k] = bc->ci_hi[k];
-    }
-    s->tied[s->n_tied++] = bc->effect;
-    for (int k = 1; k < d->n_cand; k++)
-        if (k != best && d->cand[k].delta_bic > s->threshold &&
-            d->cand[k].delta_bic >= bc->delta_bic - d->def.ambiguity_delta_bic)
-            s->tied[s->n_tied++] = d->cand[k].effect;
+    list_ties(d, best, s);
+    if (s->residual_structured && d->def.second_effect)
+        AD_TRY(forward_step(d, best, s));
     if (s->n_tied > 1 || !bc->identifiable) {
         s->verdict = AD_VERDICT_AMBIGUOUS;
-        size_t len = 0;
-        len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, "to tell apart:");
-        for (int k = 0; k < s->n_tied && len < sizeof s->advice; k++)
-            len += (size_t)snprintf(s->advice + len, sizeof s->advice - len, " %s: %s;",
-                                    ad_effect_name(s->tied[k]), ad_effect_discriminator(s->tied[k]));
-        if (!bc->identifiable && len < sizeof s->advice)
-            snprintf(s->advice + len, sizeof s->advice - len, " %s", bc->warning);
-        snprintf(s->message, sizeof s->message,
-                 "%s fits best (ΔBIC %.3g > %.3g) but %s", ad_effect_name(bc->effect), bc->delta_bic,
-                 s->threshold, s->n_tied > 1 ? "other candidates are within the ambiguity band"
-                                             : "it is not identifiable with these channels");
+        snprintf(s->message, sizeof s->message, "%s fits best (ΔBIC %.3g > %.3g) but %s",
+                 ad_effect_name(bc->effect), bc->delta_bic, s->threshold,
+                 s->n_tied > 1 ? "other candidates fit as well" : "it is not identifiable with these channels");
     } else if (s->residual_structured) {
         s->verdict = AD_VERDICT_UNEXPLAINED;
+        s->advice[0] = '\0';
+        s->effect = AD_EFFECT_NONE; /* the curves after are the partial candidate's */
+        s->n_tied = s->n_params = 0;
         snprintf(s->message, sizeof s->message,
                  "%s improves the fit (ΔBIC %.3g) but leaves a structured residual (Ljung-Box p %.3g, "
                  "PELT segment %.3g sigma): not explained by the catalogue", ad_effect_name(bc->effect),
                  bc->delta_bic, s->ljung_box_p, s->max_segment_sigma);
     } else {
         s->verdict = AD_VERDICT_EXPLAINED;
-        snprintf(s->message, sizeof s->message,
-                 "explained by %s: ΔBIC %.3g > threshold %.3g, CI excludes the null, moves %s by %.3g sigma",
-                 ad_effect_name(bc->effect), bc->delta_bic, s->threshold, bc->feature, bc->feature_sigma);
+        s->advice[0] = '\0';
+        if (s->effect2 >= 0)
+            snprintf(s->message, sizeof s->message,
+                     "explained by %s (ΔBIC %.3g) and %s on top of it (ΔBIC %.3g; threshold %.3g)",
+                     ad_effect_name(bc->effect), bc->delta_bic, ad_effect_name(s->effect2), s->delta_bic2,
+                     s->threshold);
+        else
+            snprintf(s->message, sizeof s->message,
+                     "explained by %s: ΔBIC %.3g > threshold %.3g, CI excludes the null, moves %s by %.3g sigma",
+                     ad_effect_name(bc->effect), bc->delta_bic, s->threshold, bc->feature, bc->feature_sigma);
     }
-    if (d->n_cond >= 2)
+    if (d->n_cond >= 2 && s->verdict != AD_VERDICT_UNEXPLAINED)
         AD_TRY(loco(d, bc->effect, s));
     return AD_OK;
 }

@@ -2,6 +2,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/types.h>
@@ -49,22 +50,51 @@ static void write_md(const ad_diagnosis *d, FILE *f)
     fprintf(f, "# Diagnosis\n\nVerdict: **%s**", ad_verdict_name(s->verdict));
     if (s->effect >= 0)
         fprintf(f, " — %s", ad_effect_name(s->effect));
+    if (s->effect2 >= 0)
+        fprintf(f, " + %s", ad_effect_name(s->effect2));
     fprintf(f, "\n\n%s.\n\n", s->message);
     if (s->advice[0])
         fprintf(f, "Advice: %s\n\n", s->advice);
-    fprintf(f, "Threshold ΔBIC %.4g (bootstrap 95th percentile %.4g over %d null datasets, at least %.4g); "
+    fprintf(f, "Threshold ΔBIC %.4g (bootstrap 95th percentile %.4g over %d null datasets, at least %.4g; NaN and 0: given in the def); "
                "n_eff %.1f; strength scale of the null fit %.4f.\n\n",
             s->threshold, s->bootstrap_q95, s->bootstrap_sets, d->def.min_threshold, d->n_eff, s->strength_scale);
+    const double zs = (s->strength_scale - 1.0) / d->def.strength_prior_sd;
+    if (fabs(zs) > 3)
+        fprintf(f, "**Warning:** the re-tuned baseline needs a strength scale of %.4g, %.3g σ of the "
+                   "calibration's uncertainty (%.3g): the calibration itself is off for these tests.\n\n",
+                s->strength_scale, zs, d->def.strength_prior_sd);
+    if (s->skipped) {
+        fprintf(f, "Not fitted (no bank for every condition, no probe mass, or no bound):");
+        for (int e = 0; e < AD_EFFECT_COUNT; e++)
+            if (s->skipped & (1u << e))
+                fprintf(f, " %s", ad_effect_name(e));
+        fprintf(f, ".\n\n");
+    }
     fprintf(f, "Force RMS: before %.4g N, re-tuned baseline %.4g N, final %.4g N. Final residual: Ljung-Box "
                "p %.3g, largest PELT segment %.3g σ (%s).\n\n",
             s->rms_before_N, s->rms_null_N, s->rms_after_N, s->ljung_box_p, s->max_segment_sigma,
             s->residual_structured ? "structured" : "unstructured");
-    fprintf(f, "## Noise model\n\n| condition | channel | σ | ρ (AR(1)) | seed σ |\n|---|---|---|---|---|\n");
+    fprintf(f, "## Noise model\n\nσ and ρ of the noise from second differences of the residual (with the "
+               "seeds' scatter); the last column is the lag-1 autocorrelation of the residual after the "
+               "re-tuned baseline, near 1 where a mismatch is left.\n\n"
+               "| condition | channel | σ | ρ (AR(1)) | seed σ | ρ of the null-fit residual |\n"
+               "|---|---|---|---|---|---|\n");
     for (int i = 0; i < d->n_cond; i++)
-        for (int ch = 0; ch < DG_NCH; ch++)
-            if (d->cond[i].has[ch])
-                fprintf(f, "| %s | %s | %.4g | %.3f | %.4g |\n", d->cond[i].name, dg_channel_names[ch],
-                        d->cond[i].sigma[ch], d->cond[i].rho[ch], d->cond[i].seed_sigma[ch]);
+        for (int ch = 0; ch < DG_NCH; ch++) {
+            const dg_cond *c = &d->cond[i];
+            if (!c->has[ch])
+                continue;
+            double rho_null = NAN;
+            double *r = malloc(c->n * sizeof *r);
+            if (r) {
+                for (size_t k = 0; k < c->n; k++)
+                    r[k] = c->y[ch][k] - c->null_g[ch][k];
+                ad_ar1_estimate(r, c->n, &rho_null);
+                free(r);
+            }
+            fprintf(f, "| %s | %s | %.4g | %.3f | %.4g | %.3f |\n", c->name, dg_channel_names[ch], c->sigma[ch],
+                    c->rho[ch], c->seed_sigma[ch], rho_null);
+        }
     fprintf(f, "\n## Mismatch map (recorded − simulated)\n\n| condition | channel | phase | kind | Δ | σ | Δ/σ | "
                "t from, s | t to, s |\n|---|---|---|---|---|---|---|---|---|\n");
     for (size_t k = 0; k < d->map_n; k++) {
@@ -88,6 +118,22 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                 c->condition_number, c->ci_excludes_null ? "yes" : "no", c->feature_sigma, c->feature,
                 c->accepted ? "**yes**" : "no", c->rms_after_N);
     }
+    if (d->has_pair) {
+        const ad_candidate *c = &d->pair_cand;
+        fprintf(f, "\nForward step: %s on top of %s, ΔBIC %.4g against %s alone:", ad_effect_name(c->effect),
+                ad_effect_name(d->pair.fixed_effect), c->delta_bic, ad_effect_name(d->pair.fixed_effect));
+        for (int j = 0; j < c->n_params; j++) {
+            const ad_effect_param *p = &dg_effect(c->effect)->p[j];
+            fprintf(f, " %s = %.4g [%.4g, %.4g] %s;", p->name, c->params[j], c->ci_lo[j], c->ci_hi[j], p->unit);
+        }
+        const int e1 = d->pair.fixed_effect;
+        fprintf(f, " %s refitted with it:", ad_effect_name(e1));
+        for (int j = 0; j < ad_effect_param_count(e1); j++) {
+            const ad_effect_param *p = &dg_effect(e1)->p[j];
+            fprintf(f, " %s = %.4g %s;", p->name, d->pair.fixed_theta[j], p->unit);
+        }
+        fprintf(f, " force RMS %.4g N.\n", c->rms_after_N);
+    }
     fprintf(f, "\n## Warnings\n\n");
     int nw = 0;
     for (int k = 0; k < d->n_cand; k++)
@@ -102,7 +148,10 @@ static void write_md(const ad_diagnosis *d, FILE *f)
         for (int p = 0; p < AD_PHASE_COUNT; p++) {
             double b, a;
             ad_diagnosis_phase_rms(d, i, p, &b, &a);
-            fprintf(f, "| %s | %s | %.4g | %.4g |\n", d->cond[i].name, ad_phase_name(p), b, a);
+            if (isnan(b))
+                fprintf(f, "| %s | %s | — | — |\n", d->cond[i].name, ad_phase_name(p));
+            else
+                fprintf(f, "| %s | %s | %.4g | %.4g |\n", d->cond[i].name, ad_phase_name(p), b, a);
         }
     fprintf(f, "\n## Leave one condition out\n\n");
     if (s->loco_conditions)
