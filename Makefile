@@ -86,7 +86,7 @@ BENCH_SRC := $(sort $(wildcard bench/*.c))
 DEMO_SCALE ?= demo
 DEMO_OUT ?= demo_out
 
-.PHONY: all deps check demo examples bench install uninstall installcheck clean lib fuzz fuzz-seeds check-valgrind check-mpi
+.PHONY: all deps check demo prove examples bench install uninstall installcheck clean lib fuzz fuzz-seeds check-valgrind check-mpi
 
 all: deps lib
 
@@ -135,6 +135,13 @@ examples: deps $(EXAMPLE_BIN)
 
 demo: deps $(BUILD)/examples/stable_region
 	$(BUILD)/examples/stable_region --scale $(DEMO_SCALE) --out $(DEMO_OUT)
+
+# The diagnosis proof (docs/diagnosis.md §12): planted, concealed effects, diagnosed blind
+PROVE_CASES ?= 30
+PROVE_OUT ?= prove_out
+PROVE_ARGS ?= --lab-casts model
+prove: deps $(BUILD)/examples/diagnose
+	$(BUILD)/examples/diagnose --prove --cases $(PROVE_CASES) --out $(PROVE_OUT) $(PROVE_ARGS)
 
 # The MPI build's bit-identity check (needs libopenmpi-dev): CHECK_MPI_DIRECTIONS=10 for all
 # of Table 4 (minutes), default 3.
