@@ -1,7 +1,7 @@
 /* diagnose: when the rig's recordings and the simulation differ, locate the mismatch, name
  * the left-out physics from the catalogue, fit it, and show the fit improve — or prove all
  * that on recordings with planted, concealed effects. Every step is a library call:
- * ad_recording_set_read, ad_rig_def_init, ad_rig_bank_make, ad_rig_diagnose,
+ * ad_recording_set_read, ad_rig_def_from_recording, ad_rig_bank_make, ad_rig_diagnose,
  * ad_diagnosis_summary_get; ad_rig_prove and ad_rig_proof_print for --prove.
  *
  *   diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]
@@ -161,14 +161,8 @@ int main(int argc, char **argv)
     for (int i = 0; i < n; i++) {
         rp[i] = ad_recording_set_get(set, (size_t)i);
         names[i] = ad_recording_set_name(set, (size_t)i);
-        double depth;
-        CHECK(ad_recording_meta_double(rp[i], "depth_m", &depth));
-        CHECK(ad_rig_def_init(&rigs[i], scale, soil, depth));
+        CHECK(ad_rig_def_from_recording(&rigs[i], scale, soil, rp[i]));
         rigs[i].threads = threads;
-        if (ad_recording_meta(rp[i], "inclination_deg"))
-            CHECK(ad_recording_meta_double(rp[i], "inclination_deg", &rigs[i].probe.anchor_inclination_deg));
-        if (ad_recording_meta(rp[i], "anchor_diameter_m"))
-            CHECK(ad_recording_meta_double(rp[i], "anchor_diameter_m", &rigs[i].probe.anchor_diameter_m));
         CHECK(ad_rig_bank_make(&dd, &rigs[i], &banks[i]));
     }
     ad_diagnosis *g;

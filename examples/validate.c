@@ -1,6 +1,6 @@
 /* validate: the paper's validation — a two-leg probe on the air-floating platform pulled out
  * of a gypsum wall — simulated for each recorded test of a recording set and compared with
- * it. Every step is a library call: ad_recording_set_read, ad_rig_def_init, ad_rig_validate,
+ * it. Every step is a library call: ad_recording_set_read, ad_rig_def_from_recording, ad_rig_validate,
  * ad_rig_validation_write; --make-recordings writes a synthetic sample set with
  * ad_rig_record_synthetic.
  *
@@ -146,17 +146,10 @@ int main(int argc, char **argv)
     const char *tagp[MAX_TESTS];
     for (int i = 0; i < n; i++) {
         const ad_recording *r = ad_recording_set_get(set, (size_t)i);
-        double depth, incl;
-        CHECK(ad_recording_meta_double(r, "depth_m", &depth));
         ad_rig_def d;
-        CHECK(ad_rig_def_init(&d, scale, soil, depth));
+        CHECK(ad_rig_def_from_recording(&d, scale, soil, r));
         d.threads = threads;
-        if (ad_recording_meta(r, "inclination_deg")) {
-            CHECK(ad_recording_meta_double(r, "inclination_deg", &incl));
-            d.probe.anchor_inclination_deg = incl;
-        }
-        if (ad_recording_meta(r, "anchor_diameter_m"))
-            CHECK(ad_recording_meta_double(r, "anchor_diameter_m", &d.probe.anchor_diameter_m));
+        const double depth = d.probe.anchor_depth_m;
         snprintf(tags[i], sizeof tags[i], "test%02d_depth_%.0fmm", i + 1, 1e3 * depth);
         tagp[i] = tags[i];
         fprintf(stderr, "validate: %s (depth %.0f mm) ...\n", ad_recording_set_name(set, (size_t)i), 1e3 * depth);

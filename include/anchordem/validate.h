@@ -58,6 +58,12 @@ typedef struct ad_rig_def {
 ad_status ad_rig_def_init(ad_rig_def *def, ad_scale scale, const ad_material_record *soil,
                           double depth_m);
 
+/* The model of a recorded rig test: ad_rig_def_init at the recording's depth_m, with its
+ * inclination_deg and anchor_diameter_m when it has them. AD_ERR_INVALID (the message names
+ * the key) for a recording without depth_m or with a value out of range. */
+ad_status ad_rig_def_from_recording(ad_rig_def *def, ad_scale scale, const ad_material_record *soil,
+                                    const ad_recording *rec);
+
 /* Packs, settles and bonds the wall around the two-leg probe (ad_probe_insert) and mounts the
  * probe on the platform (a planar joint, normal y, at the body's centre of mass). The probe
  * is attached to the bed on return and held until a test starts. */

@@ -14,7 +14,7 @@
 #include <gsl/gsl_sort.h>
 
 #include "common/error.h"
-#include "common/parallel.h"
+#include "common/jobs.h"
 #include "diagnose/prove_internal.h"
 
 ad_rig_proof_def ad_rig_proof_def_default(void)
@@ -225,47 +225,35 @@ static ad_status diagnose_one(const ad_rig_diagnosis_def *dd, const ad_rig_def *
     return st;
 }
 
+typedef struct case_jobs {
+    const ad_rig_proof_def *d;
+    const ad_rig_def *model;
+    const ad_rig_bank *bank;
+    const char *sub;
+    ad_diagnosis_summary *sum;
+    ad_rescore *fin;
+} case_jobs;
+
+static ad_status case_job(int i, int inner, void *ctx)
+{
+    const case_jobs *j = ctx;
+    ad_rig_diagnosis_def dd = j->d->diagnose;
+    dd.threads = inner;
+    if (dd.log) {
+        char line[96];
+        snprintf(line, sizeof line, "proof: diagnosing case %d of %d", i + 1, j->d->cases);
+#pragma omp critical(ad_rig_log)
+        dd.log(line, dd.user);
+    }
+    return diagnose_one(&dd, j->model, j->bank, j->sub, i, &j->sum[i], &j->fin[i]);
+}
+
+/* each case's diagnosis (and its final DEM run) on its own thread */
 static ad_status diagnose_cases(const ad_rig_proof_def *d, const ad_rig_def *model, const ad_rig_bank *bank,
                                 const char *sub, ad_diagnosis_summary *sum, ad_rescore *fin)
 {
-    const int n = d->cases, nth = ad_threads(d->diagnose.threads), outer = nth < n ? nth : n;
-    ad_rig_diagnosis_def dd = d->diagnose;
-    dd.threads = nth / outer;
-    ad_status *sts = calloc((size_t)n, sizeof *sts);
-    char (*msgs)[AD_ERRMSG_LEN] = calloc((size_t)n, sizeof *msgs);
-    if (!sts || !msgs) {
-        free(sts);
-        free(msgs);
-        return ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d diagnoses", n);
-    }
-#ifdef _OPENMP
-    const int levels = omp_get_max_active_levels();
-    if (dd.threads > 1 && levels < 2)
-        omp_set_max_active_levels(2);
-#endif
-#pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
-    for (int i = 0; i < n; i++) {
-        if (d->diagnose.log) {
-            char line[96];
-            snprintf(line, sizeof line, "proof: diagnosing case %d of %d", i + 1, n);
-#pragma omp critical(ad_rig_log)
-            d->diagnose.log(line, d->diagnose.user);
-        }
-        sts[i] = diagnose_one(&dd, model, bank, sub, i, &sum[i], &fin[i]);
-        if (sts[i] != AD_OK)
-            snprintf(msgs[i], AD_ERRMSG_LEN, "%s", ad_last_error());
-    }
-#ifdef _OPENMP
-    if (omp_get_max_active_levels() != levels)
-        omp_set_max_active_levels(levels);
-#endif
-    ad_status st = AD_OK;
-    for (int i = 0; i < n && st == AD_OK; i++)
-        if (sts[i] != AD_OK)
-            st = ad_fail(NULL, sts[i], "proof: case %d: %s", i, msgs[i]);
-    free(sts);
-    free(msgs);
-    return st;
+    case_jobs j = {d, model, bank, sub, sum, fin};
+    return ad_run_jobs(d->cases, d->diagnose.threads, case_job, &j, "proof: case");
 }
 
 ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil, const char *dir,

@@ -7,7 +7,7 @@
 
 #include "anchordem/diagnose_rig.h"
 #include "common/error.h"
-#include "common/parallel.h"
+#include "common/jobs.h"
 
 ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void)
 {
@@ -62,47 +62,31 @@ void ad_rig_bank_free(ad_rig_bank *b)
     memset(b, 0, sizeof *b);
 }
 
-/* Runs the DEM jobs rigs[0..n) into out[0..n): on min(threads, n) threads, each job with
-   the threads left over (the pattern of ad_stable_region). */
+typedef struct sim_jobs {
+    const ad_rig_diagnosis_def *d;
+    ad_rig_def *rigs;
+    const char *const *what;
+    ad_recording **out;
+} sim_jobs;
+
+static ad_status sim_job(int i, int inner, void *ctx)
+{
+    sim_jobs *j = ctx;
+    j->rigs[i].threads = inner;
+    if (j->d->log) {
+#pragma omp critical(ad_rig_log)
+        j->d->log(j->what[i], j->d->user);
+    }
+    return ad_rig_simulate(&j->rigs[i], "libanchordem rig simulation", &j->out[i], NULL);
+}
+
 ad_status ad_rig_simulate_many(const ad_rig_diagnosis_def *d, ad_rig_def *rigs, const char *const *what,
                                int n, ad_recording **out)
 {
-    ad_status *sts = calloc((size_t)(n > 0 ? n : 1), sizeof *sts);
-    char (*msgs)[AD_ERRMSG_LEN] = calloc((size_t)(n > 0 ? n : 1), sizeof *msgs);
-    if (!sts || !msgs) {
-        free(sts);
-        free(msgs);
-        return ad_fail(NULL, AD_ERR_NOMEM, "rig diagnosis: no memory for %d runs", n);
-    }
-    const int nth = ad_threads(d->threads);
-    const int outer = nth < n ? nth : (n > 0 ? n : 1);
-#ifdef _OPENMP
-    const int levels = omp_get_max_active_levels();
-    if (nth / outer > 1 && levels < 2)
-        omp_set_max_active_levels(2);
-#endif
-#pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
-    for (int i = 0; i < n; i++) {
-        rigs[i].threads = nth / outer;
-        if (d->log) {
-#pragma omp critical(ad_rig_log)
-            d->log(what[i], d->user);
-        }
-        sts[i] = ad_rig_simulate(&rigs[i], "libanchordem rig simulation", &out[i], NULL);
-        if (sts[i] != AD_OK)
-            snprintf(msgs[i], AD_ERRMSG_LEN, "%s", ad_last_error());
-    }
-#ifdef _OPENMP
-    if (omp_get_max_active_levels() != levels)
-        omp_set_max_active_levels(levels);
-#endif
-    ad_status st = AD_OK;
-    for (int i = 0; i < n && st == AD_OK; i++)
-        if (sts[i] != AD_OK)
-            st = ad_fail(NULL, sts[i], "rig diagnosis: %s: %s", what[i], msgs[i]);
-    free(sts);
-    free(msgs);
-    return st;
+    if (!d || !rigs || !what || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_simulate_many: NULL argument");
+    sim_jobs j = {d, rigs, what, out};
+    return ad_run_jobs(n, d->threads, sim_job, &j, "rig simulation");
 }
 
 ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *out)

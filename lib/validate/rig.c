@@ -99,6 +99,23 @@ ad_status ad_rig_def_init(ad_rig_def *d, ad_scale scale, const ad_material_recor
     return AD_OK;
 }
 
+ad_status ad_rig_def_from_recording(ad_rig_def *d, ad_scale scale, const ad_material_record *soil,
+                                    const ad_recording *rec)
+{
+    if (!d || !soil || !rec)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_def_from_recording: NULL argument");
+    double depth;
+    if (!ad_recording_meta(rec, "depth_m"))
+        return ad_fail(NULL, AD_ERR_INVALID, "rig: the recording has no depth_m metadata");
+    AD_TRY(ad_recording_meta_double(rec, "depth_m", &depth));
+    AD_TRY(ad_rig_def_init(d, scale, soil, depth));
+    if (ad_recording_meta(rec, "inclination_deg"))
+        AD_TRY(ad_recording_meta_double(rec, "inclination_deg", &d->probe.anchor_inclination_deg));
+    if (ad_recording_meta(rec, "anchor_diameter_m"))
+        AD_TRY(ad_recording_meta_double(rec, "anchor_diameter_m", &d->probe.anchor_diameter_m));
+    return AD_OK;
+}
+
 static ad_status check_def(const ad_rig_def *d)
 {
     if (d->probe.legs != 2)
