@@ -14,6 +14,7 @@
 #include <gsl/gsl_rng.h>
 
 #include "anchordem/diagnose.h"
+#include "anchordem/diagnose_rig.h"
 #include "suites.h"
 
 #define PI 3.14159265358979323846
@@ -995,6 +996,81 @@ START_TEST(test_score)
 }
 END_TEST
 
+/* ---- the rig side: the catalogue as simulator options, the bank's values ---- */
+START_TEST(test_rig_effects_set_simulator_options)
+{
+    ad_material_record g = ad_material_record_default();
+    g.has_bond = 1;
+    g.bond.damping_ratio = 0.1;
+    ad_rig_def r0;
+    ck_assert_int_eq(ad_rig_def_init(&r0, AD_SCALE_TEST, &g, 0.01), AD_OK);
+    ad_rig_def r = r0;
+    ad_sensor_def sn = ad_sensor_def_default();
+    const double sensor[2] = {1.5, 1.1}, delay[1] = {2e-3}, rope[2] = {0.5, 1e-4};
+    ck_assert_int_eq(ad_rig_set_effect(&r, &sn, AD_EFFECT_SENSOR, sensor), AD_OK);
+    ck_assert_int_eq(ad_rig_set_effect(&r, &sn, AD_EFFECT_DELAY, delay), AD_OK);
+    ck_assert_msg(sn.offset_N == 1.5 && sn.gain == 1.1 && sn.delay_s == 2e-3, "sensor fields");
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ROPE, rope), AD_OK);
+    ck_assert_close(r.rope_stiffness_N_m, 0.5 * r0.rope_stiffness_N_m, 0, "rope stiffness × factor (N/m)");
+    ck_assert_close(r.rope_slack_m, 1e-4, 0, "slack (m)");
+    /* two anchors in parallel: probe compliance c = 1/(2k) */
+    const double c[1] = {2.5e-6};
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_COMPLIANCE, c), AD_OK);
+    ck_assert_rel(r.probe.anchor_joint_stiffness_N_m, 2e5, 1e-12, "mount stiffness 1/(2c) (N/m)");
+    ck_assert_msg(r.probe.anchor_joint_damping_N_s_m > 0 && r.probe.anchor_joint_rot_stiffness_Nm_rad == 0,
+                  "damped, rotations rigid");
+    const double bear[2] = {0.01, 3.0}, tilt[1] = {0.5}, rate[1] = {2.0}, clr[1] = {5e-4}, site[1] = {0.7};
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_BEARING, bear), AD_OK);
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_TILT, tilt), AD_OK);
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_RATE, rate), AD_OK);
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_CLEARANCE, clr), AD_OK);
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_SITE_STRENGTH, site), AD_OK);
+    ck_assert_msg(r.bearing_coulomb == 0.01 && r.bearing_viscous_N_s_m == 3.0 && r.tilt_deg == 0.5, "bearing, tilt");
+    ck_assert_close(r.soil.bond.damping_ratio, 0.2, 1e-15, "bond damping × factor");
+    ck_assert_msg(r.bed.clearance_m == 5e-4 && r.bed.site_strength_factor[1] == 0.7 &&
+                  r.bed.site_strength_factor[0] == 0, "clearance, anchor 2's site only");
+    /* refused, naming the parameter and its range */
+    const double bad_gain[2] = {0, -1}, big_clr[1] = {3e-3};
+    ck_assert_int_eq(ad_rig_set_effect(&r, &sn, AD_EFFECT_SENSOR, bad_gain), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "gain"));
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_CLEARANCE, big_clr), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "anchor radius"));
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_DELAY, delay), AD_ERR_NULL);
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_COUNT, delay), AD_ERR_INVALID);
+}
+END_TEST
+
+START_TEST(test_rig_bank_values)
+{
+    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
+        double v[8];
+        if (ad_effect_kind_of(e) != AD_EFFECT_RERUN) {
+            ck_assert_int_eq(ad_rig_bank_values(e, 3, v), AD_ERR_INVALID);
+            continue;
+        }
+        ck_assert_int_eq(ad_rig_bank_values(e, 3, v), AD_OK);
+        ad_effect_param p;
+        ck_assert_int_eq(ad_effect_param_info(e, 0, &p), AD_OK);
+        for (int k = 0; k < 3; k++) {
+            ck_assert_msg(v[k] >= p.lo * (1 - 1e-12) && v[k] <= p.hi * (1 + 1e-12), "%s: %g within [%g, %g]",
+                          ad_effect_name(e), v[k], p.lo, p.hi);
+            ck_assert_msg(fabs(v[k] - p.null_value) > 1e-3 * (p.hi - p.lo), "%s: the null value is left out",
+                          ad_effect_name(e));
+            if (k)
+                ck_assert_msg(v[k] > v[k - 1], "%s: ascending", ad_effect_name(e));
+        }
+    }
+    /* site strength, a factor on [0.3, 1.5]: 4 points evenly in ln, the one nearest 1 left out */
+    double v[3];
+    ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_SITE_STRENGTH, 3, v), AD_OK);
+    const double a = log(0.3), b = log(1.5);
+    ck_assert_rel(v[0], 0.3, 1e-12, "lower bound");
+    ck_assert_rel(v[1], exp(a + (b - a) / 3), 1e-12, "one third");
+    ck_assert_rel(v[2], 1.5, 1e-12, "upper bound (the point at 2/3, nearest the null, left out)");
+    ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_CLEARANCE, 1, v), AD_ERR_INVALID);
+}
+END_TEST
+
 Suite *suite_diagnose(void)
 {
     Suite *s = suite_create("diagnose");
@@ -1025,5 +1101,9 @@ Suite *suite_diagnose(void)
     tcase_set_timeout(bad, AD_TEST_TIMEOUT_S);
     tcase_add_test(bad, test_bad_input);
     suite_add_tcase(s, bad);
+    TCase *rig = tcase_create("rig side");
+    tcase_add_test(rig, test_rig_effects_set_simulator_options);
+    tcase_add_test(rig, test_rig_bank_values);
+    suite_add_tcase(s, rig);
     return s;
 }
