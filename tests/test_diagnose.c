@@ -1059,6 +1059,8 @@ START_TEST(test_rig_bank_values)
             if (k)
                 ck_assert_msg(v[k] > v[k - 1], "%s: ascending", ad_effect_name(e));
         }
+        /* the top value is the bound itself, which the bank's own check accepts */
+        ck_assert_msg(v[2] == p.hi, "%s: %.17g is the upper bound %.17g exactly", ad_effect_name(e), v[2], p.hi);
     }
     /* site strength, a factor on [0.3, 1.5]: 4 points evenly in ln, the one nearest 1 left out */
     double v[3];

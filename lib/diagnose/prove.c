@@ -157,13 +157,14 @@ static ad_status lab_def(const ad_rig_proof_def *d, const ad_rig_def *model, con
     return AD_OK;
 }
 
-static ad_status write_answers(const char *path, const pv_case *cs, int n)
+static ad_status write_answers(const char *path, const pv_case *cs, int n, unsigned long long model_hash)
 {
-    char tmp[1300];
+    char tmp[1400];
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
     FILE *f = fopen(tmp, "w");
     if (!f)
         return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s': %s", tmp, strerror(errno));
+    fprintf(f, "# model_hash: %016llx\n", model_hash);
     fprintf(f, "case,kind,effect1,param1,value1a,value1b,strength1,effect2,param2,value2a,value2b,strength2,"
                "outside,outside_a,outside_b,theta,lab_seed\n");
     static const char *const kind[4] = {"null", "single", "pair", "outside"};
@@ -256,6 +257,107 @@ static ad_status diagnose_cases(const ad_rig_proof_def *d, const ad_rig_def *mod
     return ad_run_jobs(d->cases, d->diagnose.threads, case_job, &j, "proof: case");
 }
 
+/* FNV-1a 64 over bytes */
+static unsigned long long fnv(unsigned long long h, const void *p, size_t n)
+{
+    const unsigned char *b = p;
+    for (size_t i = 0; i < n; i++)
+        h = (h ^ b[i]) * 1099511628211ull;
+    return h;
+}
+
+static int same_files(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    int same = fa && fb;
+    while (same) {
+        const int ca = fgetc(fa), cb = fgetc(fb);
+        same = ca == cb;
+        if (ca == EOF || cb == EOF)
+            break;
+    }
+    if (fa)
+        fclose(fa);
+    if (fb)
+        fclose(fb);
+    return same;
+}
+
+static int readable(const char *path)
+{
+    ad_recording *r = NULL;
+    ad_read_error re;
+    const int ok = ad_recording_read(path, &r, &re) == AD_OK;
+    ad_recording_destroy(r);
+    return ok;
+}
+
+/* The model's bank, kept in dir/bank/ with a key (the model def's hash and the bank's
+   settings): a proof started again with the same arguments reads it back instead of running
+   it again (nothing of value lost with a stopped run). */
+static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, unsigned long long h,
+                           const char *dir, ad_rig_bank *bank)
+{
+    char bdir[1100], key[1200], path[1300], want[256], have[256] = "";
+    snprintf(bdir, sizeof bdir, "%s/bank", dir);
+    snprintf(key, sizeof key, "%s/key.txt", bdir);
+    snprintf(want, sizeof want, "model %016llx seeds %d first %lu runs %d effects %u\n", h, d->diagnose.seeds,
+             d->diagnose.first_seed, d->diagnose.bank_runs, d->diagnose.diagnosis.effects);
+    FILE *f = fopen(key, "r");
+    if (f) {
+        if (!fgets(have, sizeof have, f))
+            have[0] = 0;
+        fclose(f);
+    }
+    if (!strcmp(want, have)) {
+        /* read it back: the same layout ad_rig_bank_make fills */
+        memset(bank, 0, sizeof *bank);
+        ad_status st = AD_OK;
+        ad_read_error re;
+        for (int s = 0; s < d->diagnose.seeds && st == AD_OK; s++) {
+            snprintf(path, sizeof path, "%s/baseline_%d.csv", bdir, s);
+            st = ad_recording_read(path, &bank->baseline[s], &re);
+            bank->seeds = s + 1;
+        }
+        for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
+            if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnose.diagnosis.effects & (1u << e)))
+                continue;
+            st = ad_rig_bank_values(e, d->diagnose.bank_runs, bank->value[e]);
+            for (int k = 0; k < d->diagnose.bank_runs && st == AD_OK; k++) {
+                snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
+                st = ad_recording_read(path, &bank->run[e][k], &re);
+                bank->runs[e] = k + 1;
+            }
+        }
+        if (st == AD_OK) {
+            say(d, "proof: the model's bank read back from bank/ (same model and settings)");
+            return AD_OK;
+        }
+        ad_rig_bank_free(bank);
+    }
+    AD_TRY(ad_rig_bank_make(&d->diagnose, model, bank));
+    ad_status st = make_dir(bdir) ? AD_OK : ad_fail(NULL, AD_ERR_IO, "proof: cannot create '%s'", bdir);
+    for (int s = 0; s < bank->seeds && st == AD_OK; s++) {
+        snprintf(path, sizeof path, "%s/baseline_%d.csv", bdir, s);
+        st = ad_recording_write(bank->baseline[s], path);
+    }
+    for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++)
+        for (int k = 0; k < bank->runs[e] && st == AD_OK; k++) {
+            snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
+            st = ad_recording_write(bank->run[e][k], path);
+        }
+    if (st == AD_OK && !(f = fopen(key, "w")))
+        st = ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
+    if (f) {
+        fputs(want, f);
+        if (fclose(f) != 0 && st == AD_OK)
+            st = ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
+    }
+    if (st != AD_OK)
+        ad_rig_bank_free(bank);
+    return st;
+}
+
 ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil, const char *dir,
                        ad_rig_proof_report *rep)
 {
@@ -279,8 +381,30 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     ad_rig_def model;
     AD_TRY(ad_rig_def_init(&model, d->scale, soil, d->depth_m));
     model.threads = d->diagnose.threads;
+    /* what the labs and the bank depend on, in canonical text: the material as the materials
+       file writes it, the scale, the depth, the sensor */
+    unsigned long long h = 1469598103934665603ull;
+    {
+        char mpath[1200], txt[512];
+        snprintf(mpath, sizeof mpath, "%s/model_material.txt", dir);
+        AD_TRY(ad_materials_write(mpath, &model.soil, 1));
+        FILE *mf = fopen(mpath, "rb");
+        int ch;
+        while (mf && (ch = fgetc(mf)) != EOF) {
+            const unsigned char b = (unsigned char)ch;
+            h = fnv(h, &b, 1);
+        }
+        if (mf)
+            fclose(mf);
+        const ad_sensor_def *sn = &d->sensor;
+        snprintf(txt, sizeof txt, "%s %.17g %s | %.17g %.17g %.17g %.17g %.17g %.17g %d %.17g %.17g %.17g %.17g %.17g",
+                 ad_scale_name(d->scale), d->depth_m, ad_version_string(), sn->gain, sn->offset_N, sn->delay_s,
+                 sn->noise_sd_N, sn->noise_ar1, sn->sample_rate_Hz, sn->anchor_channels, sn->clip_N, sn->stick_slip_N,
+                 sn->stick_slip_period_s, sn->creep_fraction, sn->creep_time_s);
+        h = fnv(h, txt, strlen(txt));
+    }
     ad_rig_bank bank;
-    AD_TRY(ad_rig_bank_make(&d->diagnose, &model, &bank));
+    AD_TRY(bank_kept(d, &model, h, dir, &bank));
     pv_noise nz;
     ad_status st = pv_noise_make(&bank, d->sensor.noise_sd_N, !d->lab_casts_from_model, &nz);
     if (st != AD_OK) {
@@ -300,6 +424,23 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d cases", d->cases);
     if (st == AD_OK)
         st = make_cases(d, rep->floor, peak, tpk, cs);
+    /* 0. the truth, before any lab is run: answers.csv. A proof started again with the same
+       arguments finds the same answers, and keeps the case files already written. */
+    char next[1300];
+    snprintf(path, sizeof path, "%s/answers.csv", dir);
+    snprintf(next, sizeof next, "%s/answers.next", dir);
+    if (st == AD_OK)
+        st = write_answers(next, cs, d->cases, h);
+    const int resume = st == AD_OK && same_files(next, path);
+    if (st == AD_OK && rename(next, path) != 0)
+        st = ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s': %s", path, strerror(errno));
+    if (st == AD_OK) {
+        file_hash(path, rep->answers_hash, sizeof rep->answers_hash);
+        char line[200];
+        snprintf(line, sizeof line, "proof: answers.csv hash %s (read only by the scoring, after every diagnosis)%s",
+                 rep->answers_hash, resume ? "; resuming: the case files present are kept" : "");
+        say(d, line);
+    }
     /* 1. the labs, all simulated and written before any is diagnosed */
     ad_rig_def *labs = st == AD_OK ? calloc((size_t)d->cases, sizeof *labs) : NULL;
     ad_sensor_def *sns = st == AD_OK ? calloc((size_t)d->cases, sizeof *sns) : NULL;
@@ -308,38 +449,39 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     const char **wp = st == AD_OK ? calloc((size_t)d->cases, sizeof *wp) : NULL;
     if (st == AD_OK && (!labs || !sns || !sims || !what || !wp))
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
+    /* the labs still to run (all, unless resuming), compacted into jobs 0..n_run */
+    int *todo = st == AD_OK ? calloc((size_t)d->cases, sizeof *todo) : NULL;
+    int n_run = 0;
+    if (st == AD_OK && !todo)
+        st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
     for (int i = 0; i < d->cases && st == AD_OK; i++) {
-        st = lab_def(d, &model, &cs[i], &labs[i], &sns[i]);
-        snprintf(what[i], sizeof what[i], "proof: lab %d of %d (packing seed %lu)", i + 1, d->cases, cs[i].lab_seed);
-        wp[i] = what[i];
+        snprintf(path, sizeof path, "%s/case_%03d.csv", sub, i);
+        if (resume && readable(path))
+            continue;
+        st = lab_def(d, &model, &cs[i], &labs[n_run], &sns[n_run]);
+        snprintf(what[n_run], sizeof what[n_run], "proof: lab %d of %d (packing seed %lu)", i + 1, d->cases,
+                 cs[i].lab_seed);
+        wp[n_run] = what[n_run];
+        todo[n_run++] = i;
     }
     if (st == AD_OK)
-        st = ad_rig_simulate_many(&d->diagnose, labs, wp, d->cases, sims);
-    for (int i = 0; i < d->cases && st == AD_OK; i++) {
+        st = ad_rig_simulate_many(&d->diagnose, labs, wp, n_run, sims);
+    for (int j = 0; j < n_run && st == AD_OK; j++) {
         ad_recording *rec;
-        snprintf(path, sizeof path, "%s/case_%03d.csv", sub, i);
-        st = ad_sensor_read(&sns[i], sims[i], "diagnosis proof case; the truth is in answers.csv", &rec);
+        snprintf(path, sizeof path, "%s/case_%03d.csv", sub, todo[j]);
+        st = ad_sensor_read(&sns[j], sims[j], "diagnosis proof case; the truth is in answers.csv", &rec);
         if (st == AD_OK)
             st = ad_recording_write(rec, path);
         ad_recording_destroy(rec);
     }
-    for (int i = 0; sims && i < d->cases; i++)
-        ad_recording_destroy(sims[i]);
+    for (int j = 0; sims && j < n_run; j++)
+        ad_recording_destroy(sims[j]);
+    free(todo);
     free(labs);
     free(sns);
     free(sims);
     free(what);
     free(wp);
-    snprintf(path, sizeof path, "%s/answers.csv", dir);
-    if (st == AD_OK)
-        st = write_answers(path, cs, d->cases);
-    if (st == AD_OK) {
-        file_hash(path, rep->answers_hash, sizeof rep->answers_hash);
-        char line[160];
-        snprintf(line, sizeof line, "proof: answers.csv hash %s (read only by the scoring, after every diagnosis)",
-                 rep->answers_hash);
-        say(d, line);
-    }
     /* 2. blind: each case read back from its file and diagnosed, on min(threads, cases)
        threads (each case's final DEM run with the threads left over) */
     if (st == AD_OK)

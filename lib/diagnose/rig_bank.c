@@ -45,7 +45,8 @@ ad_status ad_rig_bank_values(int effect, int k, double *values)
         if (j == skip)
             continue;
         const double u = a + (b - a) * j / k;
-        values[i++] = lg ? exp(u) : u;
+        /* the ends exactly on the bounds (exp(log(10)) is not 10) */
+        values[i++] = j == 0 ? p.lo : j == k ? p.hi : (lg ? exp(u) : u);
     }
     return AD_OK;
 }
