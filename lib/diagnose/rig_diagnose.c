@@ -162,8 +162,21 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             ad_recording *sh[8] = {0};
             for (int k = 0; k < b->runs[e] && st == AD_OK; k++)
                 st = shifted(b->run[e][k], b->baseline[0], base, n_base, &sh[k]);
-            if (st == AD_OK)
+            if (st == AD_OK) {
                 st = ad_diagnosis_add_bank(g, i, e, (const ad_recording *const *)sh, b->value[e], b->runs[e]);
+                /* a bank the emulator cannot use (a run that never passes its peak, say) leaves
+                   that effect unfitted — the summary lists it as skipped — not the diagnosis */
+                if (st == AD_ERR_INVALID) {
+                    if (d->log) {
+                        char line[AD_RECORDING_LINE_MAX < 512 ? AD_RECORDING_LINE_MAX : 512];
+                        snprintf(line, sizeof line, "diagnosis: %s not fitted for %s: %s", ad_effect_name(e),
+                                 names && names[i] ? names[i] : name, ad_diagnosis_errmsg(g));
+#pragma omp critical(ad_rig_log)
+                        d->log(line, d->user);
+                    }
+                    st = AD_OK;
+                }
+            }
             for (int k = 0; k < b->runs[e]; k++)
                 ad_recording_destroy(sh[k]);
         }
