@@ -88,7 +88,15 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     ad_rig_def r = *rig;
     r.bed.seed = d->first_seed + (unsigned long)(cast >= 0 ? cast : 0);
     r.threads = d->threads;
-    AD_TRY(ad_rig_set_effect(&r, &sn, effect, params));
+    /* the fit may go a little past a bound at the null value (a slack of −4 µm): the run is
+       made at the nearest physical value */
+    double p[AD_EFFECT_MAX_PARAMS];
+    for (int k = 0; k < ad_effect_param_count(effect); k++) {
+        ad_effect_param info;
+        AD_TRY(ad_effect_param_info(effect, k, &info));
+        p[k] = !info.log_scale && info.lo >= 0 && params[k] < 0 ? 0.0 : params[k];
+    }
+    AD_TRY(ad_rig_set_effect(&r, &sn, effect, p));
     const ad_recording *base = bank->baseline[cast >= 0 ? cast : 0];
     if (effect == AD_EFFECT_SENSOR || effect == AD_EFFECT_DELAY) {
         sn.sample_rate_Hz = r.sample_rate_Hz;
