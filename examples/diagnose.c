@@ -7,7 +7,7 @@
  *   diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]
  *            [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
- *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--effects ...]
+ *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
  *
  * Prints `key: value` lines: verdict, effect, parameters with CIs, RMS before and after; for
  * --prove the proof's headline (attribution_at_2x_floor_pct, null_false_positive_pct,
@@ -40,7 +40,7 @@ static void usage(void)
     fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
                     "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
-                    "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--effects a,b,...]\n");
+                    "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n");
 }
 
 int main(int argc, char **argv)
@@ -49,6 +49,7 @@ int main(int argc, char **argv)
     const char *materials = "data/materials.txt", *material = "gypsum";
     const char *effects = NULL;
     int lab_casts_from_model = 0;
+    double theta_sd = -1;
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0;
     unsigned long seed = 1;
     for (int i = 1; i < argc; i++) {
@@ -74,7 +75,9 @@ int main(int argc, char **argv)
                 return 2;
             }
             lab_casts_from_model = !strcmp(c, "model");
-        } else if (!strcmp(a, "--bank-runs") && v)
+        } else if (!strcmp(a, "--theta-sd") && v)
+            theta_sd = atof(argv[++i]);
+        else if (!strcmp(a, "--bank-runs") && v)
             bank_runs = atoi(argv[++i]);
         else if (!strcmp(a, "--effects") && v)
             effects = argv[++i];
@@ -139,6 +142,8 @@ int main(int argc, char **argv)
         pd.cases = cases;
         pd.seed = seed;
         pd.lab_casts_from_model = lab_casts_from_model;
+        if (theta_sd >= 0)
+            pd.theta_sd = theta_sd;
         ad_rig_proof_report rep;
         CHECK(ad_rig_prove(&pd, soil, out, &rep));
         ad_rig_proof_print(&rep, stdout);
