@@ -308,14 +308,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "stable_region: cannot create --out '%s': %s\n", out, strerror(errno));
         return 1;
     }
-    ad_material_record recs[16];
-    int n_rec;
-    CHECK(ad_materials_read(materials, recs, 16, &n_rec));
-    const ad_material_record *soil = ad_materials_find(recs, n_rec, material);
-    if (!soil) {
-        fprintf(stderr, "stable_region: --material '%s' is not in '%s'\n", material, materials);
-        return 1;
-    }
+    ad_material_record soil_rec;
+    CHECK(ad_materials_load(materials, material, &soil_rec));
+    const ad_material_record *soil = &soil_rec;
     ad_anchoring_study_def def;
     CHECK(ad_anchoring_study_def_init(&def, scale, soil));
     def.threads = threads;

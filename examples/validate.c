@@ -83,14 +83,9 @@ int main(int argc, char **argv)
     }
     ad_scale scale;
     CHECK(ad_scale_parse(scale_name, &scale));
-    ad_material_record recs[16];
-    int n_rec = 0;
-    CHECK(ad_materials_read(materials, recs, 16, &n_rec));
-    const ad_material_record *soil = ad_materials_find(recs, n_rec, material);
-    if (!soil) {
-        fprintf(stderr, "validate: --material '%s' is not in '%s'\n", material, materials);
-        return 2;
-    }
+    ad_material_record soil_rec;
+    CHECK(ad_materials_load(materials, material, &soil_rec));
+    const ad_material_record *soil = &soil_rec;
 
     if (make) {
         /* the "laboratory": another cast of the wall (packing seed), anchors on drill

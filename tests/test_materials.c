@@ -40,6 +40,20 @@ static ad_material_record regolith(void)
     return r;
 }
 
+START_TEST(load_finds_a_material_by_name)
+{
+    ad_material_record r;
+    ck_assert_int_eq(ad_materials_load("data/materials.txt", "gypsum", &r), AD_OK);
+    ck_assert_str_eq(r.name, "gypsum");
+    ck_assert_msg(r.has_bond && r.bond.critical_normal_stress_Pa > 1e6, "gypsum is bonded, sigma_c > 1 MPa");
+    ck_assert_int_eq(ad_materials_load("data/materials.txt", "basalt", &r), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "'basalt'"));
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "regolith"));
+    ck_assert_int_eq(ad_materials_load("no/such/file.txt", "gypsum", &r), AD_ERR_IO);
+    ck_assert_int_eq(ad_materials_load(NULL, "gypsum", &r), AD_ERR_NULL);
+}
+END_TEST
+
 START_TEST(round_trip_is_exact)
 {
     ad_material_record w[2] = {regolith(), regolith()};
@@ -116,6 +130,7 @@ Suite *suite_materials(void)
     TCase *tc = tcase_create("file");
     tcase_set_timeout(tc, AD_TEST_TIMEOUT_S);
     tcase_add_test(tc, round_trip_is_exact);
+    tcase_add_test(tc, load_finds_a_material_by_name);
     tcase_add_test(tc, reader_is_strict);
     suite_add_tcase(s, tc);
     return s;

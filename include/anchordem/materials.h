@@ -48,6 +48,10 @@ ad_status ad_materials_write(const char *path, const ad_material_record *records
 ad_status ad_materials_read(const char *path, ad_material_record *records, int capacity, int *n);
 /* Finds a record by name in an array (NULL if absent). */
 const ad_material_record *ad_materials_find(const ad_material_record *records, int n, const char *name);
+/* Reads the materials file at path and copies the record called name into *out: the reader's
+ * errors, or AD_ERR_INVALID "material 'name' is not in 'path'" (the message lists the names
+ * it has). */
+ad_status ad_materials_load(const char *path, const char *name, ad_material_record *out);
 
 #ifdef __cplusplus
 }

@@ -264,6 +264,29 @@ const ad_material_record *ad_materials_find(const ad_material_record *r, int n, 
     return NULL;
 }
 
+ad_status ad_materials_load(const char *path, const char *name, ad_material_record *out)
+{
+    if (!path || !name || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_materials_load: NULL argument");
+    enum { CAP = 64 };
+    ad_material_record *recs = malloc(CAP * sizeof *recs);
+    if (!recs)
+        return ad_fail(NULL, AD_ERR_NOMEM, "ad_materials_load: no memory");
+    int n = 0;
+    ad_status st = ad_materials_read(path, recs, CAP, &n);
+    const ad_material_record *r = st == AD_OK ? ad_materials_find(recs, n, name) : NULL;
+    if (r)
+        *out = *r;
+    else if (st == AD_OK) {
+        char names[256] = "";
+        for (int k = 0; k < n; k++)
+            snprintf(names + strlen(names), sizeof names - strlen(names), "%s%s", k ? ", " : "", recs[k].name);
+        st = ad_fail(NULL, AD_ERR_INVALID, "material '%s' is not in '%s' (it has: %s)", name, path, names);
+    }
+    free(recs);
+    return st;
+}
+
 ad_status ad_materials_write(const char *path, const ad_material_record *r, int n)
 {
     if (!path || (!r && n > 0))
