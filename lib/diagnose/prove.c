@@ -450,9 +450,9 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     if (st == AD_OK && (!labs || !sns || !sims || !what || !wp))
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
     /* the labs still to run (all, unless resuming), compacted into jobs 0..n_run */
-    int *todo = st == AD_OK ? calloc((size_t)d->cases, sizeof *todo) : NULL;
+    int *pending = st == AD_OK ? calloc((size_t)d->cases, sizeof *pending) : NULL;
     int n_run = 0;
-    if (st == AD_OK && !todo)
+    if (st == AD_OK && !pending)
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
     for (int i = 0; i < d->cases && st == AD_OK; i++) {
         snprintf(path, sizeof path, "%s/case_%03d.csv", sub, i);
@@ -462,13 +462,13 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
         snprintf(what[n_run], sizeof what[n_run], "proof: lab %d of %d (packing seed %lu)", i + 1, d->cases,
                  cs[i].lab_seed);
         wp[n_run] = what[n_run];
-        todo[n_run++] = i;
+        pending[n_run++] = i;
     }
     if (st == AD_OK)
         st = ad_rig_simulate_many(&d->diagnose, labs, wp, n_run, sims);
     for (int j = 0; j < n_run && st == AD_OK; j++) {
         ad_recording *rec;
-        snprintf(path, sizeof path, "%s/case_%03d.csv", sub, todo[j]);
+        snprintf(path, sizeof path, "%s/case_%03d.csv", sub, pending[j]);
         st = ad_sensor_read(&sns[j], sims[j], "diagnosis proof case; the truth is in answers.csv", &rec);
         if (st == AD_OK)
             st = ad_recording_write(rec, path);
@@ -476,7 +476,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     }
     for (int j = 0; sims && j < n_run; j++)
         ad_recording_destroy(sims[j]);
-    free(todo);
+    free(pending);
     free(labs);
     free(sns);
     free(sims);
