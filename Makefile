@@ -123,9 +123,12 @@ $(TEST_BIN): $(TEST_SRC) $(wildcard tests/*.h) $(STATIC)
 	$(CC) $(CPPFLAGS_ALL) $(CFLAGS_ALL) $(CHECK_CFLAGS) -Itests $(TEST_SRC) $(STATIC) \
 	    $(LDFLAGS_ALL) $(CHECK_LIBS) $(LIBS_DEP) -o $@
 
-# CK_TIMEOUT_MULTIPLIER stretches the per-case timeouts under the sanitizers.
+# CK_TIMEOUT_MULTIPLIER stretches the per-case timeouts under the sanitizers. The suites run
+# as CHECK_SHARDS processes side by side (one per core by default; tests/check_main.c).
+CHECK_SHARDS ?= $(shell nproc 2>/dev/null || echo 1)
 check: deps $(TEST_BIN)
-	OMP_WAIT_POLICY=PASSIVE CK_TIMEOUT_MULTIPLIER=$(if $(filter 1,$(SANITIZE)),6,1) $(TEST_BIN)
+	OMP_WAIT_POLICY=PASSIVE CK_TIMEOUT_MULTIPLIER=$(if $(filter 1,$(SANITIZE)),6,1) \
+	    sh tests/run_shards.sh $(TEST_BIN) $(CHECK_SHARDS)
 
 $(BUILD)/examples/%: examples/%.c $(STATIC)
 	@mkdir -p $(dir $@)
