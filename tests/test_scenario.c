@@ -187,6 +187,12 @@ START_TEST(misuse)
     d = g_def;
     d.probe.legs = 4;
     ck_assert_int_eq(ad_anchoring_prepare(&d, &b, &p, NULL), AD_ERR_INVALID);
+    /* a step amplification below 1 (the step would be milder than the ramp) */
+    ad_critical_def cd = g_def.critical;
+    cd.step_amplification = 0.5;
+    ad_critical_result cr;
+    ck_assert_int_eq(ad_critical_force(&cd, g_bed, g_probe, 0, 0, &cr), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "step_amplification") != NULL, "%s", ad_last_error());
 }
 END_TEST
 

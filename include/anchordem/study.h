@@ -16,8 +16,8 @@ extern "C" {
 /* ---- bracket search (the algorithm, separated from DEM so it can be checked alone) ----
  * trial(F) returns 1 if the probe holds the load F (stable), 0 if it fails, or a negative
  * ad_status. Loads are multiples of resolution_N (the paper reports ranges such as
- * 80–90 N). The search brackets from initial_N (growing or shrinking by factor 1.5, at least
- * one resolution), then bisects on the grid until failed − stable = resolution. A load of
+ * 80–90 N). The search brackets from initial_N (growing or shrinking in steps of 1, 2, 4 …
+ * resolutions), then bisects on the grid until failed − stable = resolution. A load of
  * 0 N counts as stable without a trial; above max_N the search stops with
  * AD_ERR_NOT_CONVERGED (failed_N = INFINITY). */
 typedef int (*ad_trial_fn)(double force_N, void *user);
@@ -33,10 +33,16 @@ ad_status ad_bracket_search(ad_trial_fn trial, void *user, double initial_N, dou
 typedef struct ad_critical_def {
     ad_scenario_def trial;          /* template; the load becomes a step of the searched size */
     double resolution_N;            /* bracket width; default 10 (the paper's ranges) */
-    double initial_N;               /* first trial load; 0: the ramp estimate (or 50 N) */
+    double initial_N;               /* first trial load; 0: the ramp estimate divided by
+                                       step_amplification (or 5 resolutions without a ramp) */
     double max_N;                   /* default 1e4 */
     int ramp_estimate;              /* 1 (default): one ramp run first */
     double ramp_rate_N_s;           /* default 200 */
+    /* ≥ 1, default 2: a load applied at once (a step) strains the probe's support as much as
+       about twice that load applied slowly: the undamped step response of a linear elastic
+       system peaks at twice its static deflection (any damping lowers the factor towards 1).
+       So the step bracket starts from ramp estimate / step_amplification (docs/study.md §4) */
+    double step_amplification;
     /* called after every trial run (ramp and steps) with its load and result (not for trials
        taken from the journal); may be NULL */
     void (*on_trial)(double force_N, const ad_scenario_result *result, void *user);

@@ -19,6 +19,7 @@ ad_critical_def ad_critical_def_default(void)
     d.max_N = 1e4;
     d.ramp_estimate = 1;
     d.ramp_rate_N_s = 200.0;
+    d.step_amplification = 2.0;
     return d;
 }
 
@@ -98,6 +99,14 @@ static void hash_vec(ad_hash *s, ad_vec3 a)
     ad_hash_double(s, a.z);
 }
 
+/* Every field of the scenario and load defs is either hashed below or named there as not
+ * changing results: a new field fails this assertion until it is sorted into one or the
+ * other (then update the sizes). */
+#if defined(__x86_64__) || defined(__aarch64__) /* LP64 sizes */
+_Static_assert(sizeof(ad_load_def) == 104, "ad_load_def changed: sort the new field below");
+_Static_assert(sizeof(ad_stop_def) == 56, "ad_stop_def changed: sort the new field below");
+_Static_assert(sizeof(ad_scenario_def) == 472, "ad_scenario_def changed: sort the new field below");
+#endif
 ad_status ad_critical_journal_hash(const ad_critical_def *d, const ad_bed *bed, const ad_probe *probe,
                                    uint64_t *out)
 {
@@ -153,6 +162,21 @@ ad_status ad_critical_journal_hash(const ad_critical_def *d, const ad_bed *bed, 
     ad_hash_double(&s, sp->stable_after_s);
     hash_vec(&s, t->gravity_m_s2);
     ad_hash_double(&s, t->sample_interval_s);
+    /* the rope (a study may search the rope's pull), the probe's own gravity and the air
+       bearings (the rig's trials) */
+    ad_hash_double(&s, t->load.rope_stiffness_N_m);
+    ad_hash_double(&s, t->load.rope_speed_m_s);
+    hash_vec(&s, t->load.rope_attach_m);
+    ad_hash_double(&s, t->load.rope_slack_m);
+    ad_hash_int(&s, t->probe_gravity_own);
+    hash_vec(&s, t->probe_gravity_m_s2);
+    ad_hash_double(&s, t->bearing_coulomb);
+    ad_hash_double(&s, t->bearing_viscous_N_s_m);
+    ad_hash_double(&s, t->bearing_regularisation_m_s);
+    hash_vec(&s, t->bearing_normal);
+    /* a callback at the end of each trial (on_end) may change its status: whether one is set
+       is hashed; what it does is the caller's to keep the same between runs */
+    ad_hash_int(&s, t->on_end != NULL);
     *out = s.h;
     return AD_OK;
 }
@@ -227,6 +251,9 @@ ad_status ad_critical_force_journaled(const ad_critical_def *d, const ad_bed *be
     if (d->ramp_estimate && !(d->ramp_rate_N_s > 0))
         return ad_fail(NULL, AD_ERR_INVALID, "critical force: ramp_rate_N_s = %g; must be > 0",
                        d->ramp_rate_N_s);
+    if (d->ramp_estimate && !(d->step_amplification >= 1 && d->step_amplification <= 10))
+        return ad_fail(NULL, AD_ERR_INVALID, "critical force: step_amplification = %g; must be in "
+                       "[1, 10] (2: the step response of an elastic system)", d->step_amplification);
     memset(out, 0, sizeof *out);
     out->horizontal_deg = h;
     out->vertical_deg = v;
@@ -255,7 +282,7 @@ ad_status ad_critical_force_journaled(const ad_critical_def *d, const ad_bed *be
         if (r.outcome == AD_OUTCOME_FAILED)
             out->ramp_estimate_N = ad_load_magnitude_at(&sd.load, r.failure_time_s);
         if (initial <= 0 && isfinite(out->ramp_estimate_N))
-            initial = out->ramp_estimate_N;
+            initial = out->ramp_estimate_N / d->step_amplification;
     }
     if (initial <= 0)
         initial = 5 * d->resolution_N;

@@ -10,6 +10,7 @@
 #include "anchordem/record.h"
 #include "anchordem/study.h"
 #include "common/error.h"
+#include "common/vec3.h"
 #include "study/study_internal.h"
 
 static const ad_region_point *point(const ad_stable_region *r, double h, double v)
@@ -152,6 +153,72 @@ static double mirror_gap(const ad_trace *t, int a, int b)
             big = fmax(big, fmax(fabs(fa), fabs(fb)));
         }
     return big > 0 ? gap / big : 0.0;
+}
+
+/* "Where ours differs, and why we think so": the measured numbers behind the findings not
+ * reproduced (docs/study.md §9 discusses them at length). */
+static void write_why(FILE *f, const ad_anchoring_study_def *d, const ad_stable_region *r,
+                      const ad_study_report *out)
+{
+    if (out->reproduced == out->n_findings)
+        return;
+    fprintf(f, "\n## Where ours differs, and why we think so\n\n");
+    const ad_region_point *z = point(r, 0, 0);
+    if (r->has_closure && r->pullout_N > 0 && z) {
+        /* a load along z shares out over the anchors; along each anchor's axis (inclined θ below
+           the horizontal) goes sin θ of its share, across it cos θ */
+        const double th = d->probe.anchor_inclination_deg * AD_PI / 180.0;
+        fprintf(f, "- **Axial grip against lateral bearing.** A load along z pulls each anchor "
+                   "(%g° below the horizontal) along its axis with %.0f %% of its share. Our single "
+                   "anchor resists %.1f N along its axis and %.1f N across it (%.0f×): the probe is "
+                   "weakest where the paper finds it strongest (vertical 0°: %g–%g N). The paper's "
+                   "media grip their anchors relatively harder (its z force, 120–130 N for three "
+                   "anchors, is about 40 N each along the axis). The paper leaves open whether its "
+                   "60° is measured from the horizontal or the vertical; from the vertical, a z load "
+                   "would load the anchors mostly across.\n",
+                d->probe.anchor_inclination_deg, 100.0 * sin(th), r->pullout_N, r->lateral_N,
+                r->lateral_N / r->pullout_N, z->critical.bracket.stable_N, z->critical.bracket.failed_N);
+    }
+    double ratio_sum = 0.0;
+    int n_ratio = 0;
+    for (int i = 0; i < r->n; i++) {
+        const ad_region_point *q = &r->point[i];
+        if (isfinite(q->closure_N) && mid(q) > 0) {
+            ratio_sum += q->closure_N / mid(q);
+            n_ratio++;
+        }
+    }
+    if (n_ratio)
+        fprintf(f, "- **Static limit against sudden loads.** Force closure (a static limit of the "
+                   "measured capacities) lies %.1f× above the DEM brackets on average: a step load "
+                   "overshoots (about 2× for an elastic support), and the anchors do not reach their "
+                   "capacities at the same moment.\n", ratio_sum / n_ratio);
+    /* grains in the fine zone around one anchor: annulus volume × solid fraction / grain volume */
+    const double ra = 0.5 * d->probe.anchor_diameter_m, rf = d->bed.fine.radius_m;
+    const double rz = d->bed.fine_zone_radius_m > 0 ? d->bed.fine_zone_radius_m
+                                                    : 2 * d->probe.anchor_diameter_m + 6 * rf;
+    const double phi = d->bed.solid_fraction > 0 ? d->bed.solid_fraction : 0.58;
+    const double grains = rz > ra && rf > 0 ? phi * AD_PI * (rz * rz - ra * ra) * d->probe.anchor_depth_m /
+                                                  (4.0 / 3.0 * AD_PI * rf * rf * rf)
+                                            : NAN;
+    int on_limit = 0;
+    double creep_max = 0.0;
+    for (int i = 0; i < r->n; i++)
+        if (r->point[i].critical.stable.outcome == AD_OUTCOME_TIME_LIMIT) {
+            on_limit++;
+            creep_max = fmax(creep_max, r->point[i].critical.stable.max_displacement_m);
+        }
+    if (on_limit)
+        fprintf(f, "- **Held, or still failing slowly?** %d of %d directions' largest held load ended "
+                   "on the %g s time limit rather than the stability rule (moved up to %.1f mm): a "
+                   "trial that reaches the limit counts as held, which flatters slow failures "
+                   "(tipping) over fast ones (a straight pull-out). The paper's runs last about 1 s.\n",
+                on_limit, r->n, d->critical.trial.stop.max_time_s, 1e3 * creep_max);
+    fprintf(f, "- **One random bed.** Each anchor sits in its own grain packing; the fine zone "
+               "around one holds about %.0f grains, so the anchors' capacities differ, and mirror "
+               "and three-fold symmetry hold only to that scatter. Orderings between directions "
+               "whose brackets lie within two bracket widths (%g N) of each other are within it "
+               "too.\n", grains, 2 * d->critical.resolution_N);
 }
 
 ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stable_region *r,
@@ -344,6 +411,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
         fprintf(f, "- **%s** — %s. %s\n", out->finding[i].name,
                 out->finding[i].reproduced ? "reproduced" : "NOT reproduced", out->finding[i].detail);
     fprintf(f, "\n%d of %d findings reproduced.\n", out->reproduced, out->n_findings);
+    write_why(f, d, r, out);
     if (p060 && isfinite(p060->critical.bracket.failed_N))
         fprintf(f, "\n## Histories at horizontal 0°, vertical 60°\n\n"
                    "![held](h0_v60_%gN_force.png) ![failed](h0_v60_%gN_force.png)\n"
