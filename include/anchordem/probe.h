@@ -259,7 +259,10 @@ typedef struct ad_anchor_bed_def {
     ad_vec3 rest_gravity_m_s2;
     /* 0 (default): the probe stays held while the bonded bed comes to rest around it, and is
        released at rest when a trial starts (in microgravity a released probe would drift);
-       1: released, so that a real weight settles onto the footpads */
+       1: released, so that a real weight settles onto the footpads: the probe first lands on
+       its footpads with the anchors out of the bed (the first half of the rest), then the
+       anchors are put back in their holes, fixed to the landed legs, pre-strained if asked
+       (the cone tip growing with the radius) and the probe rests released (docs/probe.md §11) */
     int rest_released;
     double settle_time_s;           /* longest settling of the loose bed, and the rest of the probe
                                        on the bonded bed (fixed, damped); default 0.3 */
@@ -289,6 +292,13 @@ typedef struct ad_insert_report {
     ad_vec3 anchor_force_N;         /* total reaction on the anchors after settling */
     ad_vec3 body_force_N;
     size_t prestrain_bonds_broken;  /* bonds broken while the anchors grew (anchor_prestrain) */
+    /* rest_released only (the landing, docs/probe.md §11): how far the probe's centre of mass
+       sank while it came to rest on its footpads with the anchor walls disabled, and the
+       grains carved after it, where the anchors were enabled again */
+    double landed_m;
+    size_t removed_landing;
+    double anchor_shift_m;          /* the largest shift of an anchor relative to its leg
+                                       (the anchors stay in their holes while the legs land) */
 } ad_insert_report;
 
 /* Prepares bed and probe as above. The probe is attached to the bed on return, and the

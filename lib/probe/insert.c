@@ -1,7 +1,9 @@
 /* Inserting the probe into a regional bed: build and attach the probe and hold it; pack
  * (fine zone around each anchor, coarse elsewhere) and settle around its shapes; lower it
  * onto the settled surface; carve; bond (wished-in-place anchors, as the paper does); release
- * it to rest on the bonded bed (an unbonded bed at 1 g lets footpads plough in). */
+ * it to rest on the bonded bed (an unbonded bed at 1 g lets footpads plough in). A probe that
+ * rests under its weight (rest_released) lands on its footpads first, with its anchors out of
+ * the bed, and the anchors are then driven in where they were (docs/probe.md §11). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -142,20 +144,29 @@ static size_t bonds_broken(const ad_bed *bed)
  * geometry is fixed once added), each followed by a rest of rest_s, the probe held. The
  * bonded grains around the rod are pushed outward and press back on it: a cylindrical cavity
  * expansion (docs/probe.md §10). */
-static ad_status grow_anchors(ad_bed *bed, ad_probe *p, double strain, double rest_s)
+static ad_status grow_anchors(ad_bed *bed, ad_probe *p, double strain, double rest_s, int similar_tip)
 {
     ad_probe_couple *c = ad_probe_couple_get(p);
     if (!c)
         return ad_fail(NULL, AD_ERR_NOMEM, "probe insert: no memory");
     const ad_probe_parts *pt = &c->parts;
-    double r0[AD_MAX_LEGS];
-    for (int k = 0; k < pt->legs; k++)
+    double r0[AD_MAX_LEGS], tl0[AD_MAX_LEGS];
+    for (int k = 0; k < pt->legs; k++) {
         r0[k] = c->shape[pt->anchor_shape[k]].def.radius_m;
+        tl0[k] = c->shape[pt->anchor_shape[k]].def.tip_length_m;
+    }
     for (int i = 1; i <= AD_PRESTRAIN_INCREMENTS; i++) {
+        const double scale = 1.0 + strain * i / AD_PRESTRAIN_INCREMENTS;
         for (int k = 0; k < pt->legs; k++) {
             ad_probe_shape *sh = &c->shape[pt->anchor_shape[k]];
             ad_shape_def d = sh->def;
-            d.radius_m = r0[k] * (1.0 + strain * i / AD_PRESTRAIN_INCREMENTS);
+            d.radius_m = r0[k] * scale;
+            /* similar_tip: the cone grows with the radius (same apex, same angle), so its
+               surface stays where it was and only the shaft presses outward; otherwise the
+               cone keeps its length, turns blunter and presses on the grains ahead of it
+               (docs/probe.md §10) */
+            if (similar_tip && d.tip == AD_TIP_CONE)
+                d.tip_length_m = fmin(tl0[k] * scale, d.length_m);
             ad_vec3 pos;
             ad_quat q;
             int wall;
@@ -166,6 +177,65 @@ static ad_status grow_anchors(ad_bed *bed, ad_probe *p, double strain, double re
             sh->def = d;
         }
         AD_TRY(step_time(bed, rest_s));
+    }
+    return AD_OK;
+}
+
+/* The landing of a probe that will rest under its weight (rest_released; docs/probe.md §11),
+ * on the bonded bed, the probe held: the anchor walls are disabled, and the probe, released,
+ * comes to rest on its footpads under gravity g for land_s in quenched dynamics (its velocities
+ * are zeroed whenever its kinetic energy passes a maximum, so that it creeps onto the footpads
+ * instead of dropping and bouncing on them). Held again, the anchors are put back where they
+ * were, in their holes, fixed to the landed legs there (their joints rebased), and their walls
+ * enabled; grains that moved into a hole meanwhile (overlap > carve_tolerance) are carved. */
+static ad_status land_on_footpads(ad_bed *bed, const ad_anchor_bed_def *bd, ad_probe *p, ad_vec3 g,
+                                  double land_s, double rf, ad_insert_report *r)
+{
+    const ad_probe_couple *cp = ad_probe_couple_peek(p);
+    const ad_probe_parts *pt = &cp->parts;
+    ad_status st = ad_probe_set_gravity(p, g);
+    if (st != AD_OK)
+        return ad_fail(NULL, st, "probe insert: landing: %s", ad_probe_errmsg(p));
+    double mass;
+    ad_vec3 com0, com1, xa[AD_MAX_LEGS];
+    ad_quat qa[AD_MAX_LEGS];
+    AD_TRY(ad_probe_mass_centre(p, &mass, &com0));
+    for (int k = 0; k < pt->legs; k++) {
+        ad_probe_body_pose(p, pt->anchor_body[k], &xa[k], &qa[k]);
+        AD_TRY(ad_bed_wall_set_enabled(bed, cp->shape[pt->anchor_shape[k]].wall, 0));
+    }
+    AD_TRY(ad_probe_set_held(p, 0));
+    const long n = (long)ceil(land_s / ad_bed_time_step(bed));
+    double ke_prev = 0.0;
+    for (long i = 0; i < n; i++) {
+        if ((st = ad_bed_step(bed, 1)) != AD_OK)
+            return fail_bed(bed, st, "landing on the footpads");
+        const double ke = ad_probe_kinetic_energy(p);
+        if (ke < ke_prev) {
+            AD_TRY(ad_probe_set_held(p, 1)); /* zeroes the velocities */
+            AD_TRY(ad_probe_set_held(p, 0));
+            ke_prev = 0.0;
+        } else
+            ke_prev = ke;
+    }
+    AD_TRY(ad_probe_set_held(p, 1));
+    AD_TRY(ad_probe_mass_centre(p, &mass, &com1));
+    r->landed_m = com0.z - com1.z;
+    for (int k = 0; k < pt->legs; k++) {
+        ad_vec3 x;
+        ad_probe_body_pose(p, pt->anchor_body[k], &x, NULL);
+        r->anchor_shift_m = fmax(r->anchor_shift_m, v3_norm(v3_sub(x, xa[k])));
+        ad_probe_body_set_pose(p, pt->anchor_body[k], xa[k], qa[k]);
+        ad_probe_joint_rebase(p, pt->anchor_joint[k]);
+    }
+    AD_TRY(ad_probe_set_held(p, 1)); /* the shapes to the bodies' poses */
+    for (int k = 0; k < pt->legs; k++) {
+        const int w = cp->shape[pt->anchor_shape[k]].wall;
+        size_t gone = 0;
+        AD_TRY(ad_bed_wall_set_enabled(bed, w, 1));
+        if ((st = ad_bed_remove_overlapping(bed, w, bd->carve_tolerance * rf, &gone)) != AD_OK)
+            return fail_bed(bed, st, "carving after landing");
+        r->removed_landing += gone;
     }
     return AD_OK;
 }
@@ -401,11 +471,17 @@ ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_pro
         st = ad_bed_set_gravity(bed, g);
         if (st == AD_OK)
             st = ad_probe_set_gravity(p, g);
+        /* rest_released: the first half of the rest is the landing on the footpads, the
+           anchors out of the bed; they are then driven in, unloaded, where they were */
+        const double rest_s = bd->rest_released ? 0.5 * bd->settle_time_s : bd->settle_time_s;
+        if (st == AD_OK && bd->rest_released &&
+            (st = land_on_footpads(bed, bd, p, g, 0.5 * bd->settle_time_s, rf, &r)) != AD_OK)
+            goto fail;
         /* the anchors grow at rest gravity, held, so that no later change of gravity or of
            the probe's support undoes the grip */
         if (st == AD_OK && bd->anchor_prestrain > 0) {
             const size_t b0 = bonds_broken(bed);
-            st = grow_anchors(bed, p, bd->anchor_prestrain, 0.05 * bd->settle_time_s);
+            st = grow_anchors(bed, p, bd->anchor_prestrain, 0.05 * bd->settle_time_s, bd->rest_released);
             r.prestrain_bonds_broken = bonds_broken(bed) - b0;
             if (st != AD_OK) {
                 st = fail_bed(bed, st, "anchor pre-strain");
@@ -419,16 +495,16 @@ ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_pro
                rest_released) while the bed comes to rest around it */
             st = ad_probe_set_held(p, 0);
             if (st == AD_OK)
-                st = step_time(bed, 0.5 * bd->settle_time_s);
+                st = step_time(bed, 0.5 * rest_s);
             if (st == AD_OK && !bd->rest_released)
                 st = ad_probe_set_held(p, 1);
             if (st == AD_OK)
-                st = step_time(bed, 0.5 * bd->settle_time_s);
+                st = step_time(bed, 0.5 * rest_s);
         } else {
             if (st == AD_OK && bd->rest_released)
                 st = ad_probe_set_held(p, 0);
             if (st == AD_OK)
-                st = step_time(bed, bd->settle_time_s);
+                st = step_time(bed, rest_s);
         }
         if (st != AD_OK) {
             st = fail_bed(bed, st, "settling bed and probe");

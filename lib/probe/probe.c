@@ -404,6 +404,28 @@ ad_status ad_probe_step(ad_probe *p, double dt_s, long n_steps)
     return AD_OK;
 }
 
+void ad_probe_body_set_pose(ad_probe *p, int body, ad_vec3 com, ad_quat q)
+{
+    ad_rbody *b = &p->body[body];
+    b->x = com;
+    b->q = q;
+    b->v = v3(0, 0, 0);
+    b->L = v3(0, 0, 0);
+}
+
+void ad_probe_joint_rebase(ad_probe *p, int joint)
+{
+    ad_rjoint *j = &p->joint[joint];
+    const ad_rbody *a = &p->body[j->def.body_a];
+    ad_joint_def d = j->def;
+    /* the joint's point as carried by body_a now (for the ground, the world point) */
+    d.anchor_m = v3_add(a->x, quat_rotate(a->q, j->ra_local));
+    const int first = j->first_row, n = j->n_rows;
+    ad_joint_init(j, &d, p->body);
+    j->first_row = first;
+    j->n_rows = n;
+}
+
 void ad_probe_body_pose(const ad_probe *p, int body, ad_vec3 *com, ad_quat *q)
 {
     if (com)

@@ -92,6 +92,16 @@ void ad_probe_body_pose(const ad_probe *p, int body, ad_vec3 *com, ad_quat *q);
  * body moves at v + w × (r − com). */
 void ad_probe_body_velocity(const ad_probe *p, int body, ad_vec3 *v, ad_vec3 *w);
 
+/* ---- for the insertion (insert.c) ---- */
+/* Sets a body's pose (centre of mass, orientation body → world) and zeroes its velocities;
+ * the joints are not projected (rebase them, or the next step's projection pulls the body
+ * back). Body index unchecked. */
+void ad_probe_body_set_pose(ad_probe *p, int body, ad_vec3 com, ad_quat q);
+/* Makes the bodies' current relative pose the rest pose of a joint (C = 0 now): its point
+ * is taken where body_a carries it, and the relative rotation held is the current one. The
+ * rows and their pattern are unchanged. Joint index unchecked. */
+void ad_probe_joint_rebase(ad_probe *p, int joint);
+
 /* ---- checkpoints (probe_checkpoint.c, docs/checkpoints.md) ---- */
 struct ad_ck;
 /* Writes the probe section: bodies, joints, constraint rows, shapes and coupling. The probe
