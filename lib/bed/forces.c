@@ -1,8 +1,11 @@
 /* The force evaluation: pair contacts from the Verlet list, then a per-particle gather of
  * the partner-side loads, wall contacts and gravity, fused with the closing half kick of the
  * step and the next step's opening kick and drift. Each particle sums its contributions in a
- * fixed order (own pairs by ascending partner, reverse pairs by ascending owner, walls by
- * index, then gravity), so the result is bit-identical for any thread count and any skin.
+ * fixed order (own pairs by ascending partner, reverse pairs by ascending owner, bonds in
+ * which it is pb by bond index, the sum of its own bonds, walls by index, then gravity), so
+ * the result is bit-identical for any thread count and any skin. The bonds of a block's rows
+ * are evaluated right after its contacts (lib/bond), and a gather block also waits for the
+ * owner rows of its particles' bonds.
  * Pair p stores its partner-side load at slot jslot[p], sorted by partner, so a particle's
  * reverse loads are contiguous; slots of pairs not in contact hold +0.0.
  *
@@ -743,9 +746,11 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out, d
     ad_nlist *l = &b->list;
     int bad = 0;
     double maxd2 = 0.0, maxd2_in = 0.0;
-    if (b->bonds && b->bonds->n) /* bonds first: they depend on the state only */
-        ad_bonds_eval(b);
-#pragma omp parallel num_threads(ad_threads(b->threads)) reduction(| : bad) reduction(max : maxd2, maxd2_in) if (b->n >= b->par_min)
+    /* the bonds are evaluated with their owner's rows, before any of their particles is
+     * gathered (and kicked) */
+    ad_bonds *const bonds = b->bonds && b->bonds->n ? b->bonds : NULL;
+    size_t broke = 0;
+#pragma omp parallel num_threads(ad_threads(b->threads)) reduction(| : bad) reduction(max : maxd2, maxd2_in) reduction(+ : broke) if (b->n >= b->par_min)
     {
         batch bt;
         size_t t = 0, nt = 1;
@@ -775,12 +780,19 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out, d
             const size_t r_end = (gb + 1) * AD_BLOCK < n ? (gb + 1) * AD_BLOCK : n;
             for (size_t i0 = gb * AD_BLOCK; i0 < r_end; i0 += ROW_BLOCK)
                 pair_block(b, vp, uni, &bt, i0, i0 + ROW_BLOCK < r_end ? i0 + ROW_BLOCK : r_end);
+            if (bonds)
+                broke += ad_bonds_eval_rows(b, gb * AD_BLOCK, r_end);
             for (; q < g1; q++) {
-                if (l->glo[q] < own_lo || l->ghi[q] >= own_hi) {
+                uint32_t lo = l->glo[q], hi = l->ghi[q];
+                if (bonds) { /* and the owner rows of its particles' bonds */
+                    lo = bonds->bglo[q] < lo ? bonds->bglo[q] : lo;
+                    hi = bonds->bghi[q] > hi ? bonds->bghi[q] : hi;
+                }
+                if (lo < own_lo || hi >= own_hi) {
                     l->gdone[q] = 0; /* needs another thread's rows */
                     continue;
                 }
-                if (l->ghi[q] >= r_end)
+                if (hi >= r_end)
                     break;
                 gather_block(b, &ctx, q, &bad, &maxd2, &maxd2_in);
                 l->gdone[q] = 1;
@@ -792,6 +804,8 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out, d
             if (!l->gdone[k])
                 gather_block(b, &ctx, k, &bad, &maxd2, &maxd2_in);
     }
+    if (broke) /* in bond order, once every row is done */
+        ad_bonds_log_breaks(b);
     for (int k = 0; k < b->n_wall; k++) {
         double s[6] = {0, 0, 0, 0, 0, 0};
         for (size_t blk = 0; blk < nblocks; blk++)

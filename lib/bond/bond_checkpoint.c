@@ -129,8 +129,6 @@ ad_status ad_bonds_ck_read(ad_ck *c, size_t n_particles, ad_bonds **out)
         ALLOC(bs->ratio, sizeof(float));
         for (int q = 0; q < BF_COUNT; q++)
             ALLOC(bs->fv[q], sizeof(double));
-        ALLOC(bs->slot_a, sizeof(uint32_t));
-        ALLOC(bs->slot_b, sizeof(uint32_t));
 #undef ALLOC
         bs->cap = cap;
         if (!ok)

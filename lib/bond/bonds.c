@@ -105,9 +105,14 @@ void ad_bonds_free(ad_bonds *bs)
     free(bs->ratio);
     for (int q = 0; q < BF_COUNT; q++)
         free(bs->fv[q]);
-    free(bs->slot_a);
     free(bs->slot_b);
     free(bs->bload);
+    free(bs->bown);
+    free(bs->brk_pos);
+    free(bs->own_start);
+    free(bs->rev_start);
+    free(bs->bglo);
+    free(bs->bghi);
     free(bs->inc_start);
     free(bs->inc);
     free(bs->log);
@@ -138,8 +143,6 @@ static int reserve(ad_bonds *bs, size_t cap)
     GROW(bs->ratio, sizeof(float));
     for (int q = 0; q < BF_COUNT; q++)
         GROW(bs->fv[q], sizeof(double));
-    GROW(bs->slot_a, sizeof(uint32_t));
-    GROW(bs->slot_b, sizeof(uint32_t));
 #undef GROW
     bs->cap = c;
     return 0;
@@ -177,39 +180,122 @@ static void derive_fast(ad_bonds *bs)
     }
 }
 
-/* Incident index: for each particle its bonds by ascending bond index (counting sort). */
+/* Restores the order by pa (stable, so bonds of one particle keep their order): a counting
+ * sort applied to every per-bond array. 0, or -1 without memory. */
+static int order_by_owner(ad_bonds *bs, size_t n_rows)
+{
+    const size_t n = bs->n;
+    int sorted = 1;
+    for (size_t k = 1; k < n && sorted; k++)
+        sorted = bs->pa[k - 1] <= bs->pa[k];
+    if (sorted)
+        return 0;
+    uint32_t *start = calloc(n_rows + 1, sizeof *start);
+    size_t *old_of_new = malloc(n * sizeof *old_of_new);
+    void *tmp = malloc(n * sizeof(ad_bond_const));
+    if (!start || !old_of_new || !tmp) {
+        free(start);
+        free(old_of_new);
+        free(tmp);
+        return -1;
+    }
+    for (size_t k = 0; k < n; k++)
+        start[bs->pa[k] + 1]++;
+    for (size_t i = 0; i < n_rows; i++)
+        start[i + 1] += start[i];
+    for (size_t k = 0; k < n; k++)
+        old_of_new[start[bs->pa[k]]++] = k;
+#define PERMUTE(arr, type)                                        \
+    do {                                                          \
+        type *t_ = tmp;                                           \
+        for (size_t k = 0; k < n; k++)                            \
+            t_[k] = (arr)[old_of_new[k]];                         \
+        memcpy((arr), t_, n * sizeof(type));                      \
+    } while (0)
+    PERMUTE(bs->pa, uint32_t);
+    PERMUTE(bs->pb, uint32_t);
+    PERMUTE(bs->c, ad_bond_const);
+    for (int q = 0; q < BS_COUNT; q++)
+        PERMUTE(bs->sv[q], double);
+    PERMUTE(bs->alive, uint8_t);
+    PERMUTE(bs->broke_now, uint8_t);
+    PERMUTE(bs->ratio, float);
+#undef PERMUTE
+    free(start);
+    free(old_of_new);
+    free(tmp);
+    return 0;
+}
+
+#define REALLOC(p, count)                                  \
+    do {                                                   \
+        void *q_ = realloc((p), (count) * sizeof *(p));    \
+        if (!q_)                                           \
+            return -1;                                     \
+        (p) = q_;                                          \
+    } while (0)
+
+/* The bonds in order by pa, then every index: the incident index (for each particle its
+ * bonds by ascending bond index), the step's owner and pb-slot index, the gather blocks'
+ * spans, the derived constants. */
 static int build_incidence(ad_bonds *bs, size_t n_rows)
 {
-    uint32_t *st = realloc(bs->inc_start, (n_rows + 2) * sizeof *st);
-    if (!st)
+    for (size_t k = 0; k < bs->n; k++)
+        if (bs->pa[k] >= n_rows || bs->pb[k] >= n_rows)
+            return -1;
+    if (order_by_owner(bs, n_rows))
         return -1;
-    bs->inc_start = st;
-    uint32_t *inc = realloc(bs->inc, (2 * bs->n + 1) * sizeof *inc);
-    if (!inc)
-        return -1;
-    bs->inc = inc;
-    double *bl = realloc(bs->bload, (2 * bs->n + 1) * 6 * sizeof *bl);
-    if (!bl)
-        return -1;
-    bs->bload = bl;
-    memset(bl, 0, (2 * bs->n + 1) * 6 * sizeof *bl); /* every intact bond's are rewritten */
+    const size_t n = bs->n, ng = (n_rows + AD_BLOCK - 1) / AD_BLOCK;
+    REALLOC(bs->inc_start, n_rows + 2);
+    REALLOC(bs->inc, 2 * n + 1);
+    REALLOC(bs->own_start, n_rows + 1);
+    REALLOC(bs->rev_start, n_rows + 2);
+    REALLOC(bs->slot_b, n + 1);
+    REALLOC(bs->bload, 6 * (n + 1));
+    REALLOC(bs->bown, 6 * (n_rows + 1));
+    REALLOC(bs->brk_pos, 3 * (n + 1));
+    REALLOC(bs->bglo, ng + 1);
+    REALLOC(bs->bghi, ng + 1);
+    uint32_t *st = bs->inc_start, *inc = bs->inc, *os = bs->own_start, *rs = bs->rev_start;
+    memset(bs->bload, 0, 6 * (n + 1) * sizeof *bs->bload); /* every intact bond's are rewritten */
+    memset(bs->bown, 0, 6 * (n_rows + 1) * sizeof *bs->bown);
     bs->n_rows = n_rows;
+    bs->n_gblocks = ng;
     memset(st, 0, (n_rows + 2) * sizeof *st);
-    for (size_t k = 0; k < bs->n; k++) {
+    memset(os, 0, (n_rows + 1) * sizeof *os);
+    memset(rs, 0, (n_rows + 2) * sizeof *rs);
+    for (size_t k = 0; k < n; k++) {
         st[bs->pa[k] + 2]++;
         st[bs->pb[k] + 2]++;
+        os[bs->pa[k] + 1]++;
+        rs[bs->pb[k] + 2]++;
     }
-    for (size_t i = 0; i < n_rows; i++)
+    for (size_t i = 0; i < n_rows; i++) {
         st[i + 2] += st[i + 1];
-    for (size_t k = 0; k < bs->n; k++) { /* bonds in index order: each row stays sorted */
-        bs->slot_a[k] = st[bs->pa[k] + 1];
+        os[i + 1] += os[i];
+        rs[i + 2] += rs[i + 1];
+    }
+    for (size_t k = 0; k < n; k++) { /* bonds in index order: each row stays sorted */
         inc[st[bs->pa[k] + 1]++] = (uint32_t)(2 * k);
-        bs->slot_b[k] = st[bs->pb[k] + 1];
         inc[st[bs->pb[k] + 1]++] = (uint32_t)(2 * k + 1);
+        bs->slot_b[k] = rs[bs->pb[k] + 1]++;
+    }
+    for (size_t q = 0; q < ng; q++) {
+        bs->bglo[q] = UINT32_MAX;
+        bs->bghi[q] = 0;
+    }
+    for (size_t k = 0; k < n; k++) {
+        const uint32_t a = bs->pa[k];
+        const size_t qa = a / AD_BLOCK, qb = bs->pb[k] / AD_BLOCK;
+        bs->bglo[qa] = a < bs->bglo[qa] ? a : bs->bglo[qa];
+        bs->bghi[qa] = a > bs->bghi[qa] ? a : bs->bghi[qa];
+        bs->bglo[qb] = a < bs->bglo[qb] ? a : bs->bglo[qb];
+        bs->bghi[qb] = a > bs->bghi[qb] ? a : bs->bghi[qb];
     }
     derive_fast(bs);
     return 0;
 }
+#undef REALLOC
 
 ad_bonds *ad_bonds_clone(const ad_bonds *src)
 {
@@ -320,6 +406,7 @@ typedef struct bond_batch {
     _Alignas(64) double tjz[BOND_BATCH];
     _Alignas(64) double rs[BOND_BATCH];
     _Alignas(64) double rt[BOND_BATCH];
+    _Alignas(64) uint8_t brk[BOND_BATCH]; /* 1: breaks in this step */
 } bond_batch;
 
 /* The parallel-bond law over bonds [k0, k0 + nb), branch-free: the operations of bond_kin +
@@ -342,6 +429,7 @@ static AD_ALWAYS_INLINE void bond_batch_eval_impl(bond_batch *restrict bt, ad_bo
     double *restrict SFX = bs->sv[BS_FTX] + k0, *restrict SFY = bs->sv[BS_FTY] + k0;
     double *restrict SFZ = bs->sv[BS_FTZ] + k0, *restrict SMX = bs->sv[BS_MTX] + k0;
     double *restrict SMY = bs->sv[BS_MTY] + k0, *restrict SMZ = bs->sv[BS_MTZ] + k0;
+    float *restrict RATIO = bs->ratio + k0;
 #pragma omp simd
     for (int q = 0; q < nb; q++) {
         const int on = alive[q];
@@ -429,8 +517,14 @@ static AD_ALWAYS_INLINE void bond_batch_eval_impl(bond_batch *restrict bt, ad_bo
         const double ftm = sqrt(ftx * ftx + fty * fty + ftz * ftz);
         const double mtm = sqrt(mtx * mtx + mty * mty + mtz * mtz);
         const double mna = mn_s < 0.0 ? -mn_s : mn_s;
-        bt->rs[q] = -fn_s * (uni_s ? usa : SA[q]) + mtm * (uni_s ? usb : SB[q]);
-        bt->rt[q] = ftm * (uni_s ? uta : TA[q]) + mna * (uni_s ? utb : TB[q]);
+        const double rs = -fn_s * (uni_s ? usa : SA[q]) + mtm * (uni_s ? usb : SB[q]);
+        const double rt = ftm * (uni_s ? uta : TA[q]) + mna * (uni_s ? utb : TB[q]);
+        bt->rs[q] = rs;
+        bt->rt[q] = rt;
+        /* an intact bond's last stress ratio (finite here, else the step fails), and whether
+         * it breaks now */
+        RATIO[q] = on ? (float)(rs > rt ? rs : rt) : RATIO[q];
+        bt->brk[q] = (uint8_t)(on & ((rs >= 1.0) | (rt >= 1.0)));
         bt->fx[q] = fn * nx + gx;
         bt->fy[q] = fn * ny + gy;
         bt->fz[q] = fn * nz + gz;
@@ -464,8 +558,30 @@ typedef void (*bond_eval_fn)(bond_batch *restrict, ad_bonds *, size_t, int, doub
 static const bond_eval_fn bond_eval_variants[8] = {bond_eval_000, bond_eval_001, bond_eval_010, bond_eval_011,
                                                    bond_eval_100, bond_eval_101, bond_eval_110, bond_eval_111};
 
+/* The running sum of the loads on the particle whose own bonds are being stored (a row's
+ * bonds may span batches). */
+typedef struct own_acc {
+    size_t row;
+    int open;
+    double s[6];
+} own_acc;
+
+static AD_ALWAYS_INLINE void own_flush(ad_bonds *bs, const own_acc *acc)
+{
+    if (acc->open) {
+        double *o = bs->bown + 6 * acc->row;
+        o[0] = acc->s[0];
+        o[1] = acc->s[1];
+        o[2] = acc->s[2];
+        o[3] = acc->s[3];
+        o[4] = acc->s[4];
+        o[5] = acc->s[5];
+    }
+}
+
 /* Bonds [k0, k1): the kinematics, the law, the stores. Returns the breaks. */
-static size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_t k0, size_t k1)
+static AD_ALWAYS_INLINE size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_t k0, size_t k1,
+                         size_t k_end, own_acc *acc)
 {
     const double *restrict P4 = b->pos4, *restrict K8 = b->kin8, *restrict INERTIA = b->inertia;
     const uint32_t *restrict PA = bs->pa, *restrict PB = bs->pb;
@@ -473,10 +589,9 @@ static size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_
     double *restrict BL = bs->bload;
     const int damped = bs->damped;
     const int nb = (int)(k1 - k0);
-    /* the partners of the next chunk (usually this thread's next), fetched while this one
-     * is worked on: the pb side is scattered over the neighbourhood of pa */
-    const size_t n_all = bs->n;
-    for (size_t k = k1; k < k1 + BOND_BATCH && k < n_all; k++) {
+    /* the partners of the next chunk of the range, fetched while this one is worked on: the
+     * pb side is scattered over the neighbourhood of pa */
+    for (size_t k = k1; k < k1 + BOND_BATCH && k < k_end; k++) {
         AD_PREFETCH(P4 + 4 * (size_t)PB[k], 0);
         AD_PREFETCH(K8 + 8 * (size_t)PB[k], 0);
         AD_PREFETCH(BL + 6 * (size_t)bs->slot_b[k], 1);
@@ -508,28 +623,34 @@ static size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_
     bond_eval_variants[4 * (damped != 0) + 2 * (bs->uniform_k != 0) + (bs->uniform_s != 0)](bt, bs, k0, nb, b->dt);
     size_t broke = 0;
     for (int q = 0; q < nb; q++) {
-        const size_t k = k0 + (size_t)q;
+        const size_t k = k0 + (size_t)q, i = PA[k];
+        if (!acc->open || acc->row != i) {
+            own_flush(bs, acc);
+            acc->open = 1;
+            acc->row = i;
+            acc->s[0] = acc->s[1] = acc->s[2] = acc->s[3] = acc->s[4] = acc->s[5] = 0.0;
+        }
         if (!ALIVE[k])
             continue;
-        const double rs = bt->rs[q], rt = bt->rt[q];
-        bs->ratio[k] = (float)(rs > rt ? rs : rt); /* both finite here (else the step fails) */
-        double *la = BL + 6 * (size_t)bs->slot_a[k], *lb = BL + 6 * (size_t)bs->slot_b[k];
-        const int mode = rs >= 1.0 ? AD_BOND_BROKE_TENSION : rt >= 1.0 ? AD_BOND_BROKE_SHEAR : AD_BOND_INTACT;
-        if (mode != AD_BOND_INTACT) { /* a broken bond carries nothing, from this step on */
-            memset(la, 0, 6 * sizeof(double));
+        double *lb = BL + 6 * (size_t)bs->slot_b[k];
+        if (bt->brk[q]) { /* a broken bond carries nothing, from this step on */
             memset(lb, 0, 6 * sizeof(double));
             ALIVE[k] = 0;
-            bs->broke_now[k] = (uint8_t)mode;
+            bs->broke_now[k] = (uint8_t)(bt->rs[q] >= 1.0 ? AD_BOND_BROKE_TENSION : AD_BOND_BROKE_SHEAR);
+            /* where, for the log: neither particle has moved on yet */
+            const size_t j = PB[k];
+            for (int c = 0; c < 3; c++)
+                bs->brk_pos[3 * k + (size_t)c] = 0.5 * (P4[4 * i + (size_t)c] + P4[4 * j + (size_t)c]);
             broke++;
             continue;
         }
-        /* the gather subtracts: −(F, T_i) at pa, (F, −T_j) at pb */
-        la[0] = -bt->fx[q];
-        la[1] = -bt->fy[q];
-        la[2] = -bt->fz[q];
-        la[3] = -bt->tix[q];
-        la[4] = -bt->tiy[q];
-        la[5] = -bt->tiz[q];
+        /* on pa: summed in bond order; the pb slot holds what its gather subtracts, (F, −T_j) */
+        acc->s[0] += bt->fx[q];
+        acc->s[1] += bt->fy[q];
+        acc->s[2] += bt->fz[q];
+        acc->s[3] += bt->tix[q];
+        acc->s[4] += bt->tiy[q];
+        acc->s[5] += bt->tiz[q];
         lb[0] = bt->fx[q];
         lb[1] = bt->fy[q];
         lb[2] = bt->fz[q];
@@ -540,23 +661,30 @@ static size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_
     return broke;
 }
 
-size_t ad_bonds_eval(ad_bed *b)
+size_t ad_bonds_eval_rows(ad_bed *b, size_t r0, size_t r1)
+{
+    ad_bonds *bs = b->bonds;
+    bond_batch bt;
+    own_acc acc = {0, 0, {0, 0, 0, 0, 0, 0}};
+    size_t broke = 0;
+    /* rows without intact bonds sum to +0.0 */
+    memset(bs->bown + 6 * r0, 0, 6 * (r1 - r0) * sizeof(double));
+    const size_t k_end = bs->own_start[r1];
+    for (size_t k0 = bs->own_start[r0]; k0 < k_end; k0 += BOND_BATCH)
+        broke += bond_chunk(b, bs, &bt, k0, k0 + BOND_BATCH < k_end ? k0 + BOND_BATCH : k_end, k_end, &acc);
+    own_flush(bs, &acc);
+    return broke;
+}
+
+void ad_bonds_log_breaks(ad_bed *b)
 {
     ad_bonds *bs = b->bonds;
     const size_t nb = bs->n;
-    const size_t nchunks = (nb + BOND_BATCH - 1) / BOND_BATCH;
     size_t broke = 0;
-#pragma omp parallel num_threads(ad_threads(b->threads)) reduction(+ : broke) if (nb >= b->par_min)
-    {
-        bond_batch bt;
-#pragma omp for schedule(static)
-        for (size_t c = 0; c < nchunks; c++) {
-            const size_t k0 = c * BOND_BATCH, k1 = k0 + BOND_BATCH < nb ? k0 + BOND_BATCH : nb;
-            broke += bond_chunk(b, bs, &bt, k0, k1);
-        }
-    }
+    for (size_t k = 0; k < nb; k++)
+        broke += bs->broke_now[k] != 0;
     if (broke == 0)
-        return 0;
+        return;
     if (bs->n_log + broke > bs->cap_log) {
         size_t c = bs->cap_log ? bs->cap_log : 256;
         while (c < bs->n_log + broke)
@@ -570,7 +698,6 @@ size_t ad_bonds_eval(ad_bed *b)
     for (size_t k = 0; k < nb; k++) {
         if (!bs->broke_now[k])
             continue;
-        const size_t i = bs->pa[k], j = bs->pb[k];
         const uint8_t mode = bs->broke_now[k];
         bs->broke_now[k] = 0; /* so the next step starts clean without a pass over all bonds */
         if (mode == AD_BOND_BROKE_TENSION)
@@ -580,13 +707,11 @@ size_t ad_bonds_eval(ad_bed *b)
         if (bs->n_log < bs->cap_log)
             bs->log[bs->n_log++] = (ad_broken_bond){
                 .time_s = b->time,
-                .position_m = v3(0.5 * (b->pos4[4 * i] + b->pos4[4 * j]), 0.5 * (b->pos4[4 * i + 1] + b->pos4[4 * j + 1]),
-                                 0.5 * (b->pos4[4 * i + 2] + b->pos4[4 * j + 2])),
-                .id_a = b->id[i],
-                .id_b = b->id[j],
+                .position_m = v3(bs->brk_pos[3 * k], bs->brk_pos[3 * k + 1], bs->brk_pos[3 * k + 2]),
+                .id_a = b->id[bs->pa[k]],
+                .id_b = b->id[bs->pb[k]],
                 .mode = mode};
     }
-    return broke;
 }
 
 /* Per-particle stiffness-sum bound (physics.md §4.3): 2√(m/Σk) and 2√(I/Σk_rot), times

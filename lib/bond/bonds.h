@@ -21,7 +21,9 @@ enum { BS_FN, BS_FTX, BS_FTY, BS_FTZ, BS_MN, BS_MTX, BS_MTY, BS_MTZ, BS_COUNT };
 
 typedef struct ad_bonds {
     size_t n, cap;
-    uint32_t *pa, *pb;        /* particle indices; the bond's normal points from pb to pa */
+    /* particle indices; the bond's normal points from pb to pa. The bonds are kept ordered
+     * by pa (then by formation): build_incidence restores the order after a change */
+    uint32_t *pa, *pb;
     ad_bond_const *c;
     double *sv[BS_COUNT];     /* state of the intact bonds, by component */
     uint8_t *alive;           /* 1 intact, 0 broken */
@@ -33,13 +35,26 @@ typedef struct ad_bonds {
     int uniform_k, uniform_s;
     double ufv[BF_COUNT];
     int damped;               /* some bond has damping > 0 */
-    /* incident bonds per particle (CSR): entry = 2·bond + (1 if the particle is pb) */
+    /* incident bonds per particle (CSR): entry = 2·bond + (1 if the particle is pb); read
+     * off the step only (time-step bound, formation, flags) */
     size_t n_rows;
     uint32_t *inc_start, *inc;
-    uint32_t *slot_a, *slot_b; /* bond k's incidence slots at pa and at pb */
-    /* per incidence slot q, the load the gather subtracts from its particle: −(force, torque)
-     * on pa, (force, −torque) on pb; +0.0 for a broken bond, so the gather needs no test */
-    double *bload;
+    /* The step's index (docs/model.md, "Bond pass"). Particle i owns the bonds
+     * own_start[i] .. own_start[i+1] (those with pa = i); the force pass evaluates them with
+     * i's contact rows and sums their loads on i, in bond order, into bown (force, torque on
+     * i; +0.0 for a particle without intact bonds). The pb side of bond k is stored at slot
+     * slot_b[k] of bload as the load the gather subtracts, (force, −torque on pb) (+0.0 for
+     * a broken bond); slots are ordered by pb, then by bond, so particle j's are
+     * rev_start[j] .. rev_start[j+1]. */
+    uint32_t *own_start, *rev_start; /* n_rows + 1 each */
+    uint32_t *slot_b;
+    double *bload;            /* n × 6, by slot */
+    double *bown;             /* n_rows × 6 */
+    double *brk_pos;          /* n × 3: the bond's midpoint when it broke in this step, m */
+    /* per gather block of AD_BLOCK particles: the lowest and highest pa of the bonds its
+     * particles take part in (UINT32_MAX and 0 for none): the rows a gather waits for */
+    size_t n_gblocks;
+    uint32_t *bglo, *bghi;
     ad_broken_bond *log;
     size_t n_log, cap_log;
     size_t broken_tension, broken_shear;
@@ -60,15 +75,19 @@ ad_bonds *ad_bonds_clone(const ad_bonds *bs);
 int ad_bonds_remap(ad_bonds *bs, const size_t *old_of_new, size_t n_new, size_t n_old);
 /* Re-sizes the incident index after particles were appended. */
 int ad_bonds_resize_rows(ad_bonds *bs, size_t n_rows);
-/* Evaluates every intact bond (parallel, order-independent), then logs the breaks of this
- * step in bond order. Returns the number of bonds broken in this step. */
-size_t ad_bonds_eval(struct ad_bed *b);
-/* Adds particle i's bond loads in a fixed order (its incident bonds by bond index). */
+/* Evaluates the intact bonds owned by particles [r0, r1) (any thread, any order of disjoint
+ * row ranges, as long as none of their particles has been kicked yet): state update, loads,
+ * breakage. Returns the number of bonds broken; ad_bonds_log_breaks logs them, in bond
+ * order, once every range is done. */
+size_t ad_bonds_eval_rows(struct ad_bed *b, size_t r0, size_t r1);
+void ad_bonds_log_breaks(struct ad_bed *b);
+/* Adds particle i's bond loads in a fixed order: its bonds as pb by bond index, then the
+ * sum over its own bonds. */
 static inline void ad_bonds_gather(const ad_bonds *bs, size_t i, ad_vec3 *fv, ad_vec3 *tv)
 {
     double f[3] = {fv->x, fv->y, fv->z}, t[3] = {tv->x, tv->y, tv->z};
-    const double *ld = bs->bload + 6 * (size_t)bs->inc_start[i];
-    const double *end = bs->bload + 6 * (size_t)bs->inc_start[i + 1];
+    const double *ld = bs->bload + 6 * (size_t)bs->rev_start[i];
+    const double *end = bs->bload + 6 * (size_t)bs->rev_start[i + 1];
     for (; ld < end; ld += 6) {
         f[0] -= ld[0];
         f[1] -= ld[1];
@@ -77,8 +96,9 @@ static inline void ad_bonds_gather(const ad_bonds *bs, size_t i, ad_vec3 *fv, ad
         t[1] -= ld[4];
         t[2] -= ld[5];
     }
-    *fv = (ad_vec3){f[0], f[1], f[2]};
-    *tv = (ad_vec3){t[0], t[1], t[2]};
+    const double *own = bs->bown + 6 * i;
+    *fv = (ad_vec3){f[0] + own[0], f[1] + own[1], f[2] + own[2]};
+    *tv = (ad_vec3){t[0] + own[3], t[1] + own[4], t[2] + own[5]};
 }
 
 #endif
