@@ -11,9 +11,11 @@
  *   calibrate --all [--scale …] [--out DIR]     both tests, both materials, one file
  *   calibrate --test gravity --material M [--scale …] [--seeds N]   the angle at g and g/10
  *
- * Compression. Fixed (not fitted): particle G, ν, ρ; contact e, μ_s, μ_r; bond S_n, S_t
- * (their ratio 2.5), disk scale λ = 1, contact-radius ratio, bond damping; the radius
- * distribution. Fitted: the critical stresses σ_c = τ_c to the target UCS.
+ * Compression. Fixed (not fitted): particle G, ν, ρ; contact e, μ_s, μ_r (the material's
+ * record in DIR/materials.txt if it has one — the repose calibration's — else the defaults);
+ * bond S_n, S_t (their ratio 2.5), disk scale λ = 1, contact-radius ratio, bond damping; the
+ * radius distribution. Fitted: the critical stresses σ_c = τ_c to the target UCS. --all runs
+ * the repose test first, so that the bonds are fitted with the fitted contact.
  * Repose (fixed funnel): ad_repose_calibrate (GSL Brent on the rolling friction, angle
  * averaged over the seeds), then the heap of the first seed as a side-view PNG with the
  * fitted flank lines and as VTK. Fixed: e, μ_s (domain reference), the particle–steel and
@@ -112,21 +114,36 @@ static ad_material_record *record_for(ad_material_record *recs, int *n, const ch
 /* Appends text to a record's note ("; " between the tests' notes; a test's old note goes). */
 static void note_set(ad_material_record *r, const char *test_tag, const char *text)
 {
-    char kept[AD_MATERIAL_NOTE_MAX] = "";
+    char kept[2 * AD_MATERIAL_NOTE_MAX + 8] = "";
     /* keep the parts of the old note that belong to another test */
     char old[AD_MATERIAL_NOTE_MAX];
     snprintf(old, sizeof old, "%s", r->note);
-    for (char *part = strtok(old, ";"); part; part = strtok(NULL, ";")) {
+    /* parts are separated by ';' outside brackets (a part may hold "(…; …)") */
+    int depth = 0;
+    char *part = old;
+    for (char *c = old;; c++) {
+        depth += *c == '(' ? 1 : *c == ')' && depth > 0 ? -1 : 0;
+        if (*c && (*c != ';' || depth > 0))
+            continue;
+        const int end = !*c;
+        *c = '\0';
         while (*part == ' ')
             part++;
         if (*part && !strstr(part, test_tag)) {
             size_t l = strlen(kept);
             snprintf(kept + l, sizeof kept - l, "%s%s", l ? "; " : "", part);
         }
+        if (end)
+            break;
+        part = c + 1;
     }
     size_t l = strlen(kept);
     snprintf(kept + l, sizeof kept - l, "%s%s", l ? "; " : "", text);
-    snprintf(r->note, sizeof r->note, "%s", kept);
+    if (strlen(kept) >= sizeof r->note)
+        fprintf(stderr, "calibrate: the note of '%s' is cut to %zu characters (the file's limit)\n",
+                r->name, sizeof r->note - 1);
+    memcpy(r->note, kept, sizeof r->note - 1);
+    r->note[sizeof r->note - 1] = '\0';
 }
 
 /* Per material: particle solid, bond stiffness (domain.md §3.2 seeds) and the target. */
@@ -198,6 +215,17 @@ static int run_compression(const options *o, ad_material_record *recs, int *nrec
     double target = o->target_Pa, mat_target = 0;
     material_setup(o->material, &d, &mat_target, &rec);
     scale_setup(o->scale, &d);
+    /* the contact the study will use: the record's (particle–particle, and particle–steel
+       for the platens), when the file has one */
+    for (int k = 0; k < *nrec; k++)
+        if (!strcmp(recs[k].name, o->material)) {
+            d.contact = recs[k].contact;
+            d.platen_contact = recs[k].contact_wall;
+            if (g_rank == 0)
+                fprintf(stderr, "calibrate: contact of '%s' from the materials file: e %.4g, mu_s %.4g, "
+                                "mu_r %.6g\n", o->material, d.contact.restitution,
+                        d.contact.sliding_friction, d.contact.rolling_friction);
+        }
     if (target <= 0)
         target = mat_target;
     char jpath[1200];
@@ -292,8 +320,9 @@ static int run_compression(const options *o, ad_material_record *recs, int *nrec
     r->has_bond = 1;
     r->bond = best.bond;
     char note[AD_MATERIAL_NOTE_MAX];
-    snprintf(note, sizeof note, "calibrate --test compression --material %s --scale %s: UCS %.4g Pa (target %.4g)",
-             o->material, o->scale, mean, target);
+    snprintf(note, sizeof note, "calibrate --test compression --material %s --scale %s: UCS %.4g +- %.2g Pa "
+             "over %d seeds (target %.4g) at mu_r %.4g", o->material, o->scale, mean, sd, seeds, target,
+             best.contact.rolling_friction);
     note_set(r, "--test compression", note);
 
     fprintf(stderr, "\nBond parameters of %s (fixed | fitted)\n", o->material);
@@ -607,15 +636,16 @@ static int calibrate_main(int argc, char **argv)
         options om = o;
         if (all)
             om.material = materials[m];
-        int r1 = 0;
-        if (all || !strcmp(test, "compression"))
-            r1 = run_compression(&om, recs, &n);
-        if (r1 == 1)
-            return 1;
+        /* the contact first (repose), then the bonds with it (compression) */
         int r2 = 0;
         if (all || !strcmp(test, "repose"))
             r2 = run_repose(&om, recs, &n);
         if (r2 == 1)
+            return 1;
+        int r1 = 0;
+        if (all || !strcmp(test, "compression"))
+            r1 = run_compression(&om, recs, &n);
+        if (r1 == 1)
             return 1;
         rc = rc ? rc : (r1 ? r1 : r2);
         if (g_rank == 0) /* after each material: a partial run keeps its results */
