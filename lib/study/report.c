@@ -247,7 +247,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
         for (int i = 0; i < r->n; i++)
             if (&r->point[i] != z)
                 other = fmax(other, mid(&r->point[i]));
-        add(out, "critical force largest along z", distinct && mid(z) >= other - 0.5 * res,
+        add(out, "critical force largest along z", distinct && mid(z) >= other + 0.5 * res,
             "vertical 0°: %g–%g N; largest elsewhere (bracket middle) %g N", z->critical.bracket.stable_N,
             z->critical.bracket.failed_N, other);
     }
@@ -260,7 +260,9 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
             if (!a || !b || !c)
                 continue;
             seen = 1;
-            ok &= mid(a) >= mid(b) - 0.5 * res && mid(b) >= mid(c) - 0.5 * res;
+            /* never rising, and falling by at least one bracket from 0° to 60° (equal brackets
+               show no trend) */
+            ok &= mid(a) >= mid(b) - 0.5 * res && mid(b) >= mid(c) - 0.5 * res && mid(a) - mid(c) >= 0.5 * res;
             char s[80];
             snprintf(s, sizeof s, "v %d°: %g, %g, %g N; ", vi, mid(a), mid(b), mid(c));
             strncat(buf, s, sizeof buf - strlen(buf) - 1);
@@ -275,10 +277,15 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
             if (!m || mid(&r->point[i]) < mid(m))
                 m = &r->point[i];
         const ad_region_point *q = point(r, 60, 60);
+        /* the minimum, and alone there: a direction sharing the bracket of (60°, 60°) is a tie */
+        int ties = 0;
+        for (int i = 0; q && i < r->n; i++)
+            ties += &r->point[i] != q && fabs(mid(&r->point[i]) - mid(q)) <= 0.5 * res;
         if (m && q)
-            add(out, "smallest at horizontal 60°, vertical 60°", distinct && mid(q) <= mid(m) + 0.5 * res,
-                "(60°, 60°): %g–%g N; minimum found at (%g°, %g°): %g N", q->critical.bracket.stable_N,
-                q->critical.bracket.failed_N, m->horizontal_deg, m->vertical_deg, mid(m));
+            add(out, "smallest at horizontal 60°, vertical 60°", distinct && mid(q) <= mid(m) + 0.5 * res && !ties,
+                "(60°, 60°): %g–%g N; minimum found at (%g°, %g°): %g N; %d other directions share "
+                "the bracket of (60°, 60°)", q->critical.bracket.stable_N, q->critical.bracket.failed_N,
+                m->horizontal_deg, m->vertical_deg, mid(m), ties);
     }
     /* 4. at horizontal 0°, smallest at vertical 30–60° */
     {
