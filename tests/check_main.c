@@ -27,14 +27,14 @@ static const suite_entry k_suites[] = {
     {suite_validate, 85},    {suite_recording, 0.2}, {suite_checkpoint, 4.4}, {suite_journal, 22},
     {suite_diagnose, 14},
 };
-enum { N_SUITES = sizeof k_suites / sizeof k_suites[0] };
+enum { N_SUITES = sizeof k_suites / sizeof k_suites[0], MAX_SHARDS = 1000 };
 
 static int parse_int(const char *s, int *out)
 {
     char *end;
     errno = 0;
     long v = strtol(s, &end, 10);
-    if (errno || end == s || *end || v < 0 || v > 1000)
+    if (errno || end == s || *end || v < 0 || v > MAX_SHARDS)
         return -1;
     *out = (int)v;
     return 0;
@@ -52,7 +52,7 @@ static void assign_shards(int n, int shard[N_SUITES])
             order[j] = order[j - 1];
             order[j - 1] = t;
         }
-    double load[1000] = {0};
+    double load[MAX_SHARDS] = {0};
     for (int i = 0; i < N_SUITES; i++) {
         int best = 0;
         for (int s = 1; s < n; s++)
@@ -68,8 +68,8 @@ int main(int argc, char **argv)
     int shard = 0, n = 1;
     if (argc == 3) {
         if (parse_int(argv[1], &shard) || parse_int(argv[2], &n) || n < 1 || shard >= n) {
-            fprintf(stderr, "check_anchordem: SHARD N must satisfy 0 ≤ SHARD < N ≤ 1000 "
-                            "(got '%s' '%s')\n", argv[1], argv[2]);
+            fprintf(stderr, "check_anchordem: SHARD N must satisfy 0 ≤ SHARD < N ≤ %d "
+                            "(got '%s' '%s')\n", MAX_SHARDS, argv[1], argv[2]);
             return 2;
         }
     } else if (argc != 1) {

@@ -158,7 +158,7 @@ static double mirror_gap(const ad_trace *t, int a, int b)
 /* "Where ours differs, and why we think so": the measured numbers behind the findings not
  * reproduced (docs/study.md §9 discusses them at length). */
 static void write_why(FILE *f, const ad_anchoring_study_def *d, const ad_stable_region *r,
-                      const ad_study_report *out)
+                      const ad_bed *bed, const ad_study_report *out)
 {
     if (out->reproduced == out->n_findings)
         return;
@@ -193,27 +193,16 @@ static void write_why(FILE *f, const ad_anchoring_study_def *d, const ad_stable_
                    "measured capacities) lies %.1f× above the DEM brackets on average: a step load "
                    "overshoots (about 2× for an elastic support), and the anchors do not reach their "
                    "capacities at the same moment.\n", ratio_sum / n_ratio);
-    /* grains in the fine zone around one anchor: annulus volume × solid fraction / grain volume */
-    const double ra = 0.5 * d->probe.anchor_diameter_m, rf = d->bed.fine.radius_m;
-    const double rz = d->bed.fine_zone_radius_m > 0 ? d->bed.fine_zone_radius_m
-                                                    : 2 * d->probe.anchor_diameter_m + 6 * rf;
-    const double phi = d->bed.solid_fraction > 0 ? d->bed.solid_fraction : 0.58;
-    const double grains = rz > ra && rf > 0 ? phi * AD_PI * (rz * rz - ra * ra) * d->probe.anchor_depth_m /
-                                                  (4.0 / 3.0 * AD_PI * rf * rf * rf)
-                                            : NAN;
-    int on_limit = 0;
-    double creep_max = 0.0;
-    for (int i = 0; i < r->n; i++)
-        if (r->point[i].critical.stable.outcome == AD_OUTCOME_TIME_LIMIT) {
-            on_limit++;
-            creep_max = fmax(creep_max, r->point[i].critical.stable.max_displacement_m);
-        }
-    if (on_limit)
-        fprintf(f, "- **Held, or still failing slowly?** %d of %d directions' largest held load ended "
-                   "on the %g s time limit rather than the stability rule (moved up to %.1f mm): a "
-                   "trial that reaches the limit counts as held, which flatters slow failures "
-                   "(tipping) over fast ones (a straight pull-out). The paper's runs last about 1 s.\n",
-                on_limit, r->n, d->critical.trial.stop.max_time_s, 1e3 * creep_max);
+    /* grains in the fine zone around one anchor, counted: the insertion packs anchor k's
+       fine zone as zone k (lib/probe/insert.c), the coarse rest as zone legs */
+    ad_particle_view pv;
+    double grains = NAN;
+    if (ad_bed_view(bed, &pv) == AD_OK && d->probe.legs > 0) {
+        size_t fine = 0;
+        for (size_t i = 0; i < pv.n; i++)
+            fine += pv.zone[i] >= 0 && pv.zone[i] < d->probe.legs;
+        grains = (double)fine / d->probe.legs;
+    }
     fprintf(f, "- **One random bed.** Each anchor sits in its own grain packing; the fine zone "
                "around one holds about %.0f grains, so the anchors' capacities differ, and mirror "
                "and three-fold symmetry hold only to that scatter. Orderings between directions "
@@ -418,7 +407,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
         fprintf(f, "- **%s** — %s. %s\n", out->finding[i].name,
                 out->finding[i].reproduced ? "reproduced" : "NOT reproduced", out->finding[i].detail);
     fprintf(f, "\n%d of %d findings reproduced.\n", out->reproduced, out->n_findings);
-    write_why(f, d, r, out);
+    write_why(f, d, r, bed, out);
     if (p060 && isfinite(p060->critical.bracket.failed_N))
         fprintf(f, "\n## Histories at horizontal 0°, vertical 60°\n\n"
                    "![held](h0_v60_%gN_force.png) ![failed](h0_v60_%gN_force.png)\n"
