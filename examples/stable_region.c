@@ -7,11 +7,16 @@
  *   stable_region [--scale test|demo|paper] [--out DIR] [--threads N]
  *                 [--materials FILE] [--material NAME] [--journal FILE]
  *                 [--directions K] [--no-report]
+ *                 [--inclination-deg D] [--trial-time S] [--resolution F]
  *
  * --journal FILE keeps a journal of finished trials: killed and started again with the same
  * arguments, the run skips every journaled trial and ends with the same outputs
  * (docs/study.md, "Resuming"). --directions K runs the first K directions of Table 4 only;
  * --no-report writes the region without the report's re-runs (quick checks).
+ * --inclination-deg D sets the anchors' axis angle below the horizontal (default 60, the
+ * paper's "60°"; 30 reads it from the vertical, docs/study.md §9.3); --trial-time S sets each
+ * trial's time limit (default by scale: test 0.25, demo 0.3, paper 1 s); --resolution F the
+ * bracket width in newtons (default 10, the paper's ranges).
  *
  * Built with `make MPI=1` (mpicc, AD_MPI) and started as `mpirun -np R stable_region …`, the
  * directions are spread over the R ranks (direction i on rank i mod R, each rank with its
@@ -58,6 +63,20 @@ static int fail_exit(void)
     } while (0)
 
 static struct timespec t_start;
+
+/* A number option: the whole argument must be a finite number. */
+static int parse_number(const char *opt, const char *text, double *out)
+{
+    char *end;
+    errno = 0;
+    const double x = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(x)) {
+        fprintf(stderr, "stable_region: %s '%s': not a number\n", opt, text);
+        return 0;
+    }
+    *out = x;
+    return 1;
+}
 
 static double elapsed(void)
 {
@@ -272,6 +291,7 @@ int main(int argc, char **argv)
     const char *scale_name = "demo", *out = "stable_region_out", *materials = "data/materials.txt";
     const char *material = "regolith", *journal = NULL;
     int threads = 0, n_dirs = 0, report = 1;
+    double inclination_deg = NAN, trial_time_s = NAN, resolution_N = NAN;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--scale") && v)
@@ -290,11 +310,21 @@ int main(int argc, char **argv)
             n_dirs = atoi(argv[++i]);
         else if (!strcmp(a, "--no-report"))
             report = 0;
-        else {
+        else if (!strcmp(a, "--inclination-deg") && v) {
+            if (!parse_number(a, argv[++i], &inclination_deg))
+                return fail_exit();
+        } else if (!strcmp(a, "--trial-time") && v) {
+            if (!parse_number(a, argv[++i], &trial_time_s))
+                return fail_exit();
+        } else if (!strcmp(a, "--resolution") && v) {
+            if (!parse_number(a, argv[++i], &resolution_N))
+                return fail_exit();
+        } else {
             if (g_rank == 0)
                 fprintf(stderr, "usage: stable_region [--scale test|demo|paper] [--out DIR] [--threads N]\n"
                                 "                     [--materials FILE] [--material NAME] [--journal FILE]\n"
-                                "                     [--directions K] [--no-report]\n");
+                                "                     [--directions K] [--no-report]\n"
+                                "                     [--inclination-deg D] [--trial-time S] [--resolution F]\n");
 #ifdef AD_MPI
             MPI_Finalize();
 #endif
@@ -314,6 +344,22 @@ int main(int argc, char **argv)
     ad_anchoring_study_def def;
     CHECK(ad_anchoring_study_def_init(&def, scale, soil));
     def.threads = threads;
+    if (!isnan(inclination_deg)) /* checked with the probe def: (0, 90] */
+        def.probe.anchor_inclination_deg = inclination_deg;
+    if (!isnan(trial_time_s)) {
+        if (!(trial_time_s > 0 && trial_time_s <= 100)) {
+            fprintf(stderr, "stable_region: --trial-time %g; must be in (0, 100] s\n", trial_time_s);
+            return fail_exit();
+        }
+        def.critical.trial.stop.max_time_s = trial_time_s;
+    }
+    if (!isnan(resolution_N)) {
+        if (!(resolution_N >= 0.01 && resolution_N <= 1000)) {
+            fprintf(stderr, "stable_region: --resolution %g; must be in [0.01, 1000] N\n", resolution_N);
+            return fail_exit();
+        }
+        def.critical.resolution_N = resolution_N;
+    }
     if (n_dirs < 0 || n_dirs > def.n_directions) {
         fprintf(stderr, "stable_region: --directions %d; must be in 1..%d\n", n_dirs, def.n_directions);
         return fail_exit();

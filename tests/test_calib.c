@@ -1,6 +1,7 @@
 /* Suite calib: uniaxial compression of a small bonded specimen (physics.md §7.2).
  * Specimen: φ20 × 40 mm, radii 1.5–2 mm (≈320 particles), virtual regolith bond
  * (Sn 5e9 N/m³, St 2e9 N/m³, σ_c = τ_c = 1e5 Pa, particle G 1e8 Pa); a few seconds a run. */
+#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -183,6 +184,17 @@ START_TEST(rate_halving_is_quasi_static)
     ck_assert_int_eq(rows, (int)a.n + 1); /* + the column header */
     struct stat sb;
     ck_assert(stat(gp, &sb) == 0 && stat(pvd, &sb) == 0);
+    /* leave nothing behind: the outputs, then the directory */
+    DIR *dd = opendir(dir);
+    ck_assert(dd != NULL);
+    for (struct dirent *e; (e = readdir(dd));)
+        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) {
+            char path[512];
+            snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+            ck_assert_msg(remove(path) == 0, "remove %s", path);
+        }
+    closedir(dd);
+    ck_assert_msg(rmdir(dir) == 0, "rmdir %s", dir);
     ad_ucs_result_free(&a);
     ad_ucs_result_free(&b);
 }

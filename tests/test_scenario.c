@@ -174,6 +174,60 @@ START_TEST(no_load_is_stable_and_copies_agree)
 }
 END_TEST
 
+/* The time limit judged by the motion: a probe still moving when time runs out is MOVING (it
+ * has not shown it holds), one at rest is TIME_LIMIT; the drift speed is the centre of mass's
+ * displacement over the last stable_hold_s divided by that time, read back from the trace. */
+START_TEST(time_limit_tells_moving_from_at_rest)
+{
+    prepare();
+    ad_scenario_def sd = g_def.critical.trial;
+    sd.load.magnitude_N = 300; /* tears the anchors out: the probe accelerates away */
+    sd.load.vertical_deg = 0;
+    sd.stop.max_time_s = 0.02;
+    sd.stop.fail_displacement_m = 10.0;  /* no failure rule ends it: the time limit does */
+    sd.stop.anchor_out_fraction = 2.0;
+    sd.stop.stable_hold_s = 0.005;
+    sd.record_trace = 1;
+    ad_scenario_result r;
+    ck_assert_msg(ad_scenario_run(&sd, g_bed, g_probe, &r) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(r.outcome, AD_OUTCOME_MOVING);
+    ck_assert_str_eq(ad_outcome_name(r.outcome), "moving");
+    const size_t n = ad_trace_rows(r.trace);
+    const long w = (long)ceil(sd.stop.stable_hold_s / sd.sample_interval_s - 1e-9);
+    ck_assert_int_gt((long)n, w);
+    const int cx = ad_trace_column(r.trace, "displacement_x_m"), cy = ad_trace_column(r.trace, "displacement_y_m"),
+              cz = ad_trace_column(r.trace, "displacement_z_m");
+    const size_t a = n - 1, b = n - 1 - (size_t)w;
+    const double dx = ad_trace_value(r.trace, a, cx) - ad_trace_value(r.trace, b, cx),
+                 dy = ad_trace_value(r.trace, a, cy) - ad_trace_value(r.trace, b, cy),
+                 dz = ad_trace_value(r.trace, a, cz) - ad_trace_value(r.trace, b, cz);
+    const double dt = ad_trace_value(r.trace, a, 0) - ad_trace_value(r.trace, b, 0);
+    ck_assert_rel(r.end_drift_speed_m_s, sqrt(dx * dx + dy * dy + dz * dz) / dt, 1e-9,
+                  "drift speed = displacement over the last hold / its duration");
+    ck_assert_msg(r.end_drift_speed_m_s > 100 * sd.stop.stable_speed_m_s, "torn out: %g m/s",
+                  r.end_drift_speed_m_s);
+    ad_trace_destroy(r.trace);
+    /* the search counts it failing by default, held if asked */
+    ad_critical_def c = g_def.critical;
+    ck_assert_int_eq(c.moving_fails, 1);
+    ck_assert_int_eq(ad_critical_trial_held(&c, &r), 0);
+    c.moving_fails = 0;
+    ck_assert_int_eq(ad_critical_trial_held(&c, &r), 1);
+
+    /* no load, the stability rule out of reach (it starts after the limit): at rest */
+    ad_scenario_def s0 = g_def.critical.trial;
+    s0.load.magnitude_N = 0;
+    s0.stop.max_time_s = 0.06;
+    s0.stop.stable_after_s = 1.0;
+    s0.stop.stable_hold_s = 0.02;
+    s0.stop.stable_speed_m_s = 5e-3; /* the ringing of no_load_is_stable_and_copies_agree */
+    ck_assert_int_eq(ad_scenario_run(&s0, g_bed, g_probe, &r), AD_OK);
+    ck_assert_int_eq(r.outcome, AD_OUTCOME_TIME_LIMIT);
+    ck_assert_msg(r.end_drift_speed_m_s <= s0.stop.stable_speed_m_s, "at rest: %g m/s", r.end_drift_speed_m_s);
+    ck_assert_int_eq(ad_critical_trial_held(&g_def.critical, &r), 1);
+}
+END_TEST
+
 START_TEST(rope_tension_follows_the_pull)
 {
     prepare();
@@ -289,6 +343,7 @@ Suite *suite_scenario(void)
     tcase_add_test(t, probe_carries_its_weight);
     tcase_add_test(t, huge_pull_fails_with_anchors_out);
     tcase_add_test(t, no_load_is_stable_and_copies_agree);
+    tcase_add_test(t, time_limit_tells_moving_from_at_rest);
     tcase_add_test(t, rope_tension_follows_the_pull);
     tcase_add_test(t, misuse);
     tcase_add_test(t, prestrained_anchor_grips_by_friction);

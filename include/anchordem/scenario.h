@@ -77,7 +77,13 @@ ad_stop_def ad_stop_def_default(void);
 typedef enum ad_outcome {
     AD_OUTCOME_STABLE = 1,          /* the stability rule held with the load acting */
     AD_OUTCOME_FAILED = 2,          /* anchors out or the probe moved too far */
-    AD_OUTCOME_TIME_LIMIT = 3       /* neither before max_time_s */
+    AD_OUTCOME_TIME_LIMIT = 3,      /* neither before max_time_s, the probe at rest (its mean
+                                       speed over the last stable_hold_s below
+                                       stable_speed_m_s) but not yet for the whole hold */
+    AD_OUTCOME_MOVING = 4           /* max_time_s reached with the probe still moving: its mean
+                                       speed over the last stable_hold_s (end_drift_speed_m_s)
+                                       above stable_speed_m_s. Not stability shown: a creeping
+                                       or runaway probe (docs/study.md §4) */
 } ad_outcome;
 const char *ad_outcome_name(ad_outcome o);
 
@@ -145,6 +151,10 @@ struct ad_scenario_result {
     double peak_anchoring_force_N;  /* largest |total bed reaction on the probe| */
     double peak_time_s;
     double max_displacement_m;      /* largest probe centre-of-mass displacement */
+    double end_drift_speed_m_s;     /* at the stop: the centre of mass's mean speed over the
+                                       last stable_hold_s (displacement / time; over the whole
+                                       trial if it is shorter) — what tells MOVING from
+                                       TIME_LIMIT */
     size_t bonds_broken;            /* during the trial */
     double peak_rope_tension_N;     /* rope profile */
     ad_trace *trace;                /* owned by the caller (ad_trace_destroy); NULL unless

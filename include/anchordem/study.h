@@ -41,8 +41,13 @@ typedef struct ad_critical_def {
     /* ≥ 1, default 2: a load applied at once (a step) strains the probe's support as much as
        about twice that load applied slowly: the undamped step response of a linear elastic
        system peaks at twice its static deflection (any damping lowers the factor towards 1).
-       So the step bracket starts from ramp estimate / step_amplification (docs/study.md §4) */
+       So the step bracket starts from ramp estimate / step_amplification (docs/study.md §5) */
     double step_amplification;
+    /* 1 (default): a trial that reaches its time limit still moving (AD_OUTCOME_MOVING: the
+       probe's mean speed over the last stable_hold_s above stable_speed_m_s) has not held its
+       load — it is creeping or running away, and counts as failing. 0: it counts as held, as a
+       trial that merely ran out of time at rest does (AD_OUTCOME_TIME_LIMIT); docs/study.md §5 */
+    int moving_fails;
     /* called after every trial run (ramp and steps) with its load and result (not for trials
        taken from the journal); may be NULL */
     void (*on_trial)(double force_N, const ad_scenario_result *result, void *user);
@@ -72,6 +77,10 @@ typedef struct ad_critical_result {
  * another process) and AD_ERR_IO. */
 ad_status ad_critical_force(const ad_critical_def *def, const ad_bed *bed, const ad_probe *probe,
                             double horizontal_deg, double vertical_deg, ad_critical_result *out);
+
+/* Did this trial hold its load, as the search counts it? STABLE and TIME_LIMIT hold; FAILED
+ * does not; MOVING holds only if def->moving_fails is 0. */
+int ad_critical_trial_held(const ad_critical_def *def, const ad_scenario_result *result);
 
 /* Pull-out sequence of a failed trial from the anchors' out times: "all-together",
  * "two-then-one", "one-then-two", "one-by-one" (three legs), "together"/"one-by-one" (two),

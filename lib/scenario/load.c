@@ -59,6 +59,8 @@ const char *ad_outcome_name(ad_outcome o)
         return "failed";
     case AD_OUTCOME_TIME_LIMIT:
         return "time-limit";
+    case AD_OUTCOME_MOVING:
+        return "moving";
     }
     return "unknown";
 }

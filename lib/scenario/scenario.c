@@ -224,6 +224,7 @@ ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad
     ad_bed *b = NULL;
     ad_probe *p = NULL;
     ad_trace *tr = NULL;
+    ad_vec3 *ring = NULL; /* the drift window, below */
     AD_TRY(ad_probe_clone_attached(probe0, &b, &p));
     ad_status st = ad_bed_set_gravity(b, d->gravity_m_s2);
     if (st == AD_OK)
@@ -279,6 +280,18 @@ ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad
         res->pullout_order[k] = -1;
     }
     double slow_since = NAN;
+    /* the centre of mass at the last samples, for the mean speed over the last stable_hold_s
+       (a ring of `win` + 1 samples; allocated once, before the loop) */
+    const double sample_dt = (double)chunk * dt;
+    const double hold = fmin(d->stop.stable_hold_s, d->stop.max_time_s + sample_dt);
+    const long win = (long)ceil(hold / sample_dt - 1e-9);
+    ring = malloc((size_t)(win + 1) * sizeof *ring);
+    long n_samples = 0;
+    if (!ring) {
+        st = ad_fail(NULL, AD_ERR_NOMEM, "scenario: no memory for the drift window (%ld samples)", win + 1);
+        goto done;
+    }
+    res->end_drift_speed_m_s = NAN;
     int snap_done[16] = {0};
     double t = 0.0;
     while (t < d->stop.max_time_s - 0.5 * dt) {
@@ -313,6 +326,11 @@ ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad
         }
         const ad_vec3 disp = v3_sub(s.position_m, s0.position_m);
         const double dmag = v3_norm(disp), speed = v3_norm(s.velocity_m_s);
+        ring[n_samples % (win + 1)] = s.position_m;
+        n_samples++;
+        if (n_samples > win) /* the sample win steps back is still in the ring */
+            res->end_drift_speed_m_s =
+                v3_norm(v3_sub(s.position_m, ring[(n_samples - 1 - win) % (win + 1)])) / ((double)win * sample_dt);
         res->max_displacement_m = fmax(res->max_displacement_m, dmag);
         res->bonds_broken = broken_count(b) - broken0;
         res->peak_rope_tension_N = fmax(res->peak_rope_tension_N, lc.tension);
@@ -378,6 +396,12 @@ ad_status ad_scenario_run(const ad_scenario_def *d, const ad_bed *bed0, const ad
         }
     }
     res->end_time_s = t;
+    /* a trial shorter than the hold: its mean speed over the whole trial */
+    if (isnan(res->end_drift_speed_m_s) && n_samples > 0 && t > 0)
+        res->end_drift_speed_m_s = v3_norm(v3_sub(ring[(n_samples - 1) % (win + 1)], s0.position_m)) / t;
+    /* the time limit: at rest, or still moving (creeping or running away)? */
+    if (res->outcome == AD_OUTCOME_TIME_LIMIT && !(res->end_drift_speed_m_s <= d->stop.stable_speed_m_s))
+        res->outcome = AD_OUTCOME_MOVING;
     if (d->snapshot_events)
         st = snapshot(d, b, "end");
     if (st == AD_OK && d->on_end)
@@ -388,6 +412,7 @@ done:
         tr = NULL;
     }
     ad_trace_destroy(tr);
+    free(ring);
     ad_probe_destroy(p);
     ad_bed_destroy(b);
     return st;

@@ -20,16 +20,17 @@ ad_critical_def ad_critical_def_default(void)
     d.ramp_estimate = 1;
     d.ramp_rate_N_s = 200.0;
     d.step_amplification = 2.0;
+    d.moving_fails = 1;
     return d;
 }
 
 /* ---- a trial's result in the journal: every field later code reads (not the trace) ---- */
 _Static_assert(AD_MAX_LEGS == 3, "journal field names below are written for three legs");
-#define RESULT_FIELDS 15
+#define RESULT_FIELDS 16
 static const char *const result_names[RESULT_FIELDS] = {
     "outcome", "end_time_s", "failure_time_s", "anchors_out", "anchor_out_time_s_0", "anchor_out_time_s_1",
     "anchor_out_time_s_2", "pullout_order_0", "pullout_order_1", "pullout_order_2", "peak_anchoring_force_N",
-    "peak_time_s", "max_displacement_m", "bonds_broken", "peak_rope_tension_N"};
+    "peak_time_s", "max_displacement_m", "bonds_broken", "peak_rope_tension_N", "end_drift_speed_m_s"};
 
 static void result_pack(const ad_scenario_result *r, double *v)
 {
@@ -46,6 +47,7 @@ static void result_pack(const ad_scenario_result *r, double *v)
     v[12] = r->max_displacement_m;
     v[13] = (double)r->bonds_broken;
     v[14] = r->peak_rope_tension_N;
+    v[15] = r->end_drift_speed_m_s;
 }
 
 static void result_unpack(const double *v, ad_scenario_result *r)
@@ -64,6 +66,7 @@ static void result_unpack(const double *v, ad_scenario_result *r)
     r->max_displacement_m = v[12];
     r->bonds_broken = (size_t)v[13];
     r->peak_rope_tension_N = v[14];
+    r->end_drift_speed_m_s = v[15];
     r->trace = NULL;
 }
 
@@ -228,14 +231,28 @@ static int step_trial(double force, void *user)
         c->out->journaled++;
     else if (c->def->on_trial)
         c->def->on_trial(force, &r, c->def->on_trial_user);
-    /* a trial that neither failed nor settled within its time has held the load so far */
-    const int held = r.outcome != AD_OUTCOME_FAILED;
+    const int held = ad_critical_trial_held(c->def, &r);
     /* keep the trials of the largest held and the smallest failing load */
     if (held && force >= c->out->bracket.stable_N)
         c->out->stable = r;
     if (!held && force <= c->out->bracket.failed_N)
         c->out->failed = r;
     return held;
+}
+
+int ad_critical_trial_held(const ad_critical_def *d, const ad_scenario_result *r)
+{
+    if (!d || !r)
+        return 0;
+    switch (r->outcome) {
+    case AD_OUTCOME_STABLE:
+    case AD_OUTCOME_TIME_LIMIT: /* at rest when time ran out: held so far */
+        return 1;
+    case AD_OUTCOME_MOVING:
+        return !d->moving_fails;
+    default:
+        return 0;
+    }
 }
 
 ad_status ad_critical_force_journaled(const ad_critical_def *d, const ad_bed *bed, const ad_probe *probe,

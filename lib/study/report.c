@@ -203,6 +203,27 @@ static void write_why(FILE *f, const ad_anchoring_study_def *d, const ad_stable_
             fine += pv.zone[i] >= 0 && pv.zone[i] < d->probe.legs;
         grains = (double)fine / d->probe.legs;
     }
+    /* how the bracketing trials ended: the time limit at rest, or still moving */
+    int at_rest = 0, moving = 0;
+    double drift_max = 0.0, disp_max = 0.0;
+    for (int i = 0; i < r->n; i++) {
+        const ad_critical_result *c = &r->point[i].critical;
+        at_rest += c->stable.outcome == AD_OUTCOME_TIME_LIMIT;
+        if (isfinite(c->bracket.failed_N) && c->failed.outcome == AD_OUTCOME_MOVING) {
+            moving++;
+            drift_max = fmax(drift_max, c->failed.end_drift_speed_m_s);
+            disp_max = fmax(disp_max, c->failed.max_displacement_m);
+        }
+    }
+    if (moving || at_rest)
+        fprintf(f, "- **Failing slowly.** In %d of %d directions the smallest failing load did not "
+                   "pull the anchors out within the %g s time limit: the probe was still moving "
+                   "(mean speed over the last %g s up to %.0f mm/s, moved up to %.1f mm), which "
+                   "counts as failing (`moving_fails`), not as held. %d of the largest held loads "
+                   "ended on the time limit at rest rather than on the stability rule. The paper's "
+                   "runs last about 1 s.\n",
+                moving, r->n, d->critical.trial.stop.max_time_s, d->critical.trial.stop.stable_hold_s,
+                1e3 * drift_max, 1e3 * disp_max, at_rest);
     fprintf(f, "- **One random bed.** Each anchor sits in its own grain packing; the fine zone "
                "around one holds about %.0f grains, so the anchors' capacities differ, and mirror "
                "and three-fold symmetry hold only to that scatter. Orderings between directions "
@@ -332,7 +353,7 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
         sd.load.profile = AD_LOAD_STEP;
         sd.load.vertical_deg = 60;
         sd.threads = 1;
-        ad_outcome oc[4];
+        int held[4];
         ad_status sst[4];
 #pragma omp parallel for num_threads(2) schedule(static, 1)
         for (int k = 0; k < 4; k++) {
@@ -341,13 +362,13 @@ ad_status ad_stable_region_report(const ad_anchoring_study_def *d, const ad_stab
             s1.load.horizontal_deg = k % 2 ? 240.0 : 120.0;
             ad_scenario_result res_k;
             sst[k] = ad_scenario_run(&s1, bed, probe, &res_k);
-            oc[k] = res_k.outcome;
+            held[k] = ad_critical_trial_held(&d->critical, &res_k);
         }
         int agree = 1;
         for (int k = 0; k < 4; k++) {
             if (sst[k] != AD_OK)
                 return ad_fail(NULL, sst[k], "report: symmetry trial %d failed", k);
-            agree &= (oc[k] == AD_OUTCOME_FAILED) == (k / 2 == 1);
+            agree &= !held[k] == (k / 2 == 1);
         }
         add(out, "three-fold symmetry: the bracket holds for loads turned by 120° and 240°",
             agree && loads[0] > 0,
