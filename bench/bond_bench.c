@@ -1,17 +1,22 @@
 /* bond_bench: the cost of bonds — the shared settled bed (bench_bed_io.h) stepped bare and
- * with every touching pair bonded (2000 timed steps each, same run), and the ratio.
+ * with every touching pair bonded (2000 timed steps each, same run), and the ratio. The
+ * timed steps alternate between the two beds in ten segments, so that a change of load on
+ * a shared machine falls on both alike; the CPU-time ratio is printed too (on one thread
+ * the fairer clock under load).
  * Usage: bond_bench --bed FILE [--threads T] [--steps N]
  * The last lines are the state hashes of both beds after the run (bit-for-bit comparisons). */
 #include "bench_bed_io.h"
 
-static double timed(ad_bed *bed, long steps)
+/* Steps bed; adds the wall-clock and CPU seconds taken to *wall and *cpu. */
+static void timed(ad_bed *bed, long steps, double *wall, double *cpu)
 {
-    double t0 = bench_now();
+    double t0 = bench_now(), c0 = bench_cpu_now();
     if (ad_bed_step(bed, steps) != AD_OK) {
         fprintf(stderr, "bond_bench: step failed: %s\n", ad_bed_errmsg(bed));
         exit(1);
     }
-    return bench_now() - t0;
+    *wall += bench_now() - t0;
+    *cpu += bench_cpu_now() - c0;
 }
 
 int main(int argc, char **argv)
@@ -38,7 +43,8 @@ int main(int argc, char **argv)
     ad_bed *bare = bench_load_bed(bed_path, threads, 0.001, &n), *bonded = NULL;
     if (!bare)
         return 1;
-    timed(bare, 1000); /* warm-up: the settled state the peers time */
+    double w0 = 0, c0 = 0;
+    timed(bare, 1000, &w0, &c0); /* warm-up: the settled state the peers time */
     if (ad_bed_clone(bare, &bonded) != AD_OK)
         return 1;
     /* weak-soil bonds stiff enough to matter, strong enough not to break (physics.md §8) */
@@ -53,14 +59,21 @@ int main(int argc, char **argv)
         fprintf(stderr, "bond_bench: %s\n", ad_last_error());
         return 1;
     }
-    timed(bonded, 200);
-    timed(bare, 200);
-    double tb = timed(bare, steps), tk = timed(bonded, steps);
+    timed(bonded, 200, &w0, &c0);
+    timed(bare, 200, &w0, &c0);
+    double tb = 0, tk = 0, cb = 0, ck = 0;
+    enum { SEGMENTS = 10 };
+    for (int s = 0; s < SEGMENTS; s++) {
+        const long m = steps * (s + 1) / SEGMENTS - steps * s / SEGMENTS;
+        timed(bare, m, &tb, &cb);
+        timed(bonded, m, &tk, &ck);
+    }
     double us_b = tb / ((double)n * steps) * 1e6, us_k = tk / ((double)n * steps) * 1e6;
     printf("# code N steps seconds us_per_particle_step\n");
     printf("libanchordem-bare-j%d %ld %ld %.4f %.4f\n", threads, n, steps, tb, us_b);
     printf("libanchordem-bonded-j%d %ld %ld %.4f %.4f\n", threads, n, steps, tk, us_k);
     printf("bonds_per_particle: %.3f\n", rep.bonds_per_particle);
+    printf("cpu_bonded_over_bare: %.3f\n", ck / cb);
     printf("bonded_over_bare: %.3f\n", tk / tb);
     uint64_t hb = 0, hk = 0;
     ad_bed_state_hash(bare, &hb);

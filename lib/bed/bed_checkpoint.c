@@ -550,6 +550,7 @@ static void read_list(ad_ck *c, ad_bed *b)
         else
             ad_ck_fail(c, AD_ERR_NOMEM, "no memory for the reverse index");
         free(cursor);
+        b->list_gen++; /* a new list: the bonds' pair map is rebuilt before the next step */
     }
     ad_ck_leave(c);
 }

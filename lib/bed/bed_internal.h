@@ -130,6 +130,7 @@ struct ad_bed {
     uint32_t *cursor;          /* rebuild scratch (reverse index) */
     size_t cursor_cap;
     int list_valid;            /* b->list describes the current indices (history source) */
+    long list_gen;             /* counts the contact lists built (the bonds' pair map follows) */
     int list_dirty;            /* rebuild before the next force evaluation */
     double growth_since_build; /* radius growth since the last build (packing), m */
     long rebuilds;
@@ -179,6 +180,8 @@ ad_status ad_bed_build_list(ad_bed *b, const size_t *old_of_new);
 /* Filters b->list anew from b->cand at the packed positions (b->pos4), indices unchanged;
  * adapts the inner skin to the interval since the last filter. */
 ad_status ad_bed_refilter_list(ad_bed *b);
+/* The same filter without adapting the inner skin (to take in newly formed bonds). */
+ad_status ad_bed_filter_list(ad_bed *b);
 /* The inner skin, m. */
 static inline double ad_bed_inner_skin(const ad_bed *b) { return b->inner_frac * b->skin; }
 void ad_cand_free(ad_cand *c);

@@ -1,11 +1,11 @@
 /* The force evaluation: pair contacts from the Verlet list, then a per-particle gather of
  * the partner-side loads, wall contacts and gravity, fused with the closing half kick of the
  * step and the next step's opening kick and drift. Each particle sums its contributions in a
- * fixed order (own pairs by ascending partner, reverse pairs by ascending owner, bonds in
- * which it is pb by bond index, the sum of its own bonds, walls by index, then gravity), so
- * the result is bit-identical for any thread count and any skin. The bonds of a block's rows
- * are evaluated right after its contacts (lib/bond), and a gather block also waits for the
- * owner rows of its particles' bonds.
+ * fixed order (own pairs by ascending partner, reverse pairs by ascending owner, walls by
+ * index, then gravity), so the result is bit-identical for any thread count. A bond is
+ * evaluated in the contact batch of its pair (the contact list holds every intact bonded
+ * pair, lib/bed/neighbour.c), on the pair's geometry, and its loads are added to the pair's
+ * (Hertz–Mindlin + bond, one slot, one row sum).
  * Pair p stores its partner-side load at slot jslot[p], sorted by partner, so a particle's
  * reverse loads are contiguous; slots of pairs not in contact hold +0.0.
  *
@@ -87,6 +87,29 @@ typedef struct batch {
     _Alignas(64) double tjz[BATCH];
     uint32_t p[BATCH], i[BATCH], j[BATCH];
     uint16_t scal[BATCH];
+    /* bonded beds only: the pair geometry pass B leaves for the bond law (unit normal j → i,
+     * distance, lever arms, velocity of i relative to j at the contact point) */
+    _Alignas(64) double gnx[BATCH];
+    _Alignas(64) double gny[BATCH];
+    _Alignas(64) double gnz[BATCH];
+    _Alignas(64) double gd[BATCH];
+    _Alignas(64) double gai[BATCH];
+    _Alignas(64) double gaj[BATCH];
+    _Alignas(64) double gvx[BATCH];
+    _Alignas(64) double gvy[BATCH];
+    _Alignas(64) double gvz[BATCH];
+    /* the pair's bond: +1 (i is its pa), −1 (i is its pb) or 0 (none); its state (in and
+     * out), r0, constants when not shared, damping inputs; stress ratios, break flag */
+    _Alignas(64) double bsg[BATCH];
+    _Alignas(64) double bst[BS_COUNT][BATCH];
+    _Alignas(64) double br0[BATCH];
+    _Alignas(64) double bcst[8][BATCH]; /* BF_KN..BF_KTOR, BF_SA..BF_TB */
+    _Alignas(64) double bdmp[3][BATCH]; /* ζ, m*, I* */
+    _Alignas(64) double brs[BATCH];
+    _Alignas(64) double brt[BATCH];
+    uint32_t bk[BATCH];
+    uint8_t tch[BATCH]; /* 1: the pair touches */
+    uint8_t bbrk[BATCH];
 } batch;
 
 /* The running sum of the row whose contacts are being stored (rows may span batches). */
@@ -100,7 +123,7 @@ typedef struct row_acc {
  * by operation the same as ad_contact_eval (and the geometry of pair_phase before it). With
  * uniform set, every contact has the pair constants u; otherwise they are in the batch. */
 static AD_ALWAYS_INLINE void batch_eval_impl(batch *restrict bt, int nb, double dt, int uniform,
-                                             vprops u)
+                                             vprops u, int bonded)
 {
 #pragma omp simd
     for (int k = 0; k < nb; k++) {
@@ -128,6 +151,20 @@ static AD_ALWAYS_INLINE void batch_eval_impl(batch *restrict bt, int nb, double 
         const double vrx = bt->dvx[k] - (wsy * nz - wsz * ny);
         const double vry = bt->dvy[k] - (wsz * nx - wsx * nz);
         const double vrz = bt->dvz[k] - (wsx * ny - wsy * nx);
+        if (bonded) { /* the geometry for the bond law; a bonded pair may have a gap */
+            bt->gnx[k] = nx;
+            bt->gny[k] = ny;
+            bt->gnz[k] = nz;
+            bt->gd[k] = d;
+            bt->gai[k] = a_i;
+            bt->gaj[k] = a_j;
+            bt->gvx[k] = vrx;
+            bt->gvy[k] = vry;
+            bt->gvz[k] = vrz;
+        }
+        /* in a bonded bed the batch also holds bonded pairs with a gap: no contact load,
+         * no history (overlap < 0 makes the values below NaN, not selected) */
+        const int on = bonded ? bt->d2[k] < rs * rs : 1; /* pass A's test */
 
         const double sqrt_rd = sqrt(r_eff * overlap);
         const double sn = sn_c * sqrt_rd;
@@ -170,36 +207,191 @@ static AD_ALWAYS_INLINE void batch_eval_impl(batch *restrict bt, int nb, double 
         ftz *= sc;
         /* sliding: spring consistent with the capped force, ξ = −(Ft + η_t v_t)/St */
         const double inv_st = 1.0 / st;
-        bt->hx[k] = slide ? -(ftx + eta_t * vtx) * inv_st : hx;
-        bt->hy[k] = slide ? -(fty + eta_t * vty) * inv_st : hy;
-        bt->hz[k] = slide ? -(ftz + eta_t * vtz) * inv_st : hz;
+        const double hox = slide ? -(ftx + eta_t * vtx) * inv_st : hx;
+        const double hoy = slide ? -(fty + eta_t * vty) * inv_st : hy;
+        const double hoz = slide ? -(ftz + eta_t * vtz) * inv_st : hz;
+        bt->hx[k] = on ? hox : 0.0;
+        bt->hy[k] = on ? hoy : 0.0;
+        bt->hz[k] = on ? hoz : 0.0;
 
-        bt->fx[k] = fn * nx + ftx;
-        bt->fy[k] = fn * ny + fty;
-        bt->fz[k] = fn * nz + ftz;
+        const double ofx = fn * nx + ftx, ofy = fn * ny + fty, ofz = fn * nz + ftz;
+        bt->fx[k] = on ? ofx : 0.0;
+        bt->fy[k] = on ? ofy : 0.0;
+        bt->fz[k] = on ? ofz : 0.0;
         /* n × Ft; T_i = −a_i n × Ft, T_j = −a_j n × Ft (physics.md §0) */
         const double cx = ny * ftz - nz * fty;
         const double cy = nz * ftx - nx * ftz;
         const double cz = nx * fty - ny * ftx;
-        bt->tix[k] = -a_i * cx;
-        bt->tiy[k] = -a_i * cy;
-        bt->tiz[k] = -a_i * cz;
-        bt->tjx[k] = -a_j * cx;
-        bt->tjy[k] = -a_j * cy;
-        bt->tjz[k] = -a_j * cz;
+        bt->tix[k] = on ? -a_i * cx : 0.0;
+        bt->tiy[k] = on ? -a_i * cy : 0.0;
+        bt->tiz[k] = on ? -a_i * cz : 0.0;
+        bt->tjx[k] = on ? -a_j * cx : 0.0;
+        bt->tjy[k] = on ? -a_j * cy : 0.0;
+        bt->tjz[k] = on ? -a_j * cz : 0.0;
     }
 }
 
 static void batch_eval_mixed(batch *restrict bt, int nb, double dt)
 {
     const vprops none = {0, 0, 0, 0, 0, 0, 0};
-    batch_eval_impl(bt, nb, dt, 0, none);
+    batch_eval_impl(bt, nb, dt, 0, none, 0);
 }
 
 static void batch_eval_uniform(batch *restrict bt, int nb, double dt, const vprops *u)
 {
-    batch_eval_impl(bt, nb, dt, 1, *u);
+    batch_eval_impl(bt, nb, dt, 1, *u, 0);
 }
+
+static void batch_eval_mixed_bonded(batch *restrict bt, int nb, double dt)
+{
+    const vprops none = {0, 0, 0, 0, 0, 0, 0};
+    batch_eval_impl(bt, nb, dt, 0, none, 1);
+}
+
+static void batch_eval_uniform_bonded(batch *restrict bt, int nb, double dt, const vprops *u)
+{
+    batch_eval_impl(bt, nb, dt, 1, *u, 1);
+}
+
+/* The bond law over the batch's bonded pairs (lanes with bsg = 0 compute on zeros and are
+ * not selected), branch-free: the pair geometry turned into the bond's frame (n from pb to
+ * pa: the sign bsg, exact), the parallel-bond law of ad_bond_eval (lib/bond/bond_law.h)
+ * with the breakage stresses as ratios to their critical values (precomputed factors), the
+ * loads turned back and added to the pair's contact loads unless the bond breaks now.
+ * Operation by operation the same as the separate bond pass before (docs/model.md §16), so
+ * a bond's result differs from then only through the pair geometry it is given. */
+static AD_ALWAYS_INLINE void bond_batch_impl(batch *restrict bt, int nb, double dt, const double *ufv, int damped,
+                                             int uni_k, int uni_s)
+{
+    const double ukn = ufv[BF_KN], ukt = ufv[BF_KT], ukb = ufv[BF_KBEND], ukr = ufv[BF_KTOR];
+    const double usa = ufv[BF_SA], usb = ufv[BF_SB], uta = ufv[BF_TA], utb = ufv[BF_TB];
+#pragma omp simd
+    for (int k = 0; k < nb; k++) {
+        const double sg = bt->bsg[k];
+        const int on = sg != 0.0, fw = sg > 0.0;
+        const double nx = sg * bt->gnx[k], ny = sg * bt->gny[k], nz = sg * bt->gnz[k];
+        const double d = bt->gd[k];
+        const double a_a = fw ? bt->gai[k] : bt->gaj[k], a_b = fw ? bt->gaj[k] : bt->gai[k];
+        /* velocity of pa relative to pb at the contact point; ω_pa − ω_pb */
+        const double vrx = sg * bt->gvx[k], vry = sg * bt->gvy[k], vrz = sg * bt->gvz[k];
+        const double wrx = sg * (bt->wix[k] - bt->wjx[k]);
+        const double wry = sg * (bt->wiy[k] - bt->wjy[k]);
+        const double wrz = sg * (bt->wiz[k] - bt->wjz[k]);
+        const double kn = uni_k ? ukn : bt->bcst[0][k], kt = uni_k ? ukt : bt->bcst[1][k];
+        const double kbend = uni_k ? ukb : bt->bcst[2][k], ktor = uni_k ? ukr : bt->bcst[3][k];
+        /* ad_project_rescale of F_t and M_t into the new tangent plane */
+        const double ftx0 = bt->bst[BS_FTX][k], fty0 = bt->bst[BS_FTY][k], ftz0 = bt->bst[BS_FTZ][k];
+        const double mtx0 = bt->bst[BS_MTX][k], mty0 = bt->bst[BS_MTY][k], mtz0 = bt->bst[BS_MTZ][k];
+        const double mn0 = bt->bst[BS_MN][k];
+        double ftx, fty, ftz, mtx, mty, mtz;
+        {
+            const double hn = ftx0 * nx + fty0 * ny + ftz0 * nz;
+            const double h2 = ftx0 * ftx0 + fty0 * fty0 + ftz0 * ftz0;
+            const double px = ftx0 - hn * nx, py = fty0 - hn * ny, pz = ftz0 - hn * nz;
+            const double p2 = px * px + py * py + pz * pz;
+            const double sr_all = sqrt(h2 / p2); /* NaN when p2 = 0, then not selected */
+            const double sr = p2 > 0.0 ? sr_all : 0.0;
+            ftx = hn == 0.0 ? ftx0 : px * sr;
+            fty = hn == 0.0 ? fty0 : py * sr;
+            ftz = hn == 0.0 ? ftz0 : pz * sr;
+        }
+        {
+            const double hn = mtx0 * nx + mty0 * ny + mtz0 * nz;
+            const double h2 = mtx0 * mtx0 + mty0 * mty0 + mtz0 * mtz0;
+            const double px = mtx0 - hn * nx, py = mty0 - hn * ny, pz = mtz0 - hn * nz;
+            const double p2 = px * px + py * py + pz * pz;
+            const double sr_all = sqrt(h2 / p2);
+            const double sr = p2 > 0.0 ? sr_all : 0.0;
+            mtx = hn == 0.0 ? mtx0 : px * sr;
+            mty = hn == 0.0 ? mty0 : py * sr;
+            mtz = hn == 0.0 ? mtz0 : pz * sr;
+        }
+        const double vn = vrx * nx + vry * ny + vrz * nz;
+        const double vtx = vrx - vn * nx, vty = vry - vn * ny, vtz = vrz - vn * nz;
+        const double wn = wrx * nx + wry * ny + wrz * nz;
+        const double wtx = wrx - wn * nx, wty = wry - wn * ny, wtz = wrz - wn * nz;
+        /* ΔF_n = −S_n A v_n Δt, integrated exactly: F_n = −S_n A (d − r0) (physics.md §3.3) */
+        const double fn_s = -kn * (d - bt->br0[k]);
+        ftx -= kt * vtx * dt; /* ΔF_t = −S_t A v_t Δt */
+        fty -= kt * vty * dt;
+        ftz -= kt * vtz * dt;
+        mtx -= kbend * wtx * dt; /* ΔM_t = −S_n (J/2) ω_t Δt */
+        mty -= kbend * wty * dt;
+        mtz -= kbend * wtz * dt;
+        const double mn_s = mn0 - ktor * wn * dt; /* ΔM_n = −S_t J ω_n Δt */
+        bt->bst[BS_FN][k] = fn_s;
+        bt->bst[BS_FTX][k] = ftx;
+        bt->bst[BS_FTY][k] = fty;
+        bt->bst[BS_FTZ][k] = ftz;
+        bt->bst[BS_MN][k] = mn_s;
+        bt->bst[BS_MTX][k] = mtx;
+        bt->bst[BS_MTY][k] = mty;
+        bt->bst[BS_MTZ][k] = mtz;
+        double fn = fn_s, mn = mn_s;
+        double gx = ftx, gy = fty, gz = ftz, ux = mtx, uy = mty, uz = mtz;
+        if (damped) { /* c = 2ζ√(m* k) for forces, 2ζ√(I* k) for moments */
+            const double z = bt->bdmp[0][k], me = bt->bdmp[1][k], ie = bt->bdmp[2][k];
+            const double cn = 2 * z * sqrt(me * kn), ct = 2 * z * sqrt(me * kt);
+            const double ctor = 2 * z * sqrt(ie * ktor), cb = 2 * z * sqrt(ie * kbend);
+            fn -= cn * vn;
+            mn -= ctor * wn;
+            gx -= ct * vtx;
+            gy -= ct * vty;
+            gz -= ct * vtz;
+            ux -= cb * wtx;
+            uy -= cb * wty;
+            uz -= cb * wtz;
+        }
+        /* breakage on the elastic state, as ratios σ_max/σ_c and τ_max/τ_c */
+        const double ftm = sqrt(ftx * ftx + fty * fty + ftz * ftz);
+        const double mtm = sqrt(mtx * mtx + mty * mty + mtz * mtz);
+        const double mna = mn_s < 0.0 ? -mn_s : mn_s;
+        const double rs = -fn_s * (uni_s ? usa : bt->bcst[4][k]) + mtm * (uni_s ? usb : bt->bcst[5][k]);
+        const double rt = ftm * (uni_s ? uta : bt->bcst[6][k]) + mna * (uni_s ? utb : bt->bcst[7][k]);
+        bt->brs[k] = rs;
+        bt->brt[k] = rt;
+        const int brk = on & ((rs >= 1.0) | (rt >= 1.0));
+        bt->bbrk[k] = (uint8_t)brk;
+        const int live = on & !brk; /* a broken bond carries nothing, from this step on */
+        const double bfx = fn * nx + gx, bfy = fn * ny + gy, bfz = fn * nz + gz;
+        const double cx = ny * gz - nz * gy, cy = nz * gx - nx * gz, cz = nx * gy - ny * gx;
+        /* on pa: −a_a n × F_t + M_n n + M_t ; on pb: −a_b n × F_t − M_n n − M_t */
+        const double tax = -a_a * cx + mn * nx + ux, tay = -a_a * cy + mn * ny + uy;
+        const double taz = -a_a * cz + mn * nz + uz;
+        const double tbx = -a_b * cx - mn * nx - ux, tby = -a_b * cy - mn * ny - uy;
+        const double tbz = -a_b * cz - mn * nz - uz;
+        /* force on i: ±F on pa; torques on i and j: those on pa and pb, or swapped */
+        bt->fx[k] = live ? bt->fx[k] + sg * bfx : bt->fx[k];
+        bt->fy[k] = live ? bt->fy[k] + sg * bfy : bt->fy[k];
+        bt->fz[k] = live ? bt->fz[k] + sg * bfz : bt->fz[k];
+        bt->tix[k] = live ? bt->tix[k] + (fw ? tax : tbx) : bt->tix[k];
+        bt->tiy[k] = live ? bt->tiy[k] + (fw ? tay : tby) : bt->tiy[k];
+        bt->tiz[k] = live ? bt->tiz[k] + (fw ? taz : tbz) : bt->tiz[k];
+        bt->tjx[k] = live ? bt->tjx[k] + (fw ? tbx : tax) : bt->tjx[k];
+        bt->tjy[k] = live ? bt->tjy[k] + (fw ? tby : tay) : bt->tjy[k];
+        bt->tjz[k] = live ? bt->tjz[k] + (fw ? tbz : taz) : bt->tjz[k];
+    }
+}
+
+/* The variants of the bond law: damping, shared stiffnesses, shared breakage factors. */
+#define BOND_BATCH_VARIANT(name, dmp, uk, us)                                  \
+    static void name(batch *restrict bt, int nb, double dt, const double *ufv) \
+    {                                                                          \
+        bond_batch_impl(bt, nb, dt, ufv, dmp, uk, us);                         \
+    }
+BOND_BATCH_VARIANT(bond_batch_000, 0, 0, 0)
+BOND_BATCH_VARIANT(bond_batch_001, 0, 0, 1)
+BOND_BATCH_VARIANT(bond_batch_010, 0, 1, 0)
+BOND_BATCH_VARIANT(bond_batch_011, 0, 1, 1)
+BOND_BATCH_VARIANT(bond_batch_100, 1, 0, 0)
+BOND_BATCH_VARIANT(bond_batch_101, 1, 0, 1)
+BOND_BATCH_VARIANT(bond_batch_110, 1, 1, 0)
+BOND_BATCH_VARIANT(bond_batch_111, 1, 1, 1)
+#undef BOND_BATCH_VARIANT
+typedef void (*bond_batch_fn)(batch *restrict, int, double, const double *);
+static const bond_batch_fn bond_batch_variants[8] = {bond_batch_000, bond_batch_001, bond_batch_010,
+                                                     bond_batch_011, bond_batch_100, bond_batch_101,
+                                                     bond_batch_110, bond_batch_111};
 
 /* The scalar kernel for batch entry k (pairs with rolling resistance). */
 static void batch_eval_scalar(const ad_bed *b, batch *restrict bt, int k)
@@ -265,10 +457,46 @@ static void batch_eval_scalar(const ad_bed *b, batch *restrict bt, int k)
     bt->tjz[k] = res.torque_j.z;
 }
 
+/* Pads the batch's inputs (nb ≥ 1 entries) to a whole number of vectors by repeating the
+ * last entry; returns the padded count. props: the pair constants are per entry; bconst:
+ * the bond constants are; damped: the bond damping inputs are filled. */
+static int nb_whole(batch *restrict bt, int nb, int props, int bconst, int damped)
+{
+    enum { VEC = 8 };
+    const int nbv = (nb + VEC - 1) / VEC * VEC, l = nb - 1;
+    for (int k = nb; k < nbv; k++) {
+        double *const in[] = {bt->dx, bt->dy, bt->dz, bt->d2, bt->ri, bt->rj, bt->mi, bt->mj, bt->dvx, bt->dvy,
+                              bt->dvz, bt->wix, bt->wiy, bt->wiz, bt->wjx, bt->wjy, bt->wjz, bt->hx, bt->hy,
+                              bt->hz, bt->bsg, bt->br0};
+        for (size_t q = 0; q < sizeof in / sizeof in[0]; q++)
+            in[q][k] = in[q][l];
+        for (int c = 0; c < BS_COUNT; c++)
+            bt->bst[c][k] = bt->bst[c][l];
+        if (props) {
+            bt->sn_c[k] = bt->sn_c[l];
+            bt->st_c[k] = bt->st_c[l];
+            bt->damp[k] = bt->damp[l];
+            bt->ton[k] = bt->ton[l];
+            bt->mu[k] = bt->mu[l];
+            bt->floor[k] = bt->floor[l];
+        }
+        if (bconst)
+            for (int c = 0; c < 8; c++)
+                bt->bcst[c][k] = bt->bcst[c][l];
+        if (damped)
+            for (int c = 0; c < 3; c++)
+                bt->bdmp[c][k] = bt->bdmp[c][l];
+    }
+    return nbv;
+}
+
 /* Gathers the rest of each compacted contact's inputs, evaluates the batch and stores. uni:
- * the pair constants of every contact (one material pair, no rolling resistance), or NULL. */
-static void batch_flush(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt,
-                        int nb, row_acc *acc)
+ * the pair constants of every contact (one material pair, no rolling resistance), or NULL.
+ * bonded: the bed has bonds (b->bonds, its pair map current); the batch then also holds the
+ * bonded pairs with a gap, and the bonds are evaluated with their pairs. Adds the bonds
+ * broken now to *broke. */
+static AD_ALWAYS_INLINE void batch_flush_impl(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt,
+                                              int nb, row_acc *acc, int bonded, size_t *broke)
 {
     ad_nlist *l = &b->list;
     const double *restrict K8 = b->kin8;
@@ -286,7 +514,7 @@ static void batch_flush(ad_bed *b, const vprops *vp, const vprops *uni, batch *r
             bt->mu[k] = pp->mu;
             bt->floor[k] = pp->floor;
             bt->scal[ns] = (uint16_t)k;
-            ns += pp->scalar;
+            ns += pp->scalar & (bonded ? bt->tch[k] : 1); /* not across a bonded gap */
         }
     for (int k = 0; k < nb; k++) {
         const uint32_t p = bt->p[k];
@@ -306,12 +534,64 @@ static void batch_flush(ad_bed *b, const vprops *vp, const vprops *uni, batch *r
         bt->hy[k] = XI[3 * (size_t)p + 1];
         bt->hz[k] = XI[3 * (size_t)p + 2];
     }
-    if (uni)
+    ad_bonds *const bs = bonded ? b->bonds : NULL;
+    int n_bonded = 0, nbv = nb;
+    if (bonded) {
+        const int uk = bs->uniform_k, us = bs->uniform_s, dmp = bs->damped;
+        const double *restrict R0 = bs->fv[BF_R0];
+        const double *restrict INERTIA = b->inertia;
+        for (int k = 0; k < nb; k++) {
+            const uint32_t e = bt->bk[k];
+            if (e == AD_NO_BOND) {
+                bt->bsg[k] = 0.0;
+                for (int c = 0; c < BS_COUNT; c++)
+                    bt->bst[c][k] = 0.0;
+                bt->br0[k] = 0.0;
+                if (!uk || !us)
+                    for (int c = 0; c < 8; c++)
+                        bt->bcst[c][k] = 0.0;
+                if (dmp)
+                    bt->bdmp[0][k] = bt->bdmp[1][k] = bt->bdmp[2][k] = 0.0;
+                continue;
+            }
+            const size_t kb = e >> 1;
+            n_bonded++;
+            bt->bsg[k] = e & 1 ? -1.0 : 1.0;
+            for (int c = 0; c < BS_COUNT; c++)
+                bt->bst[c][k] = bs->sv[c][kb];
+            bt->br0[k] = R0[kb];
+            if (!uk)
+                for (int c = 0; c < 4; c++)
+                    bt->bcst[c][k] = bs->fv[BF_KN + c][kb];
+            if (!us)
+                for (int c = 0; c < 4; c++)
+                    bt->bcst[4 + c][k] = bs->fv[BF_SA + c][kb];
+            if (dmp) { /* m* and I* of the bond's particles, as the bond pass computed them */
+                const size_t i = bt->i[k], j = bt->j[k];
+                const double mi = bt->mi[k], mj = bt->mj[k];
+                bt->bdmp[0][k] = bs->c[kb].damping;
+                bt->bdmp[1][k] = e & 1 ? mj * mi / (mj + mi) : mi * mj / (mi + mj);
+                bt->bdmp[2][k] = e & 1 ? INERTIA[j] * INERTIA[i] / (INERTIA[j] + INERTIA[i])
+                                       : INERTIA[i] * INERTIA[j] / (INERTIA[i] + INERTIA[j]);
+            }
+        }
+        /* the vector loops run over whole vectors: the last entry repeated (computed, not
+         * stored) so that no scalar remainder loop runs */
+        nbv = nb_whole(bt, nb, uni == NULL, !uk || !us, dmp);
+        if (uni)
+            batch_eval_uniform_bonded(bt, nbv, b->dt, uni);
+        else
+            batch_eval_mixed_bonded(bt, nbv, b->dt);
+    } else if (uni) {
         batch_eval_uniform(bt, nb, b->dt, uni);
-    else
+    } else {
         batch_eval_mixed(bt, nb, b->dt);
+    }
     for (int s = 0; s < ns; s++)
         batch_eval_scalar(b, bt, bt->scal[s]);
+    if (n_bonded)
+        bond_batch_variants[4 * (bs->damped != 0) + 2 * (bs->uniform_k != 0) + (bs->uniform_s != 0)](
+            bt, nbv, b->dt, bs->ufv);
     for (int k = 0; k < nb; k++) {
         const uint32_t i = bt->i[k], p = bt->p[k];
         if (!acc->open || acc->row != i) {
@@ -345,13 +625,43 @@ static void batch_flush(ad_bed *b, const vprops *vp, const vprops *uni, batch *r
         XI[3 * (size_t)p] = bt->hx[k];
         XI[3 * (size_t)p + 1] = bt->hy[k];
         XI[3 * (size_t)p + 2] = bt->hz[k];
+        if (bonded && bt->bk[k] != AD_NO_BOND) {
+            const size_t kb = bt->bk[k] >> 1;
+            for (int c = 0; c < BS_COUNT; c++)
+                bs->sv[c][kb] = bt->bst[c][k];
+            const double rs = bt->brs[k], rt = bt->brt[k];
+            /* the last stress ratio (finite here, else the step fails) */
+            bs->ratio[kb] = (float)(rs > rt ? rs : rt);
+            if (bt->bbrk[k]) {
+                bs->alive[kb] = 0;
+                bs->broke_now[kb] = (uint8_t)(rs >= 1.0 ? AD_BOND_BROKE_TENSION : AD_BOND_BROKE_SHEAR);
+                /* where, for the log: neither particle has moved on yet */
+                const double *pa = b->pos4 + 4 * (size_t)bs->pa[kb], *pb = b->pos4 + 4 * (size_t)bs->pb[kb];
+                for (int c = 0; c < 3; c++)
+                    bs->brk_pos[3 * kb + (size_t)c] = 0.5 * (pa[c] + pb[c]);
+                bs->pbond[p] = AD_NO_BOND; /* from the next step on, a contact pair only */
+                (*broke)++;
+            }
+        }
     }
 }
 
-/* Pass A over rows [i0, i1): contact test of every list pair, compaction of the contacts,
- * history deletion of the contacts that ended. */
-static void pair_block(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt,
-                       size_t i0, size_t i1)
+static void batch_flush(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt, int nb, row_acc *acc)
+{
+    batch_flush_impl(b, vp, uni, bt, nb, acc, 0, NULL);
+}
+
+static void batch_flush_bonded(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt, int nb,
+                               row_acc *acc, size_t *broke)
+{
+    batch_flush_impl(b, vp, uni, bt, nb, acc, 1, broke);
+}
+
+/* Pass A over rows [i0, i1): contact test of every list pair, compaction of the contacts
+ * (and, bonded, of the pairs with an intact bond), history deletion of the contacts that
+ * ended. Returns the bonds broken. */
+static AD_ALWAYS_INLINE size_t pair_block_impl(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt,
+                                               size_t i0, size_t i1, int bonded)
 {
     ad_nlist *l = &b->list;
     const double *restrict P4 = b->pos4, *restrict K8 = b->kin8;
@@ -369,13 +679,18 @@ static void pair_block(ad_bed *b, const vprops *vp, const vprops *uni, batch *re
         b->fx[i] = b->fy[i] = b->fz[i] = b->tx[i] = b->ty[i] = b->tz[i] = zero;
     row_acc acc = {0, 0, {0, 0, 0, 0, 0, 0}};
     int nb = 0;
+    size_t broke = 0;
+    const uint32_t *restrict PBOND = bonded ? b->bonds->pbond : NULL;
     for (size_t i = i0; i < i1; i++) {
         const double *pi = P4 + 4 * i;
         const double xi = pi[0], yi = pi[1], zi = pi[2], ri = pi[3];
         const uint32_t p_end = row_start[i + 1];
         for (uint32_t p = row_start[i]; p < p_end; p++) {
             if (nb == BATCH) {
-                batch_flush(b, vp, uni, bt, nb, &acc);
+                if (bonded)
+                    batch_flush_bonded(b, vp, uni, bt, nb, &acc, &broke);
+                else
+                    batch_flush(b, vp, uni, bt, nb, &acc);
                 nb = 0;
             }
             const uint32_t j = partner[p];
@@ -399,7 +714,14 @@ static void pair_block(ad_bed *b, const vprops *vp, const vprops *uni, batch *re
             bt->d2[nb] = d2;
             bt->ri[nb] = ri;
             bt->rj[nb] = rj;
-            nb += in;
+            if (bonded) {
+                const uint32_t e = PBOND[p];
+                bt->bk[nb] = e;
+                bt->tch[nb] = (uint8_t)in;
+                nb += in | (e != AD_NO_BOND);
+            } else {
+                nb += in;
+            }
             /* branch only on the rare event (a branch on in would be mispredicted often) */
             const int was = touch[p];
             touch[p] = (uint8_t)in;
@@ -411,8 +733,12 @@ static void pair_block(ad_bed *b, const vprops *vp, const vprops *uni, batch *re
             }
         }
     }
-    if (nb)
-        batch_flush(b, vp, uni, bt, nb, &acc);
+    if (nb) {
+        if (bonded)
+            batch_flush_bonded(b, vp, uni, bt, nb, &acc, &broke);
+        else
+            batch_flush(b, vp, uni, bt, nb, &acc);
+    }
     if (acc.open) {
         b->fx[acc.row] = acc.s[0];
         b->fy[acc.row] = acc.s[1];
@@ -421,6 +747,18 @@ static void pair_block(ad_bed *b, const vprops *vp, const vprops *uni, batch *re
         b->ty[acc.row] = acc.s[4];
         b->tz[acc.row] = acc.s[5];
     }
+    return broke;
+}
+
+static void pair_block(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt, size_t i0, size_t i1)
+{
+    (void)pair_block_impl(b, vp, uni, bt, i0, i1, 0);
+}
+
+static size_t pair_block_bonded(ad_bed *b, const vprops *vp, const vprops *uni, batch *restrict bt, size_t i0,
+                                size_t i1)
+{
+    return pair_block_impl(b, vp, uni, bt, i0, i1, 1);
 }
 
 /* Fills vp; returns the one entry every pair uses if all entries are alike and need no
@@ -623,7 +961,6 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
     const ad_vec3 g = c->g;
     const double h = c->h, dt = c->dt;
     const int kick = c->kick, drift = c->drift, nw = c->nw;
-    const ad_bonds *bonds = b->bonds && b->bonds->n ? b->bonds : NULL;
     const double *restrict fext = b->has_fext ? b->fext : NULL;
     const double ldamp = b->local_damping;
     double *bl = b->wall_block + blk * AD_MAX_WALLS * 6;
@@ -651,8 +988,6 @@ static void gather_block(ad_bed *b, const pass_ctx *c, size_t blk, int *bad, dou
             t.y -= ld[4];
             t.z -= ld[5];
         }
-        if (bonds)
-            ad_bonds_gather(bonds, i, &f, &t);
         if (nw && wnear[i])
             particle_walls(b, i, &f, &t, bl);
         if (fext) {
@@ -746,8 +1081,7 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out, d
     ad_nlist *l = &b->list;
     int bad = 0;
     double maxd2 = 0.0, maxd2_in = 0.0;
-    /* the bonds are evaluated with their owner's rows, before any of their particles is
-     * gathered (and kicked) */
+    /* the bonds are evaluated with their pairs (their map is current: lib/bed/step.c) */
     ad_bonds *const bonds = b->bonds && b->bonds->n ? b->bonds : NULL;
     size_t broke = 0;
 #pragma omp parallel num_threads(ad_threads(b->threads)) reduction(| : bad) reduction(max : maxd2, maxd2_in) reduction(+ : broke) if (b->n >= b->par_min)
@@ -778,16 +1112,15 @@ static int forces(ad_bed *b, int kick, int drift, double h, double *maxd2_out, d
         size_t q = g0;
         for (size_t gb = g0; gb < g1; gb++) {
             const size_t r_end = (gb + 1) * AD_BLOCK < n ? (gb + 1) * AD_BLOCK : n;
-            for (size_t i0 = gb * AD_BLOCK; i0 < r_end; i0 += ROW_BLOCK)
-                pair_block(b, vp, uni, &bt, i0, i0 + ROW_BLOCK < r_end ? i0 + ROW_BLOCK : r_end);
-            if (bonds)
-                broke += ad_bonds_eval_rows(b, gb * AD_BLOCK, r_end);
+            for (size_t i0 = gb * AD_BLOCK; i0 < r_end; i0 += ROW_BLOCK) {
+                const size_t i1 = i0 + ROW_BLOCK < r_end ? i0 + ROW_BLOCK : r_end;
+                if (bonds)
+                    broke += pair_block_bonded(b, vp, uni, &bt, i0, i1);
+                else
+                    pair_block(b, vp, uni, &bt, i0, i1);
+            }
             for (; q < g1; q++) {
-                uint32_t lo = l->glo[q], hi = l->ghi[q];
-                if (bonds) { /* and the owner rows of its particles' bonds */
-                    lo = bonds->bglo[q] < lo ? bonds->bglo[q] : lo;
-                    hi = bonds->bghi[q] > hi ? bonds->bghi[q] : hi;
-                }
+                const uint32_t lo = l->glo[q], hi = l->ghi[q];
                 if (lo < own_lo || hi >= own_hi) {
                     l->gdone[q] = 0; /* needs another thread's rows */
                     continue;

@@ -8,6 +8,7 @@
 
 #include "bed/bed_internal.h"
 #include "bed/hgrid.h"
+#include "bond/bonds.h"
 #include "common/parallel.h"
 #include "common/sort.h"
 
@@ -227,22 +228,66 @@ typedef struct pos_src {
     size_t stride;
 } pos_src;
 
-/* Pairs of cand row i within the inner skin at positions ps: writes up to the row's count
- * of candidates (if out is non-NULL); returns the count. Rows stay ascending. */
-static size_t filter_row(const ad_cand *c, pos_src ps, size_t i, double skin_in, uint32_t *out)
+/* 1 if particles i and j (i < bs->n_rows) are joined by an intact bond. */
+static int bonded_intact(const ad_bonds *bs, size_t i, size_t j)
+{
+    for (uint32_t q = bs->inc_start[i]; q < bs->inc_start[i + 1]; q++) {
+        const uint32_t k = bs->inc[q] >> 1;
+        if (bs->alive[k] && ad_bonds_joins(bs, k, i, j))
+            return 1;
+    }
+    return 0;
+}
+
+/* 1 if j is in cand row i (rows ascending). */
+static int in_cand_row(const ad_cand *c, size_t i, size_t j)
+{
+    for (uint32_t p = c->row_start[i]; p < c->row_start[i + 1]; p++)
+        if (c->partner[p] >= j)
+            return c->partner[p] == j;
+    return 0;
+}
+
+/* Pairs of cand row i within the inner skin at positions ps, and the pairs of i joined by
+ * an intact bond (bs, may be NULL) whatever their distance, so that the force pass meets
+ * every intact bond in the contact batch of its pair: a bonded pair in cand keeps cand's
+ * orientation, one not in cand (stretched past the skin, or bonded after the grid search)
+ * goes to the row of its bond's pa. Writes up to the row's count (if out is non-NULL);
+ * returns the count. Rows stay ascending. */
+static size_t filter_row(const ad_cand *c, pos_src ps, size_t i, double skin_in, const ad_bonds *bs,
+                         uint32_t *out)
 {
     const size_t s = ps.stride;
     const double xi = ps.x[s * i], yi = ps.y[s * i], zi = ps.z[s * i], ri = ps.r[s * i];
+    const int bonded = bs && i < bs->n_rows && bs->inc_start[i] < bs->inc_start[i + 1];
     size_t cnt = 0;
     for (uint32_t p = c->row_start[i]; p < c->row_start[i + 1]; p++) {
         const size_t j = c->partner[p];
         const double dx = xi - ps.x[s * j], dy = yi - ps.y[s * j], dz = zi - ps.z[s * j];
         const double cut = ri + ps.r[s * j] + skin_in;
-        if (dx * dx + dy * dy + dz * dz < cut * cut) {
+        if (dx * dx + dy * dy + dz * dz < cut * cut || (bonded && bonded_intact(bs, i, j))) {
             if (out)
                 out[cnt] = (uint32_t)j;
             cnt++;
         }
+    }
+    if (!bonded)
+        return cnt;
+    for (uint32_t q = bs->inc_start[i]; q < bs->inc_start[i + 1]; q++) {
+        const uint32_t k = bs->inc[q] >> 1;
+        if (!bs->alive[k] || bs->pa[k] != i)
+            continue;
+        const size_t j = bs->pb[k];
+        if ((i < c->n_rows && in_cand_row(c, i, j)) || (j < c->n_rows && in_cand_row(c, j, i)))
+            continue;
+        if (out) { /* insert, keeping the row ascending */
+            size_t m = cnt;
+            while (m > 0 && out[m - 1] > j)
+                m--;
+            memmove(out + m + 1, out + m, (cnt - m) * sizeof *out);
+            out[m] = (uint32_t)j;
+        }
+        cnt++;
     }
     return cnt;
 }
@@ -258,6 +303,7 @@ static ad_status build_inner(ad_bed *b, const size_t *old_of_new, pos_src ps)
     const ad_cand *cd = &b->cand;
     const int have_old = b->list_valid && ol->row_start != NULL;
     const double skin_in = ad_bed_inner_skin(b);
+    const ad_bonds *bs = b->bonds && b->bonds->n && b->bonds->n_rows == n ? b->bonds : NULL;
     if (n + 1 > b->cursor_cap) { /* a clone starts without one */
         uint32_t *c = realloc(b->cursor, (n + 1) * sizeof *c);
         if (!c)
@@ -271,7 +317,7 @@ static ad_status build_inner(ad_bed *b, const size_t *old_of_new, pos_src ps)
     nl->row_start[0] = 0;
 #pragma omp parallel for schedule(static) num_threads(ad_threads(nth)) if (n >= b->par_min)
     for (size_t i = 0; i < n; i++)
-        nl->row_start[i + 1] = (uint32_t)filter_row(cd, ps, i, skin_in, NULL);
+        nl->row_start[i + 1] = (uint32_t)filter_row(cd, ps, i, skin_in, bs, NULL);
     for (size_t i = 0; i < n; i++)
         nl->row_start[i + 1] += nl->row_start[i];
     size_t np = nl->row_start[n];
@@ -282,7 +328,7 @@ static ad_status build_inner(ad_bed *b, const size_t *old_of_new, pos_src ps)
 #pragma omp parallel for schedule(static) num_threads(ad_threads(nth)) if (n >= b->par_min)
     for (size_t i = 0; i < n; i++) {
         uint32_t *row = nl->partner + nl->row_start[i];
-        size_t m = filter_row(cd, ps, i, skin_in, row);
+        size_t m = filter_row(cd, ps, i, skin_in, bs, row);
         for (size_t k = 0; k < m; k++) {
             size_t p = nl->row_start[i] + k, j = row[k];
             double *xi = nl->xi + 3 * p;
@@ -324,6 +370,7 @@ static ad_status build_inner(ad_bed *b, const size_t *old_of_new, pos_src ps)
         b->z1[i] = ps.z[ps.stride * i];
     }
     b->list_valid = 1;
+    b->list_gen++;
     b->growth_at_inner = b->growth_since_build;
     b->inner_step = b->steps;
     return AD_OK;
@@ -389,6 +436,11 @@ ad_status ad_bed_refilter_list(ad_bed *b)
         b->inner_frac = fmin(1.0, 2.0 * b->inner_frac);
     else if (interval > 256)
         b->inner_frac = fmax(1.0 / 32.0, 0.5 * b->inner_frac);
+    return ad_bed_filter_list(b);
+}
+
+ad_status ad_bed_filter_list(ad_bed *b)
+{
     const pos_src ps = {b->pos4, b->pos4 + 1, b->pos4 + 2, b->pos4 + 3, 4};
     return build_inner(b, NULL, ps);
 }

@@ -138,6 +138,8 @@ static double min_radius(const ad_bed *b)
     return r;
 }
 
+static ad_status bond_pairs(ad_bed *b);
+
 static ad_status prepare(ad_bed *b)
 {
     AD_TRY(ad_bed_check_time_step(b));
@@ -180,8 +182,29 @@ static ad_status prepare(ad_bed *b)
         return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for the bond index");
     ad_bed_refresh_packed(b);
     ad_bed_refresh_wall_near(b);
+    AD_TRY(bond_pairs(b));
     if (!b->forces_valid)
         ad_bed_compute_forces(b);
+    return AD_OK;
+}
+
+/* The bonds' pair map for the current contact list (lib/bond/bonds.h), before a force
+ * evaluation; a bond whose pair the list lacks (formed since the last filter) brings a
+ * filter at the packed positions, which takes in every intact bonded pair. */
+static ad_status bond_pairs(ad_bed *b)
+{
+    ad_bonds *bs = b->bonds;
+    if (!bs || !bs->n || bs->map_gen == b->list_gen)
+        return AD_OK;
+    long orphans = ad_bonds_map(b);
+    if (orphans > 0) {
+        AD_TRY(ad_bed_filter_list(b));
+        orphans = ad_bonds_map(b);
+    }
+    if (orphans < 0)
+        return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory for the bond pair map");
+    if (orphans > 0)
+        return ad_fail(&b->err, AD_ERR_STATE, "bed: %ld bonds have no pair in the contact list", orphans);
     return AD_OK;
 }
 
@@ -331,6 +354,13 @@ ad_status ad_bed_step(ad_bed *b, long n_steps)
             }
             if (b->wall_drift + b->growth_since_build >= half_skin)
                 ad_bed_refresh_wall_near(b);
+        }
+        {
+            const ad_status st = bond_pairs(b);
+            if (st != AD_OK) {
+                ad_bed_sync_from_packed(b);
+                return st;
+            }
         }
         /* forces at x^{n+1}, fused with the second half kick v^{n+1} = v^{n+½} + Δt/2 F^{n+1}/m
          * and, unless this is the last step, the next step's half kick and drift */

@@ -105,14 +105,8 @@ void ad_bonds_free(ad_bonds *bs)
     free(bs->ratio);
     for (int q = 0; q < BF_COUNT; q++)
         free(bs->fv[q]);
-    free(bs->slot_b);
-    free(bs->bload);
-    free(bs->bown);
+    free(bs->pbond);
     free(bs->brk_pos);
-    free(bs->own_start);
-    free(bs->rev_start);
-    free(bs->bglo);
-    free(bs->bghi);
     free(bs->inc_start);
     free(bs->inc);
     free(bs->log);
@@ -235,9 +229,8 @@ static int order_by_owner(ad_bonds *bs, size_t n_rows)
         (p) = q_;                                          \
     } while (0)
 
-/* The bonds in order by pa, then every index: the incident index (for each particle its
- * bonds by ascending bond index), the step's owner and pb-slot index, the gather blocks'
- * spans, the derived constants. */
+/* The bonds in order by pa, then the incident index (for each particle its bonds by
+ * ascending bond index) and the derived constants; the pair map is to be rebuilt. */
 static int build_incidence(ad_bonds *bs, size_t n_rows)
 {
     for (size_t k = 0; k < bs->n; k++)
@@ -245,52 +238,23 @@ static int build_incidence(ad_bonds *bs, size_t n_rows)
             return -1;
     if (order_by_owner(bs, n_rows))
         return -1;
-    const size_t n = bs->n, ng = (n_rows + AD_BLOCK - 1) / AD_BLOCK;
+    const size_t n = bs->n;
     REALLOC(bs->inc_start, n_rows + 2);
     REALLOC(bs->inc, 2 * n + 1);
-    REALLOC(bs->own_start, n_rows + 1);
-    REALLOC(bs->rev_start, n_rows + 2);
-    REALLOC(bs->slot_b, n + 1);
-    REALLOC(bs->bload, 6 * (n + 1));
-    REALLOC(bs->bown, 6 * (n_rows + 1));
     REALLOC(bs->brk_pos, 3 * (n + 1));
-    REALLOC(bs->bglo, ng + 1);
-    REALLOC(bs->bghi, ng + 1);
-    uint32_t *st = bs->inc_start, *inc = bs->inc, *os = bs->own_start, *rs = bs->rev_start;
-    memset(bs->bload, 0, 6 * (n + 1) * sizeof *bs->bload); /* every intact bond's are rewritten */
-    memset(bs->bown, 0, 6 * (n_rows + 1) * sizeof *bs->bown);
+    uint32_t *st = bs->inc_start, *inc = bs->inc;
     bs->n_rows = n_rows;
-    bs->n_gblocks = ng;
+    bs->map_gen = -1;
     memset(st, 0, (n_rows + 2) * sizeof *st);
-    memset(os, 0, (n_rows + 1) * sizeof *os);
-    memset(rs, 0, (n_rows + 2) * sizeof *rs);
     for (size_t k = 0; k < n; k++) {
         st[bs->pa[k] + 2]++;
         st[bs->pb[k] + 2]++;
-        os[bs->pa[k] + 1]++;
-        rs[bs->pb[k] + 2]++;
     }
-    for (size_t i = 0; i < n_rows; i++) {
+    for (size_t i = 0; i < n_rows; i++)
         st[i + 2] += st[i + 1];
-        os[i + 1] += os[i];
-        rs[i + 2] += rs[i + 1];
-    }
     for (size_t k = 0; k < n; k++) { /* bonds in index order: each row stays sorted */
         inc[st[bs->pa[k] + 1]++] = (uint32_t)(2 * k);
         inc[st[bs->pb[k] + 1]++] = (uint32_t)(2 * k + 1);
-        bs->slot_b[k] = rs[bs->pb[k] + 1]++;
-    }
-    for (size_t q = 0; q < ng; q++) {
-        bs->bglo[q] = UINT32_MAX;
-        bs->bghi[q] = 0;
-    }
-    for (size_t k = 0; k < n; k++) {
-        const uint32_t a = bs->pa[k];
-        const size_t qa = a / AD_BLOCK, qb = bs->pb[k] / AD_BLOCK;
-        bs->bglo[qa] = a < bs->bglo[qa] ? a : bs->bglo[qa];
-        bs->bghi[qa] = a > bs->bghi[qa] ? a : bs->bghi[qa];
-        bs->bglo[qb] = a < bs->bglo[qb] ? a : bs->bglo[qb];
-        bs->bghi[qb] = a > bs->bghi[qb] ? a : bs->bghi[qb];
     }
     derive_fast(bs);
     return 0;
@@ -366,314 +330,47 @@ int ad_bonds_remap(ad_bonds *bs, const size_t *old_of_new, size_t n_new, size_t 
 
 int ad_bonds_resize_rows(ad_bonds *bs, size_t n_rows) { return build_incidence(bs, n_rows); }
 
-/* A hint to fetch a cache line ahead of use (no effect on results; empty elsewhere). */
-#if defined(__GNUC__)
-#define AD_PREFETCH(addr, rw) __builtin_prefetch((addr), (rw), 3)
-#else
-#define AD_PREFETCH(addr, rw) ((void)(addr))
-#endif
-
-enum { BOND_BATCH = 64 }; /* bonds per batch (scratch ≈ 25 kB per thread, on its stack) */
-
-/* The kinematics and outputs of one chunk of bonds, in structure-of-arrays form. */
-typedef struct bond_batch {
-    _Alignas(64) double dx[BOND_BATCH];
-    _Alignas(64) double dy[BOND_BATCH];
-    _Alignas(64) double dz[BOND_BATCH];
-    _Alignas(64) double ri[BOND_BATCH];
-    _Alignas(64) double rj[BOND_BATCH];
-    _Alignas(64) double dvx[BOND_BATCH];
-    _Alignas(64) double dvy[BOND_BATCH];
-    _Alignas(64) double dvz[BOND_BATCH];
-    _Alignas(64) double wix[BOND_BATCH];
-    _Alignas(64) double wiy[BOND_BATCH];
-    _Alignas(64) double wiz[BOND_BATCH];
-    _Alignas(64) double wjx[BOND_BATCH];
-    _Alignas(64) double wjy[BOND_BATCH];
-    _Alignas(64) double wjz[BOND_BATCH];
-    _Alignas(64) double zeta[BOND_BATCH]; /* damped only */
-    _Alignas(64) double meff[BOND_BATCH];
-    _Alignas(64) double ieff[BOND_BATCH];
-    /* out: force on i, torques on i and j, stress ratios */
-    _Alignas(64) double fx[BOND_BATCH];
-    _Alignas(64) double fy[BOND_BATCH];
-    _Alignas(64) double fz[BOND_BATCH];
-    _Alignas(64) double tix[BOND_BATCH];
-    _Alignas(64) double tiy[BOND_BATCH];
-    _Alignas(64) double tiz[BOND_BATCH];
-    _Alignas(64) double tjx[BOND_BATCH];
-    _Alignas(64) double tjy[BOND_BATCH];
-    _Alignas(64) double tjz[BOND_BATCH];
-    _Alignas(64) double rs[BOND_BATCH];
-    _Alignas(64) double rt[BOND_BATCH];
-    _Alignas(64) uint8_t brk[BOND_BATCH]; /* 1: breaks in this step */
-} bond_batch;
-
-/* The parallel-bond law over bonds [k0, k0 + nb), branch-free: the operations of bond_kin +
- * ad_bond_eval in the same order, except one reciprocal for the unit normal and the breakage
- * stresses as ratios to their critical values (precomputed factors), so results differ only
- * by rounding. The state is updated in place for the intact bonds only. */
-static AD_ALWAYS_INLINE void bond_batch_eval_impl(bond_batch *restrict bt, ad_bonds *bs, size_t k0, int nb,
-                                                  double dt, int damped, int uni_k, int uni_s)
-{
-    const uint8_t *restrict alive = bs->alive + k0;
-    const double *restrict U = bs->ufv;
-    const double ukn = U[BF_KN], ukt = U[BF_KT], ukb = U[BF_KBEND], ukr = U[BF_KTOR];
-    const double usa = U[BF_SA], usb = U[BF_SB], uta = U[BF_TA], utb = U[BF_TB];
-    const double *restrict KN = bs->fv[BF_KN] + k0, *restrict KT = bs->fv[BF_KT] + k0;
-    const double *restrict KB = bs->fv[BF_KBEND] + k0, *restrict KR = bs->fv[BF_KTOR] + k0;
-    const double *restrict R0 = bs->fv[BF_R0] + k0;
-    const double *restrict SA = bs->fv[BF_SA] + k0, *restrict SB = bs->fv[BF_SB] + k0;
-    const double *restrict TA = bs->fv[BF_TA] + k0, *restrict TB = bs->fv[BF_TB] + k0;
-    double *restrict SFN = bs->sv[BS_FN] + k0, *restrict SMN = bs->sv[BS_MN] + k0;
-    double *restrict SFX = bs->sv[BS_FTX] + k0, *restrict SFY = bs->sv[BS_FTY] + k0;
-    double *restrict SFZ = bs->sv[BS_FTZ] + k0, *restrict SMX = bs->sv[BS_MTX] + k0;
-    double *restrict SMY = bs->sv[BS_MTY] + k0, *restrict SMZ = bs->sv[BS_MTZ] + k0;
-    float *restrict RATIO = bs->ratio + k0;
-#pragma omp simd
-    for (int q = 0; q < nb; q++) {
-        const int on = alive[q];
-        const double dx = bt->dx[q], dy = bt->dy[q], dz = bt->dz[q];
-        const double d = sqrt(dx * dx + dy * dy + dz * dz);
-        const double inv_d = 1.0 / d;
-        const double nx = dx * inv_d, ny = dy * inv_d, nz = dz * inv_d;
-        const double ov = bt->ri[q] + bt->rj[q] - d; /* negative for a gap */
-        const double a_i = bt->ri[q] - 0.5 * ov, a_j = bt->rj[q] - 0.5 * ov;
-        const double wsx = a_i * bt->wix[q] + a_j * bt->wjx[q];
-        const double wsy = a_i * bt->wiy[q] + a_j * bt->wjy[q];
-        const double wsz = a_i * bt->wiz[q] + a_j * bt->wjz[q];
-        /* v_rel = (v_i − v_j) − ws × n; w_rel = ω_i − ω_j */
-        const double vrx = bt->dvx[q] - (wsy * nz - wsz * ny);
-        const double vry = bt->dvy[q] - (wsz * nx - wsx * nz);
-        const double vrz = bt->dvz[q] - (wsx * ny - wsy * nx);
-        const double wrx = bt->wix[q] - bt->wjx[q];
-        const double wry = bt->wiy[q] - bt->wjy[q];
-        const double wrz = bt->wiz[q] - bt->wjz[q];
-        const double kn = uni_k ? ukn : KN[q], kt = uni_k ? ukt : KT[q];
-        const double kbend = uni_k ? ukb : KB[q], ktor = uni_k ? ukr : KR[q];
-        /* ad_project_rescale of F_t and M_t into the new tangent plane */
-        const double ftx0 = SFX[q], fty0 = SFY[q], ftz0 = SFZ[q];
-        const double mtx0 = SMX[q], mty0 = SMY[q], mtz0 = SMZ[q], mn0 = SMN[q];
-        double ftx, fty, ftz, mtx, mty, mtz;
-        {
-            const double hn = ftx0 * nx + fty0 * ny + ftz0 * nz;
-            const double h2 = ftx0 * ftx0 + fty0 * fty0 + ftz0 * ftz0;
-            const double px = ftx0 - hn * nx, py = fty0 - hn * ny, pz = ftz0 - hn * nz;
-            const double p2 = px * px + py * py + pz * pz;
-            const double sr_all = sqrt(h2 / p2); /* NaN when p2 = 0, then not selected */
-            const double sr = p2 > 0.0 ? sr_all : 0.0;
-            ftx = hn == 0.0 ? ftx0 : px * sr;
-            fty = hn == 0.0 ? fty0 : py * sr;
-            ftz = hn == 0.0 ? ftz0 : pz * sr;
-        }
-        {
-            const double hn = mtx0 * nx + mty0 * ny + mtz0 * nz;
-            const double h2 = mtx0 * mtx0 + mty0 * mty0 + mtz0 * mtz0;
-            const double px = mtx0 - hn * nx, py = mty0 - hn * ny, pz = mtz0 - hn * nz;
-            const double p2 = px * px + py * py + pz * pz;
-            const double sr_all = sqrt(h2 / p2);
-            const double sr = p2 > 0.0 ? sr_all : 0.0;
-            mtx = hn == 0.0 ? mtx0 : px * sr;
-            mty = hn == 0.0 ? mty0 : py * sr;
-            mtz = hn == 0.0 ? mtz0 : pz * sr;
-        }
-        const double vn = vrx * nx + vry * ny + vrz * nz;
-        const double vtx = vrx - vn * nx, vty = vry - vn * ny, vtz = vrz - vn * nz;
-        const double wn = wrx * nx + wry * ny + wrz * nz;
-        const double wtx = wrx - wn * nx, wty = wry - wn * ny, wtz = wrz - wn * nz;
-        const double fn_s = -kn * (d - R0[q]);
-        ftx -= kt * vtx * dt;
-        fty -= kt * vty * dt;
-        ftz -= kt * vtz * dt;
-        mtx -= kbend * wtx * dt;
-        mty -= kbend * wty * dt;
-        mtz -= kbend * wtz * dt;
-        const double mn_s = mn0 - ktor * wn * dt;
-        /* a broken bond's state stays as it was */
-        SFN[q] = on ? fn_s : SFN[q];
-        SFX[q] = on ? ftx : ftx0;
-        SFY[q] = on ? fty : fty0;
-        SFZ[q] = on ? ftz : ftz0;
-        SMN[q] = on ? mn_s : mn0;
-        SMX[q] = on ? mtx : mtx0;
-        SMY[q] = on ? mty : mty0;
-        SMZ[q] = on ? mtz : mtz0;
-        double fn = fn_s, mn = mn_s;
-        double gx = ftx, gy = fty, gz = ftz, ux = mtx, uy = mty, uz = mtz;
-        if (damped) { /* c = 2ζ√(m* k) for forces, 2ζ√(I* k) for moments */
-            const double z = bt->zeta[q], me = bt->meff[q], ie = bt->ieff[q];
-            const double cn = 2 * z * sqrt(me * kn), ct = 2 * z * sqrt(me * kt);
-            const double ctor = 2 * z * sqrt(ie * ktor), cb = 2 * z * sqrt(ie * kbend);
-            fn -= cn * vn;
-            mn -= ctor * wn;
-            gx -= ct * vtx;
-            gy -= ct * vty;
-            gz -= ct * vtz;
-            ux -= cb * wtx;
-            uy -= cb * wty;
-            uz -= cb * wtz;
-        }
-        /* breakage on the elastic state, as ratios σ_max/σ_c and τ_max/τ_c */
-        const double ftm = sqrt(ftx * ftx + fty * fty + ftz * ftz);
-        const double mtm = sqrt(mtx * mtx + mty * mty + mtz * mtz);
-        const double mna = mn_s < 0.0 ? -mn_s : mn_s;
-        const double rs = -fn_s * (uni_s ? usa : SA[q]) + mtm * (uni_s ? usb : SB[q]);
-        const double rt = ftm * (uni_s ? uta : TA[q]) + mna * (uni_s ? utb : TB[q]);
-        bt->rs[q] = rs;
-        bt->rt[q] = rt;
-        /* an intact bond's last stress ratio (finite here, else the step fails), and whether
-         * it breaks now */
-        RATIO[q] = on ? (float)(rs > rt ? rs : rt) : RATIO[q];
-        bt->brk[q] = (uint8_t)(on & ((rs >= 1.0) | (rt >= 1.0)));
-        bt->fx[q] = fn * nx + gx;
-        bt->fy[q] = fn * ny + gy;
-        bt->fz[q] = fn * nz + gz;
-        const double cx = ny * gz - nz * gy, cy = nz * gx - nx * gz, cz = nx * gy - ny * gx;
-        /* on i: −a_i n × F_t + M_n n + M_t ; on j: −a_j n × F_t − M_n n − M_t */
-        bt->tix[q] = -a_i * cx + mn * nx + ux;
-        bt->tiy[q] = -a_i * cy + mn * ny + uy;
-        bt->tiz[q] = -a_i * cz + mn * nz + uz;
-        bt->tjx[q] = -a_j * cx - mn * nx - ux;
-        bt->tjy[q] = -a_j * cy - mn * ny - uy;
-        bt->tjz[q] = -a_j * cz - mn * nz - uz;
-    }
-}
-
-/* The variants of the law: damping, shared stiffnesses, shared breakage factors. */
-#define BOND_EVAL_VARIANT(name, dmp, uk, us)                                                   \
-    static void name(bond_batch *restrict bt, ad_bonds *bs, size_t k0, int nb, double dt)    \
-    {                                                                                          \
-        bond_batch_eval_impl(bt, bs, k0, nb, dt, dmp, uk, us);                                 \
-    }
-BOND_EVAL_VARIANT(bond_eval_000, 0, 0, 0)
-BOND_EVAL_VARIANT(bond_eval_001, 0, 0, 1)
-BOND_EVAL_VARIANT(bond_eval_010, 0, 1, 0)
-BOND_EVAL_VARIANT(bond_eval_011, 0, 1, 1)
-BOND_EVAL_VARIANT(bond_eval_100, 1, 0, 0)
-BOND_EVAL_VARIANT(bond_eval_101, 1, 0, 1)
-BOND_EVAL_VARIANT(bond_eval_110, 1, 1, 0)
-BOND_EVAL_VARIANT(bond_eval_111, 1, 1, 1)
-#undef BOND_EVAL_VARIANT
-typedef void (*bond_eval_fn)(bond_batch *restrict, ad_bonds *, size_t, int, double);
-static const bond_eval_fn bond_eval_variants[8] = {bond_eval_000, bond_eval_001, bond_eval_010, bond_eval_011,
-                                                   bond_eval_100, bond_eval_101, bond_eval_110, bond_eval_111};
-
-/* The running sum of the loads on the particle whose own bonds are being stored (a row's
- * bonds may span batches). */
-typedef struct own_acc {
-    size_t row;
-    int open;
-    double s[6];
-} own_acc;
-
-static AD_ALWAYS_INLINE void own_flush(ad_bonds *bs, const own_acc *acc)
-{
-    if (acc->open) {
-        double *o = bs->bown + 6 * acc->row;
-        o[0] = acc->s[0];
-        o[1] = acc->s[1];
-        o[2] = acc->s[2];
-        o[3] = acc->s[3];
-        o[4] = acc->s[4];
-        o[5] = acc->s[5];
-    }
-}
-
-/* Bonds [k0, k1): the kinematics, the law, the stores. Returns the breaks. */
-static AD_ALWAYS_INLINE size_t bond_chunk(ad_bed *b, ad_bonds *bs, bond_batch *restrict bt, size_t k0, size_t k1,
-                         size_t k_end, own_acc *acc)
-{
-    const double *restrict P4 = b->pos4, *restrict K8 = b->kin8, *restrict INERTIA = b->inertia;
-    const uint32_t *restrict PA = bs->pa, *restrict PB = bs->pb;
-    uint8_t *restrict ALIVE = bs->alive;
-    double *restrict BL = bs->bload;
-    const int damped = bs->damped;
-    const int nb = (int)(k1 - k0);
-    /* the partners of the next chunk of the range, fetched while this one is worked on: the
-     * pb side is scattered over the neighbourhood of pa */
-    for (size_t k = k1; k < k1 + BOND_BATCH && k < k_end; k++) {
-        AD_PREFETCH(P4 + 4 * (size_t)PB[k], 0);
-        AD_PREFETCH(K8 + 8 * (size_t)PB[k], 0);
-        AD_PREFETCH(BL + 6 * (size_t)bs->slot_b[k], 1);
-    }
-    for (int q = 0; q < nb; q++) {
-        const size_t k = k0 + (size_t)q, i = PA[k], j = PB[k];
-        const double *pi = P4 + 4 * i, *pj = P4 + 4 * j;
-        const double *ki = K8 + 8 * i, *kj = K8 + 8 * j;
-        bt->dx[q] = pi[0] - pj[0];
-        bt->dy[q] = pi[1] - pj[1];
-        bt->dz[q] = pi[2] - pj[2];
-        bt->ri[q] = pi[3];
-        bt->rj[q] = pj[3];
-        bt->dvx[q] = ki[0] - kj[0];
-        bt->dvy[q] = ki[1] - kj[1];
-        bt->dvz[q] = ki[2] - kj[2];
-        bt->wix[q] = ki[4];
-        bt->wiy[q] = ki[5];
-        bt->wiz[q] = ki[6];
-        bt->wjx[q] = kj[4];
-        bt->wjy[q] = kj[5];
-        bt->wjz[q] = kj[6];
-        if (damped) {
-            bt->zeta[q] = bs->c[k].damping;
-            bt->meff[q] = ki[3] * kj[3] / (ki[3] + kj[3]);
-            bt->ieff[q] = INERTIA[i] * INERTIA[j] / (INERTIA[i] + INERTIA[j]);
-        }
-    }
-    bond_eval_variants[4 * (damped != 0) + 2 * (bs->uniform_k != 0) + (bs->uniform_s != 0)](bt, bs, k0, nb, b->dt);
-    size_t broke = 0;
-    for (int q = 0; q < nb; q++) {
-        const size_t k = k0 + (size_t)q, i = PA[k];
-        if (!acc->open || acc->row != i) {
-            own_flush(bs, acc);
-            acc->open = 1;
-            acc->row = i;
-            acc->s[0] = acc->s[1] = acc->s[2] = acc->s[3] = acc->s[4] = acc->s[5] = 0.0;
-        }
-        if (!ALIVE[k])
-            continue;
-        double *lb = BL + 6 * (size_t)bs->slot_b[k];
-        if (bt->brk[q]) { /* a broken bond carries nothing, from this step on */
-            memset(lb, 0, 6 * sizeof(double));
-            ALIVE[k] = 0;
-            bs->broke_now[k] = (uint8_t)(bt->rs[q] >= 1.0 ? AD_BOND_BROKE_TENSION : AD_BOND_BROKE_SHEAR);
-            /* where, for the log: neither particle has moved on yet */
-            const size_t j = PB[k];
-            for (int c = 0; c < 3; c++)
-                bs->brk_pos[3 * k + (size_t)c] = 0.5 * (P4[4 * i + (size_t)c] + P4[4 * j + (size_t)c]);
-            broke++;
-            continue;
-        }
-        /* on pa: summed in bond order; the pb slot holds what its gather subtracts, (F, −T_j) */
-        acc->s[0] += bt->fx[q];
-        acc->s[1] += bt->fy[q];
-        acc->s[2] += bt->fz[q];
-        acc->s[3] += bt->tix[q];
-        acc->s[4] += bt->tiy[q];
-        acc->s[5] += bt->tiz[q];
-        lb[0] = bt->fx[q];
-        lb[1] = bt->fy[q];
-        lb[2] = bt->fz[q];
-        lb[3] = -bt->tjx[q];
-        lb[4] = -bt->tjy[q];
-        lb[5] = -bt->tjz[q];
-    }
-    return broke;
-}
-
-size_t ad_bonds_eval_rows(ad_bed *b, size_t r0, size_t r1)
+long ad_bonds_map(ad_bed *b)
 {
     ad_bonds *bs = b->bonds;
-    bond_batch bt;
-    own_acc acc = {0, 0, {0, 0, 0, 0, 0, 0}};
-    size_t broke = 0;
-    /* rows without intact bonds sum to +0.0 */
-    memset(bs->bown + 6 * r0, 0, 6 * (r1 - r0) * sizeof(double));
-    const size_t k_end = bs->own_start[r1];
-    for (size_t k0 = bs->own_start[r0]; k0 < k_end; k0 += BOND_BATCH)
-        broke += bond_chunk(b, bs, &bt, k0, k0 + BOND_BATCH < k_end ? k0 + BOND_BATCH : k_end, k_end, &acc);
-    own_flush(bs, &acc);
-    return broke;
+    const ad_nlist *l = &b->list;
+    const size_t np = l->n_pairs;
+    if (np + 1 > bs->pbond_cap) {
+        const size_t c = np + np / 4 + 64;
+        uint32_t *q = realloc(bs->pbond, c * sizeof *q);
+        if (!q)
+            return -1;
+        bs->pbond = q;
+        bs->pbond_cap = c;
+    }
+    uint32_t *pbond = bs->pbond;
+    for (size_t p = 0; p < np; p++)
+        pbond[p] = AD_NO_BOND;
+    long orphans = 0;
+    const size_t nr = l->n_rows < bs->n_rows ? l->n_rows : bs->n_rows;
+    for (size_t k = 0; k < bs->n; k++) {
+        if (!bs->alive[k])
+            continue;
+        const size_t a = bs->pa[k], c = bs->pb[k];
+        long found = -1;
+        uint32_t side = 0;
+        if (a < nr)
+            for (uint32_t p = l->row_start[a]; p < l->row_start[a + 1] && found < 0; p++)
+                if (l->partner[p] == c)
+                    found = (long)p;
+        if (found < 0 && c < nr)
+            for (uint32_t p = l->row_start[c]; p < l->row_start[c + 1] && found < 0; p++)
+                if (l->partner[p] == a) {
+                    found = (long)p;
+                    side = 1;
+                }
+        if (found < 0)
+            orphans++;
+        else
+            pbond[found] = (uint32_t)(2 * k) + side;
+    }
+    bs->map_gen = orphans ? -1 : b->list_gen;
+    return orphans;
 }
 
 void ad_bonds_log_breaks(ad_bed *b)
@@ -742,11 +439,9 @@ static int bonded_already(const ad_bonds *bs, size_t i, size_t j)
 {
     if (!bs || i >= bs->n_rows)
         return 0;
-    for (uint32_t q = bs->inc_start[i]; q < bs->inc_start[i + 1]; q++) {
-        size_t k = bs->inc[q] >> 1;
-        if ((bs->pa[k] == i && bs->pb[k] == j) || (bs->pa[k] == j && bs->pb[k] == i))
+    for (uint32_t q = bs->inc_start[i]; q < bs->inc_start[i + 1]; q++)
+        if (ad_bonds_joins(bs, bs->inc[q] >> 1, i, j))
             return 1;
-    }
     return 0;
 }
 

@@ -1,6 +1,6 @@
-/* Internal: the bonds of a bed — storage (structure of arrays), formation, the per-step
- * evaluation and the per-particle gather. The bed owns one ad_bonds (NULL until bonds are
- * formed) and calls these from its force pass. */
+/* Internal: the bonds of a bed — storage (structure of arrays), formation, the pair map the
+ * force pass evaluates them through (lib/bed/forces.c), the breakage log. The bed owns one
+ * ad_bonds (NULL until bonds are formed). */
 #ifndef AD_BOND_BONDS_H
 #define AD_BOND_BONDS_H
 
@@ -9,6 +9,8 @@
 
 #include "anchordem/bond.h"
 #include "bond/bond_law.h"
+
+#define AD_NO_BOND UINT32_MAX
 
 struct ad_bed;
 
@@ -36,25 +38,19 @@ typedef struct ad_bonds {
     double ufv[BF_COUNT];
     int damped;               /* some bond has damping > 0 */
     /* incident bonds per particle (CSR): entry = 2·bond + (1 if the particle is pb); read
-     * off the step only (time-step bound, formation, flags) */
+     * off the force pass only (contact-list filter, time-step bound, formation, flags) */
     size_t n_rows;
     uint32_t *inc_start, *inc;
-    /* The step's index (docs/model.md, "Bond pass"). Particle i owns the bonds
-     * own_start[i] .. own_start[i+1] (those with pa = i); the force pass evaluates them with
-     * i's contact rows and sums their loads on i, in bond order, into bown (force, torque on
-     * i; +0.0 for a particle without intact bonds). The pb side of bond k is stored at slot
-     * slot_b[k] of bload as the load the gather subtracts, (force, −torque on pb) (+0.0 for
-     * a broken bond); slots are ordered by pb, then by bond, so particle j's are
-     * rev_start[j] .. rev_start[j+1]. */
-    uint32_t *own_start, *rev_start; /* n_rows + 1 each */
-    uint32_t *slot_b;
-    double *bload;            /* n × 6, by slot */
-    double *bown;             /* n_rows × 6 */
+    /* The step's index (docs/model.md, "Bond pass"): every intact bond is evaluated with
+     * the contact-list pair of its two particles, inside that pair's contact batch (the
+     * contact list always holds the intact bonded pairs, ad_bed_build_list). pbond[p] for
+     * pair p of the bed's current contact list: 2·k + (1 if the pair's row particle is pb
+     * of bond k, else 0), or AD_NO_BOND; built by ad_bonds_map for list generation map_gen
+     * (−1: to be built), cleared for a bond when it breaks. */
+    uint32_t *pbond;
+    size_t pbond_cap;
+    long map_gen;
     double *brk_pos;          /* n × 3: the bond's midpoint when it broke in this step, m */
-    /* per gather block of AD_BLOCK particles: the lowest and highest pa of the bonds its
-     * particles take part in (UINT32_MAX and 0 for none): the rows a gather waits for */
-    size_t n_gblocks;
-    uint32_t *bglo, *bghi;
     ad_broken_bond *log;
     size_t n_log, cap_log;
     size_t broken_tension, broken_shear;
@@ -75,30 +71,16 @@ ad_bonds *ad_bonds_clone(const ad_bonds *bs);
 int ad_bonds_remap(ad_bonds *bs, const size_t *old_of_new, size_t n_new, size_t n_old);
 /* Re-sizes the incident index after particles were appended. */
 int ad_bonds_resize_rows(ad_bonds *bs, size_t n_rows);
-/* Evaluates the intact bonds owned by particles [r0, r1) (any thread, any order of disjoint
- * row ranges, as long as none of their particles has been kicked yet): state update, loads,
- * breakage. Returns the number of bonds broken; ad_bonds_log_breaks logs them, in bond
- * order, once every range is done. */
-size_t ad_bonds_eval_rows(struct ad_bed *b, size_t r0, size_t r1);
+/* Builds pbond for the bed's current contact list (b->list, generation b->list_gen).
+ * Returns the number of intact bonds whose pair is not in the list (0 after any list build
+ * since the bonds last changed), or −1 without memory. */
+long ad_bonds_map(struct ad_bed *b);
+/* Logs the bonds that broke in this force evaluation (broke_now), in bond order. */
 void ad_bonds_log_breaks(struct ad_bed *b);
-/* Adds particle i's bond loads in a fixed order: its bonds as pb by bond index, then the
- * sum over its own bonds. */
-static inline void ad_bonds_gather(const ad_bonds *bs, size_t i, ad_vec3 *fv, ad_vec3 *tv)
+/* 1 if bond k (intact) joins particles i and j, in either order. */
+static inline int ad_bonds_joins(const ad_bonds *bs, uint32_t k, size_t i, size_t j)
 {
-    double f[3] = {fv->x, fv->y, fv->z}, t[3] = {tv->x, tv->y, tv->z};
-    const double *ld = bs->bload + 6 * (size_t)bs->rev_start[i];
-    const double *end = bs->bload + 6 * (size_t)bs->rev_start[i + 1];
-    for (; ld < end; ld += 6) {
-        f[0] -= ld[0];
-        f[1] -= ld[1];
-        f[2] -= ld[2];
-        t[0] -= ld[3];
-        t[1] -= ld[4];
-        t[2] -= ld[5];
-    }
-    const double *own = bs->bown + 6 * i;
-    *fv = (ad_vec3){f[0] + own[0], f[1] + own[1], f[2] + own[2]};
-    *tv = (ad_vec3){t[0] + own[3], t[1] + own[4], t[2] + own[5]};
+    return (bs->pa[k] == i && bs->pb[k] == j) || (bs->pa[k] == j && bs->pb[k] == i);
 }
 
 #endif
