@@ -50,8 +50,7 @@ static uint64_t state_hash(const ad_bed *b, const ad_probe *p)
     }
     if (b->bonds) {
         const ad_bonds *bs = b->bonds;
-        for (int q = 0; q < BS_COUNT; q++)
-            h = fnv(h, bs->sv[q], bs->n * sizeof(double));
+        h = fnv(h, bs->st, bs->n * BS_COUNT * sizeof(double));
         h = fnv(h, bs->alive, bs->n);
         const ad_broken_bond *log;
         size_t nl;

@@ -557,8 +557,9 @@ static AD_ALWAYS_INLINE void batch_flush_impl(ad_bed *b, const vprops *vp, const
             const size_t kb = e >> 1;
             n_bonded++;
             bt->bsg[k] = e & 1 ? -1.0 : 1.0;
+            const double *restrict rec = bs->st + BS_COUNT * kb;
             for (int c = 0; c < BS_COUNT; c++)
-                bt->bst[c][k] = bs->sv[c][kb];
+                bt->bst[c][k] = rec[c];
             bt->br0[k] = R0[kb];
             if (!uk)
                 for (int c = 0; c < 4; c++)
@@ -627,8 +628,9 @@ static AD_ALWAYS_INLINE void batch_flush_impl(ad_bed *b, const vprops *vp, const
         XI[3 * (size_t)p + 2] = bt->hz[k];
         if (bonded && bt->bk[k] != AD_NO_BOND) {
             const size_t kb = bt->bk[k] >> 1;
+            double *restrict rec = bs->st + BS_COUNT * kb;
             for (int c = 0; c < BS_COUNT; c++)
-                bs->sv[c][kb] = bt->bst[c][k];
+                rec[c] = bt->bst[c][k];
             const double rs = bt->brs[k], rt = bt->brt[k];
             /* the last stress ratio (finite here, else the step fails) */
             bs->ratio[kb] = (float)(rs > rt ? rs : rt);
@@ -681,6 +683,7 @@ static AD_ALWAYS_INLINE size_t pair_block_impl(ad_bed *b, const vprops *vp, cons
     int nb = 0;
     size_t broke = 0;
     const uint32_t *restrict PBOND = bonded ? b->bonds->pbond : NULL;
+    const double *BST = bonded ? b->bonds->st : NULL;
     for (size_t i = i0; i < i1; i++) {
         const double *pi = P4 + 4 * i;
         const double xi = pi[0], yi = pi[1], zi = pi[2], ri = pi[3];
@@ -716,6 +719,8 @@ static AD_ALWAYS_INLINE size_t pair_block_impl(ad_bed *b, const vprops *vp, cons
             bt->rj[nb] = rj;
             if (bonded) {
                 const uint32_t e = PBOND[p];
+                /* the bond's state record, needed when the batch is flushed */
+                AD_PREFETCH(BST + BS_COUNT * (size_t)(e != AD_NO_BOND ? e >> 1 : 0), 1);
                 bt->bk[nb] = e;
                 bt->tch[nb] = (uint8_t)in;
                 nb += in | (e != AD_NO_BOND);

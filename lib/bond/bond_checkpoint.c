@@ -1,8 +1,8 @@
 /* The bonds' part of a checkpoint (docs/checkpoints.md): every bond's particles, constants
  * (strengths with their Weibull and region factors included), state, intact flag and last
- * stress ratio, the break counters and the broken-bond log. The incident index, the
- * per-slot loads and the step's derived constants are rebuilt on reading
- * (ad_bonds_resize_rows), as ad_bonds_clone does. */
+ * stress ratio, the break counters and the broken-bond log. The incident index and the
+ * step's derived constants are rebuilt on reading (ad_bonds_resize_rows), as ad_bonds_clone
+ * does, and the pair map before the next step. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -44,8 +44,9 @@ static void io_bonds(ad_ck *c, ad_bonds *bs)
     ad_ck_u32v(c, bs->pb, n);
     for (size_t k = 0; k < n; k++)
         io_const(c, &bs->c[k]);
-    for (int q = 0; q < BS_COUNT; q++)
-        ad_ck_f64v(c, bs->sv[q], n);
+    for (int q = 0; q < BS_COUNT; q++) /* by component, as the format has it */
+        for (size_t k = 0; k < n; k++)
+            ad_ck_f64(c, &bs->st[BS_COUNT * k + (size_t)q]);
     ad_ck_u8v(c, bs->alive, n);
     ad_ck_u8v(c, bs->broke_now, n);
     ad_ck_bytes(c, bs->ratio, n * sizeof(float));
@@ -93,7 +94,7 @@ static void check(ad_ck *c, const ad_bonds *bs, size_t n_particles)
                      "bond %zu: a constant is not finite and > 0", k);
         int ok = bs->alive[k] <= 1 && bs->broke_now[k] == 0 && isfinite(bs->ratio[k]);
         for (int s = 0; s < BS_COUNT; s++)
-            ok = ok && isfinite(bs->sv[s][k]);
+            ok = ok && isfinite(bs->st[BS_COUNT * k + (size_t)s]);
         ad_ck_expect(c, ok, "bond %zu: state not finite or flags out of range", k);
     }
     for (size_t k = 0; k < bs->n_log && ad_ck_ok(c); k++) {
@@ -122,8 +123,7 @@ ad_status ad_bonds_ck_read(ad_ck *c, size_t n_particles, ad_bonds **out)
         ALLOC(bs->pa, sizeof(uint32_t));
         ALLOC(bs->pb, sizeof(uint32_t));
         ALLOC(bs->c, sizeof(ad_bond_const));
-        for (int q = 0; q < BS_COUNT; q++)
-            ALLOC(bs->sv[q], sizeof(double));
+        ok = ok && (bs->st = aligned_alloc(64, cap * BS_COUNT * sizeof(double))) != NULL;
         ALLOC(bs->alive, 1);
         ALLOC(bs->broke_now, 1);
         ALLOC(bs->ratio, sizeof(float));

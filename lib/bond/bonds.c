@@ -98,8 +98,7 @@ void ad_bonds_free(ad_bonds *bs)
     free(bs->pa);
     free(bs->pb);
     free(bs->c);
-    for (int q = 0; q < BS_COUNT; q++)
-        free(bs->sv[q]);
+    free(bs->st);
     free(bs->alive);
     free(bs->broke_now);
     free(bs->ratio);
@@ -130,8 +129,15 @@ static int reserve(ad_bonds *bs, size_t cap)
     GROW(bs->pa, sizeof(uint32_t));
     GROW(bs->pb, sizeof(uint32_t));
     GROW(bs->c, sizeof(ad_bond_const));
-    for (int q = 0; q < BS_COUNT; q++)
-        GROW(bs->sv[q], sizeof(double));
+    { /* the state records on cache lines */
+        double *q_ = aligned_alloc(64, c * BS_COUNT * sizeof(double));
+        if (!q_)
+            return -1;
+        if (bs->n)
+            memcpy(q_, bs->st, bs->n * BS_COUNT * sizeof(double));
+        free(bs->st);
+        bs->st = q_;
+    }
     GROW(bs->alive, 1);
     GROW(bs->broke_now, 1);
     GROW(bs->ratio, sizeof(float));
@@ -209,8 +215,12 @@ static int order_by_owner(ad_bonds *bs, size_t n_rows)
     PERMUTE(bs->pa, uint32_t);
     PERMUTE(bs->pb, uint32_t);
     PERMUTE(bs->c, ad_bond_const);
-    for (int q = 0; q < BS_COUNT; q++)
-        PERMUTE(bs->sv[q], double);
+    {
+        double *t_ = tmp; /* n × BS_COUNT fits: an ad_bond_const has more doubles */
+        for (size_t k = 0; k < n; k++)
+            memcpy(t_ + BS_COUNT * k, bs->st + BS_COUNT * old_of_new[k], BS_COUNT * sizeof(double));
+        memcpy(bs->st, t_, n * BS_COUNT * sizeof(double));
+    }
     PERMUTE(bs->alive, uint8_t);
     PERMUTE(bs->broke_now, uint8_t);
     PERMUTE(bs->ratio, float);
@@ -278,8 +288,7 @@ ad_bonds *ad_bonds_clone(const ad_bonds *src)
     memcpy(bs->pa, src->pa, src->n * sizeof(uint32_t));
     memcpy(bs->pb, src->pb, src->n * sizeof(uint32_t));
     memcpy(bs->c, src->c, src->n * sizeof(ad_bond_const));
-    for (int q = 0; q < BS_COUNT; q++)
-        memcpy(bs->sv[q], src->sv[q], src->n * sizeof(double));
+    memcpy(bs->st, src->st, src->n * BS_COUNT * sizeof(double));
     memcpy(bs->alive, src->alive, src->n);
     memcpy(bs->broke_now, src->broke_now, src->n);
     memcpy(bs->ratio, src->ratio, src->n * sizeof(float));
@@ -316,8 +325,7 @@ int ad_bonds_remap(ad_bonds *bs, const size_t *old_of_new, size_t n_new, size_t 
         bs->pa[m] = a;
         bs->pb[m] = b;
         bs->c[m] = bs->c[k];
-        for (int q = 0; q < BS_COUNT; q++)
-            bs->sv[q][m] = bs->sv[q][k];
+        memmove(bs->st + BS_COUNT * m, bs->st + BS_COUNT * k, BS_COUNT * sizeof(double));
         bs->alive[m] = bs->alive[k];
         bs->broke_now[m] = 0;
         bs->ratio[m] = bs->ratio[k];
@@ -548,7 +556,7 @@ ad_status ad_bed_form_bonds(ad_bed *b, const ad_bond_model *model, ad_bond_repor
             c->tau_c = d->critical_shear_stress_Pa * fs;
             c->damping = d->damping_ratio;
             for (int q = 0; q < BS_COUNT; q++)
-                bs->sv[q][k] = 0.0;
+                bs->st[BS_COUNT * k + (size_t)q] = 0.0;
             bs->alive[k] = 1;
             bs->broke_now[k] = 0;
             bs->ratio[k] = 0.0f;

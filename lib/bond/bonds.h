@@ -18,7 +18,7 @@ struct ad_bed;
  * breakage tests scaled to ratios: σ/σ_c = −F_n·sa + |M_t|·sb, τ/τ_c = |F_t|·ta + |M_n|·tb;
  * one array each, indexed by bond. */
 enum { BF_KN, BF_KT, BF_KBEND, BF_KTOR, BF_R0, BF_SA, BF_SB, BF_TA, BF_TB, BF_COUNT };
-/* The bond state (ad_bond_state) as one array per component, indexed by bond. */
+/* The components of a bond's state (ad_bond_state), one 64-byte record per bond. */
 enum { BS_FN, BS_FTX, BS_FTY, BS_FTZ, BS_MN, BS_MTX, BS_MTY, BS_MTZ, BS_COUNT };
 
 typedef struct ad_bonds {
@@ -27,7 +27,7 @@ typedef struct ad_bonds {
      * by pa (then by formation): build_incidence restores the order after a change */
     uint32_t *pa, *pb;
     ad_bond_const *c;
-    double *sv[BS_COUNT];     /* state of the intact bonds, by component */
+    double *st;               /* n × BS_COUNT: state of the intact bonds (64-byte aligned) */
     uint8_t *alive;           /* 1 intact, 0 broken */
     uint8_t *broke_now;       /* mode of a break in the current step */
     float *ratio;             /* max(σ/σ_c, τ/τ_c) of the last step */
