@@ -7,9 +7,11 @@
 #   make examples      example programs;  make bench  benchmarks (-O3 -march=native)
 #   make install PREFIX=/usr/local DESTDIR=   make uninstall   make installcheck
 #   make deps          install missing Debian packages (apt-get; needs root)
-#   make MPI=1 examples   build with OpenMPI's mpicc into build/mpi: stable_region and calibrate
-#                      spread their directions/seeds over `mpirun` ranks (docs/cluster.md)
-#   make check-mpi     serial vs `mpirun -np 2` test-scale sweep: outputs byte for byte
+#   make MPI=1 examples   build with OpenMPI's mpicc into build/mpi: stable_region, calibrate and
+#                      diagnose --prove spread their directions/seeds/labs over `mpirun` ranks
+#                      (docs/cluster.md)
+#   make check-mpi     serial vs `mpirun -np 2`: the test-scale sweep, compression calibration
+#                      and diagnosis proof, outputs byte for byte
 
 VERSION_MAJOR := $(shell sed -n 's/^\#define AD_VERSION_MAJOR \([0-9]*\).*/\1/p' include/anchordem/base.h)
 VERSION_MINOR := $(shell sed -n 's/^\#define AD_VERSION_MINOR \([0-9]*\).*/\1/p' include/anchordem/base.h)
@@ -146,8 +148,9 @@ PROVE_ARGS ?= --lab-casts model
 prove: deps $(BUILD)/examples/diagnose
 	$(BUILD)/examples/diagnose --prove --cases $(PROVE_CASES) --out $(PROVE_OUT) $(PROVE_ARGS)
 
-# The MPI build's bit-identity check (needs libopenmpi-dev): CHECK_MPI_DIRECTIONS=10 for all
-# of Table 4 (minutes), default 3.
+# The MPI build's bit-identity check (needs libopenmpi-dev): the sweep (CHECK_MPI_DIRECTIONS=10
+# for all of Table 4, default 3), the compression calibration's seeds (CHECK_MPI_SEEDS, default
+# 2) and the proof's labs (CHECK_MPI_CASES, default 4); minutes.
 check-mpi: deps examples
 	$(MAKE) --no-print-directory MPI=1 examples
 	sh tests/check_mpi.sh build/mpi/examples/stable_region

@@ -11,11 +11,35 @@
  *
  * Prints `key: value` lines: verdict, effect, parameters with CIs, RMS before and after; for
  * --prove the proof's headline (attribution_at_2x_floor_pct, null_false_positive_pct,
- * out_of_catalogue_flagged_pct, median_param_error_pct, ...). */
+ * out_of_catalogue_flagged_pct, median_param_error_pct, ...).
+ *
+ * Built with `make MPI=1` and started with `mpirun -np R diagnose --prove …` (all ranks on
+ * one --out folder, a shared file system across nodes), the proof's labs are spread over
+ * the ranks: rank 0 makes the model's bank and answers.csv, every rank then runs the labs of
+ * the cases i with i mod R = its rank and writes their case files, and rank 0 diagnoses
+ * them all and scores, as the serial proof resumed on those files would: the same proof.md
+ * (docs/cluster.md). A --recordings diagnosis runs on rank 0. */
 #include <anchordem/anchordem.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#ifdef AD_MPI
+#include <mpi.h>
+#endif
+
+static int g_rank = 0, g_ranks = 1;
+
+/* An error ends every rank (a rank alone would leave the others waiting). */
+static int fail_exit(void)
+{
+#ifdef AD_MPI
+    if (g_ranks > 1)
+        MPI_Abort(MPI_COMM_WORLD, 1);
+#else
+    (void)g_ranks;
+#endif
+    return 1;
+}
 
 #define CHECK(call)                                                                          \
     do {                                                                                     \
@@ -23,7 +47,7 @@
         if (st_ != AD_OK) {                                                                  \
             fprintf(stderr, "diagnose: %s: %s\n  %s\n", #call, ad_status_name(st_),          \
                     ad_last_error());                                                        \
-            return 1;                                                                        \
+            return fail_exit();                                                              \
         }                                                                                    \
     } while (0)
 
@@ -43,7 +67,7 @@ static void usage(void)
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n");
 }
 
-int main(int argc, char **argv)
+static int diagnose_main(int argc, char **argv)
 {
     const char *recordings = NULL, *out = "diagnosis_out", *scale_name = "test";
     const char *materials = "data/materials.txt", *material = "gypsum";
@@ -140,6 +164,25 @@ int main(int argc, char **argv)
         if (theta_sd >= 0)
             pd.theta_sd = theta_sd;
         ad_rig_proof_report rep;
+#ifdef AD_MPI
+        if (g_ranks > 1) {
+            /* the bank and the answers on rank 0, then the labs over the ranks */
+            if (g_rank == 0) {
+                pd.stop_after_bank = 1;
+                CHECK(ad_rig_prove(&pd, soil, out, &rep));
+                pd.stop_after_bank = 0;
+            }
+            MPI_Barrier(MPI_COMM_WORLD);
+            pd.lab_share_index = g_rank;
+            pd.lab_share_count = g_ranks;
+            CHECK(ad_rig_prove(&pd, soil, out, &rep));
+            MPI_Barrier(MPI_COMM_WORLD);
+            if (g_rank > 0)
+                return 0;
+            /* every lab kept: the diagnoses and the score */
+            pd.lab_share_index = pd.lab_share_count = 0;
+        }
+#endif
         CHECK(ad_rig_prove(&pd, soil, out, &rep));
         ad_rig_proof_print(&rep, stdout);
         printf("report: %s/proof.md\n", out);
@@ -148,6 +191,8 @@ int main(int argc, char **argv)
 
     ad_read_error re;
     ad_recording_set *set;
+    if (g_rank > 0) /* a diagnosis of recordings: rank 0 alone */
+        return 0;
     CHECK(ad_recording_set_read(recordings, &set, &re));
     const int n = (int)ad_recording_set_count(set);
     if (n > MAX_TESTS) {
@@ -190,4 +235,19 @@ int main(int argc, char **argv)
         ad_rig_bank_free(&banks[i]);
     ad_recording_set_destroy(set);
     return 0;
+}
+
+int main(int argc, char **argv)
+{
+#ifdef AD_MPI
+    int provided;
+    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+    MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &g_ranks);
+#endif
+    const int rc = diagnose_main(argc, argv);
+#ifdef AD_MPI
+    MPI_Finalize();
+#endif
+    return rc;
 }

@@ -24,7 +24,7 @@ static const suite_entry k_suites[] = {
     {suite_common, 0.1},     {suite_contact, 0.1},  {suite_bed, 16},      {suite_physics, 5},
     {suite_record, 0.4},     {suite_bond, 5},       {suite_calib, 88},    {suite_materials, 0.1},
     {suite_shapes, 0.2},     {suite_probe, 0.5},    {suite_study, 0.1},   {suite_scenario, 50},
-    {suite_validate, 85},    {suite_recording, 0.2}, {suite_checkpoint, 4.4}, {suite_journal, 22},
+    {suite_validate, 85},    {suite_recording, 0.2}, {suite_checkpoint, 4.4}, {suite_journal, 50},
     {suite_diagnose, 14},
 };
 enum { N_SUITES = sizeof k_suites / sizeof k_suites[0], MAX_SHARDS = 1000 };

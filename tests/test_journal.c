@@ -10,12 +10,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <dirent.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <anchordem/anchordem.h>
+#include <anchordem/diagnose_rig.h>
 
 #include "study/journal.h"
 #include "study/study_internal.h"
@@ -624,6 +626,36 @@ START_TEST(repose_calibration_resumes_bit_identical)
     const int heaps = ref.evaluations * c.seeds;
     ck_assert_msg(heaps >= 2, "at least one evaluation (%d heaps)", heaps);
     ck_assert_int_eq(count_lines(path), 1 + heaps);
+    /* a child runs the same calibration with its own journal, one heap after the other; it
+       is killed with SIGKILL once the first heap is journaled */
+    char killed[128];
+    snprintf(killed, sizeof killed, "%s/killed.journal", dir);
+    fflush(NULL);
+    const pid_t child = fork();
+    ck_assert_int_ge(child, 0);
+    if (child == 0) {
+        ad_repose_def d1 = d;
+        d1.threads = 1; /* results do not depend on it, nor does the journal's def hash */
+        ad_repose_calibration_def c1 = c;
+        c1.journal_path = killed;
+        ad_repose_calibration r;
+        ad_repose_calibrate(&d1, &c1, &r);
+        _exit(4); /* not reached in time */
+    }
+    const struct timespec tick = {0, 1000000L};
+    for (int waited = 0; count_lines(killed) < 2 && waited < 200000; waited++)
+        nanosleep(&tick, NULL);
+    kill(child, SIGKILL);
+    int status;
+    ck_assert_int_eq(waitpid(child, &status, 0), child);
+    ck_assert_msg(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL, "the child was killed (status %d)", status);
+    const int kept = count_lines(killed) - 1;
+    ck_assert_msg(kept >= 1 && kept < heaps, "killed mid-way: %d of %d heaps journaled", kept, heaps);
+    /* started again on that journal: only the missing heaps run, the same calibration */
+    c.journal_path = killed;
+    ck_assert_int_eq(ad_repose_calibrate(&d, &c, &res), st);
+    ck_assert_int_eq(res.journaled_runs, kept);
+    assert_same_repose(&res, &ref);
     /* killed while writing the last heap's line */
     cut_journal(path, part, heaps - 1);
     c.journal_path = part;
@@ -639,8 +671,8 @@ START_TEST(repose_calibration_resumes_bit_identical)
     other.count = 301;
     ck_assert_int_eq(ad_repose_calibrate(&other, &c, &res), AD_ERR_INVALID);
     ck_assert_msg(strstr(ad_last_error(), "different") != NULL, "%s", ad_last_error());
-    const char *files[] = {"repose.journal", "part.journal"};
-    remove_dir(dir, files, 2);
+    const char *files[] = {"repose.journal", "part.journal", "killed.journal"};
+    remove_dir(dir, files, 3);
 }
 END_TEST
 
@@ -676,6 +708,188 @@ START_TEST(ucs_calibration_resumes_bit_identical)
 }
 END_TEST
 
+/* ---- the diagnosis proof (ad_rig_prove): killed while its labs run, started again ---- */
+
+/* the proof's log: labs started, and whether the bank was read back */
+typedef struct proof_log {
+    int labs, bank_read;
+} proof_log;
+
+static void proof_logged(const char *line, void *user)
+{
+    proof_log *l = user;
+    l->labs += strncmp(line, "proof: lab ", 11) == 0;
+    l->bank_read += strstr(line, "bank read back") != NULL;
+}
+
+/* A tiny, short rig (coarse 12 mm grains, 5 ms of settling, a pull of at most 30 ms at 0.2 m/s; the
+   regolith of data/materials.txt, whose soft bonds allow a longer time step than gypsum's):
+   about 2 s of CPU a DEM run. One model seed and the two T effects sensor and rope keep the
+   bank to one run, so a proof of 4 cases is 5 DEM runs. Not a meaningful proof: its resuming
+   is tested. */
+static ad_rig_proof_def tiny_proof(ad_rig_def *rig, proof_log *log)
+{
+    ad_material_record recs[8];
+    int n = 0;
+    ck_assert_int_eq(ad_materials_read("data/materials.txt", recs, 8, &n), AD_OK);
+    const ad_material_record *soil = ad_materials_find(recs, n, "regolith");
+    ck_assert_ptr_nonnull(soil);
+    ck_assert_int_eq(ad_rig_def_init(rig, AD_SCALE_TEST, soil, 0.01), AD_OK);
+    rig->bed.coarse = ad_radius_constant(0.012);
+    rig->bed.half_width_m = 0.075;
+    rig->bed.settle_time_s = 0.005;
+    rig->max_time_s = 0.03;
+    rig->rope_speed_m_s = 0.2;
+    rig->sample_rate_Hz = 10000; /* enough points in the ~10 ms until the anchors are out */
+    ad_rig_proof_def d = ad_rig_proof_def_default();
+    d.model = rig;
+    d.cases = 4;
+    d.sensor.sample_rate_Hz = 10000;
+    d.diagnose.seeds = 1;
+    d.diagnose.final_run = 0;
+    d.diagnose.threads = 1; /* the labs one after the other: the kill finds some done */
+    d.diagnose.diagnosis.effects = (1u << AD_EFFECT_SENSOR) | (1u << AD_EFFECT_ROPE);
+    d.diagnose.diagnosis.bootstrap_sets = 10;
+    d.diagnose.log = proof_logged;
+    d.diagnose.user = log;
+    return d;
+}
+
+/* case files written (complete: ad_recording_write renames them into place) */
+static int count_cases(const char *dir)
+{
+    char sub[160];
+    snprintf(sub, sizeof sub, "%s/cases", dir);
+    DIR *dd = opendir(sub);
+    int n = 0;
+    struct dirent *e;
+    while (dd && (e = readdir(dd)))
+        n += strlen(e->d_name) == 12 && !strncmp(e->d_name, "case_", 5) && !strcmp(e->d_name + 8, ".csv");
+    if (dd)
+        closedir(dd);
+    return n;
+}
+
+static void remove_tree(const char *path)
+{
+    struct stat sb;
+    if (lstat(path, &sb) != 0)
+        return;
+    if (S_ISDIR(sb.st_mode)) {
+        DIR *dd = opendir(path);
+        struct dirent *e;
+        char sub[600];
+        while (dd && (e = readdir(dd))) {
+            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, ".."))
+                continue;
+            snprintf(sub, sizeof sub, "%s/%s", path, e->d_name);
+            remove_tree(sub);
+        }
+        if (dd)
+            closedir(dd);
+        rmdir(path);
+    } else
+        remove(path);
+}
+
+static int timing_line(const char *line, int skip)
+{
+    return skip && (!strncmp(line, "proof_seconds:", 14) || !strncmp(line, "Wall time:", 10));
+}
+
+/* the two files agree byte for byte, but for the wall-time lines if skip */
+static void assert_same_file(const char *a, const char *b, int skip)
+{
+    FILE *fa = fopen(a, "r"), *fb = fopen(b, "r");
+    ck_assert_msg(fa && fb, "open %s and %s", a, b);
+    char la[4096], lb[4096];
+    int line = 0;
+    for (;;) {
+        char *ra, *rb;
+        do
+            ra = fgets(la, sizeof la, fa);
+        while (ra && timing_line(la, skip));
+        do
+            rb = fgets(lb, sizeof lb, fb);
+        while (rb && timing_line(lb, skip));
+        line++;
+        ck_assert_msg(!ra == !rb, "%s and %s: different lengths (line %d)", a, b, line);
+        if (!ra)
+            break;
+        ck_assert_msg(!strcmp(la, lb), "%s line %d: '%s' vs '%s'", b, line, lb, la);
+    }
+    fclose(fa);
+    fclose(fb);
+}
+
+START_TEST(killed_proof_resumes_bit_identical)
+{
+    char dir[64], ref_dir[128], run_dir[128], a[300], b[300];
+    temp_dir(dir, sizeof dir);
+    snprintf(ref_dir, sizeof ref_dir, "%s/ref", dir);
+    snprintf(run_dir, sizeof run_dir, "%s/run", dir);
+    ad_rig_def rig;
+    proof_log log = {0, 0};
+    const ad_rig_proof_def d = tiny_proof(&rig, &log);
+    /* the uninterrupted proof */
+    ad_rig_proof_report ref, res;
+    ck_assert_msg(ad_rig_prove(&d, NULL, ref_dir, &ref) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(log.labs, d.cases);
+    ck_assert_int_eq(log.bank_read, 0);
+    /* a child runs the same proof; it is killed once two labs are written */
+    fflush(NULL);
+    const pid_t child = fork();
+    ck_assert_int_ge(child, 0);
+    if (child == 0) {
+        ad_rig_proof_report r;
+        ad_rig_prove(&d, NULL, run_dir, &r);
+        _exit(4); /* not reached in time */
+    }
+    const struct timespec tick = {0, 1000000L};
+    for (int waited = 0; count_cases(run_dir) < 2 && waited < 200000; waited++)
+        nanosleep(&tick, NULL);
+    kill(child, SIGKILL);
+    int status;
+    ck_assert_int_eq(waitpid(child, &status, 0), child);
+    ck_assert_msg(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL, "the child was killed (status %d)", status);
+    const int kept = count_cases(run_dir);
+    ck_assert_msg(kept >= 2 && kept < d.cases, "killed while its labs ran: %d of %d case files", kept, d.cases);
+    /* started again with the same arguments: the bank read back, only the missing labs run */
+    log = (proof_log){0, 0};
+    ck_assert_msg(ad_rig_prove(&d, NULL, run_dir, &res) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(log.bank_read, 1);
+    ck_assert_int_eq(log.labs, d.cases - kept);
+    /* the same result as the uninterrupted proof: the report (but its wall time), the
+       answers, every case file and every case's diagnosis */
+    ck_assert_str_eq(res.answers_hash, ref.answers_hash);
+    ck_assert_int_eq(memcmp(res.floor, ref.floor, sizeof ref.floor), 0);
+    ck_assert_msg(same_bits(res.rms_before_median_N, ref.rms_before_median_N) &&
+                      same_bits(res.rms_after_median_N, ref.rms_after_median_N),
+                  "median RMS %.17g, %.17g vs %.17g, %.17g", res.rms_before_median_N, res.rms_after_median_N,
+                  ref.rms_before_median_N, ref.rms_after_median_N);
+    snprintf(a, sizeof a, "%s/proof.md", ref_dir);
+    snprintf(b, sizeof b, "%s/proof.md", run_dir);
+    assert_same_file(a, b, 1);
+    snprintf(a, sizeof a, "%s/answers.csv", ref_dir);
+    snprintf(b, sizeof b, "%s/answers.csv", run_dir);
+    assert_same_file(a, b, 0);
+    for (int i = 0; i < d.cases; i++) {
+        snprintf(a, sizeof a, "%s/cases/case_%03d.csv", ref_dir, i);
+        snprintf(b, sizeof b, "%s/cases/case_%03d.csv", run_dir, i);
+        assert_same_file(a, b, 0);
+        snprintf(a, sizeof a, "%s/cases/case_%03d/diagnosis.md", ref_dir, i);
+        snprintf(b, sizeof b, "%s/cases/case_%03d/diagnosis.md", run_dir, i);
+        assert_same_file(a, b, 0);
+    }
+    /* a third start runs no lab */
+    log = (proof_log){0, 0};
+    ck_assert_int_eq(ad_rig_prove(&d, NULL, run_dir, &res), AD_OK);
+    ck_assert_int_eq(log.labs, 0);
+    ck_assert_str_eq(res.answers_hash, ref.answers_hash);
+    remove_tree(dir);
+}
+END_TEST
+
 Suite *suite_journal(void)
 {
     Suite *s = suite_create("journal");
@@ -695,5 +909,9 @@ Suite *suite_journal(void)
     tcase_add_test(cal, repose_calibration_resumes_bit_identical);
     tcase_add_test(cal, ucs_calibration_resumes_bit_identical);
     suite_add_tcase(s, cal);
+    TCase *pr = tcase_create("diagnosis proof");
+    tcase_set_timeout(pr, AD_TEST_TIMEOUT_S);
+    tcase_add_test(pr, killed_proof_resumes_bit_identical);
+    suite_add_tcase(s, pr);
     return s;
 }

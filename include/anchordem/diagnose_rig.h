@@ -114,6 +114,24 @@ typedef struct ad_rig_proof_def {
        it is, and the proof measures the diagnosis rather than the scatter between casts) */
     int lab_casts_from_model;
     unsigned long lab_seed0;       /* default 1000 */
+    /* the model's rig: NULL (default) = ad_rig_def_init(scale, soil, depth_m); else this def
+       is the model (its own scale, soil and depth; scale and depth_m above and the soil
+       argument of ad_rig_prove are then not used, and soil may be NULL), e.g. a smaller or
+       shorter rig than a scale's. Its bytes (pointers and threads cleared) enter the key
+       under which a stopped proof's bank and labs are kept, so a resumed proof must be given
+       the same def. */
+    const ad_rig_def *model;
+    /* Spreading the labs over processes (examples/diagnose over MPI ranks, docs/cluster.md),
+       all on one out_dir: stop_after_bank = 1 returns once the model's bank is kept and
+       answers.csv written (the report holds the floors and the answers' hash). Then with
+       lab_share_count = K > 1 each process runs the missing labs of the cases i with
+       i mod K = lab_share_index only, and returns once their case files are written, before
+       any diagnosis; it reads the kept bank back (AD_ERR_STATE if there is none: it never
+       makes one, so that K processes do not write it at once) and writes no file another
+       share writes. A proof then started with the default (0, 0) finds every lab kept and
+       diagnoses. Defaults 0: the whole proof. */
+    int stop_after_bank;
+    int lab_share_index, lab_share_count;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);
 
@@ -135,11 +153,13 @@ typedef struct ad_rig_proof_report {
 /* Runs the proof into out_dir (created): the model's bank (ad_rig_bank_make at the proof's
  * depth), the floors, then per case a lab (packing seed lab_seed0 + case, bond strength
  * perturbed, the planted effects switched on) simulated in full and read through the
- * sensor into cases/case_NNN.csv; the truth goes to answers.csv, which the diagnosis never
- * reads. Each case is then diagnosed blind (ad_rig_diagnose, its report in
- * cases/case_NNN/), scored against the answers, and proof.md written with the confusion
- * matrix, the false-positive rate, power against strength, parameter errors and CI
- * coverage. */
+ * sensor into cases/case_NNN.csv (each written as soon as its lab finishes); the truth goes
+ * to answers.csv, which the diagnosis never reads. Each case is then diagnosed blind
+ * (ad_rig_diagnose, its report in cases/case_NNN/), scored against the answers, and proof.md
+ * written with the confusion matrix, the false-positive rate, power against strength,
+ * parameter errors and CI coverage. Started again on the same out_dir with the same def
+ * (after a crash or a kill), it reads the kept bank back and runs only the labs whose case
+ * file is missing, and ends as an uninterrupted proof would (docs/diagnosis.md §12). */
 ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *soil,
                        const char *out_dir, ad_rig_proof_report *report);
 /* The proof's headline as `key: value` lines on f. */

@@ -205,6 +205,39 @@ static void say(const ad_rig_proof_def *d, const char *line)
         d->diagnose.log(line, d->diagnose.user);
 }
 
+/* One lab: simulated, read through its sensor and written to cases/case_NNN.csv at once
+   (atomically: ad_recording_write renames a complete file into place), so that a proof
+   killed while its labs run keeps every lab that finished. */
+typedef struct lab_jobs {
+    const ad_rig_proof_def *d;
+    ad_rig_def *labs;
+    const ad_sensor_def *sns;
+    const char *const *what;
+    const int *pending;
+    const char *sub;
+} lab_jobs;
+
+static ad_status lab_job(int j, int inner, void *ctx)
+{
+    const lab_jobs *L = ctx;
+    L->labs[j].threads = inner;
+    if (L->d->diagnose.log) {
+#pragma omp critical(ad_rig_log)
+        L->d->diagnose.log(L->what[j], L->d->diagnose.user);
+    }
+    ad_recording *sim = NULL, *rec = NULL;
+    AD_TRY(ad_rig_simulate(&L->labs[j], "libanchordem rig simulation", &sim, NULL));
+    ad_status st = ad_sensor_read(&L->sns[j], sim, "diagnosis proof case; the truth is in answers.csv", &rec);
+    ad_recording_destroy(sim);
+    if (st == AD_OK) {
+        char path[1200];
+        snprintf(path, sizeof path, "%s/case_%03d.csv", L->sub, L->pending[j]);
+        st = ad_recording_write(rec, path);
+    }
+    ad_recording_destroy(rec);
+    return st;
+}
+
 static ad_status diagnose_one(const ad_rig_diagnosis_def *dd, const ad_rig_def *model, const ad_rig_bank *bank,
                               const char *sub, int i, ad_diagnosis_summary *sum, ad_rescore *fin)
 {
@@ -266,6 +299,29 @@ static unsigned long long fnv(unsigned long long h, const void *p, size_t n)
     return h;
 }
 
+/* A caller's model def as bytes, its pointers and thread counts cleared (they do not change
+   a run's result) */
+static unsigned long long model_def_hash(unsigned long long h, const ad_rig_def *m)
+{
+    ad_rig_def c;
+    memcpy(&c, m, sizeof c);
+    c.threads = 0;
+    c.bed.bond = NULL;
+    c.bed.progress = NULL;
+    c.bed.user = NULL;
+    c.critical.on_trial = NULL;
+    c.critical.on_trial_user = NULL;
+    c.critical.journal_path = NULL;
+    ad_scenario_def *t = &c.critical.trial;
+    t->snapshot_dir = t->snapshot_prefix = NULL;
+    t->threads = 0;
+    t->progress = NULL;
+    t->user = NULL;
+    t->on_end = NULL;
+    t->on_end_user = NULL;
+    return fnv(h, &c, sizeof c);
+}
+
 static int same_files(const char *a, const char *b)
 {
     FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
@@ -296,7 +352,7 @@ static int readable(const char *path)
    settings): a proof started again with the same arguments reads it back instead of running
    it again (nothing of value lost with a stopped run). */
 static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, unsigned long long h,
-                           const char *dir, ad_rig_bank *bank)
+                           const char *dir, ad_rig_bank *bank, int kept_only)
 {
     char bdir[1100], key[1200], path[1300], want[256], have[256] = "";
     snprintf(bdir, sizeof bdir, "%s/bank", dir);
@@ -335,6 +391,9 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
         }
         ad_rig_bank_free(bank);
     }
+    if (kept_only)
+        return ad_fail(NULL, AD_ERR_STATE, "proof: a share of the labs needs the model's bank kept in '%s' "
+                       "(run the proof with stop_after_bank first)", bdir);
     AD_TRY(ad_rig_bank_make(&d->diagnose, model, bank));
     ad_status st = make_dir(bdir) ? AD_OK : ad_fail(NULL, AD_ERR_IO, "proof: cannot create '%s'", bdir);
     for (int s = 0; s < bank->seeds && st == AD_OK; s++) {
@@ -358,11 +417,18 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
     return st;
 }
 
-ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil, const char *dir,
+ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *soil, const char *dir,
                        ad_rig_proof_report *rep)
 {
-    if (!d || !soil || !dir || !rep)
+    if (!def || (!soil && !def->model) || !dir || !rep)
         return ad_fail(NULL, AD_ERR_NULL, "ad_rig_prove: NULL argument");
+    /* a model def given: its scale and depth are the proof's (the report names them) */
+    ad_rig_proof_def dl = *def;
+    if (def->model) {
+        dl.scale = def->model->scale;
+        dl.depth_m = def->model->probe.anchor_depth_m;
+    }
+    const ad_rig_proof_def *d = &dl;
     memset(rep, 0, sizeof *rep);
     if (d->cases < 4 || d->cases > 1000)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: cases = %d; must be in 4..1000", d->cases);
@@ -373,20 +439,34 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     if (!(d->strength_lo > 0 && d->strength_hi >= d->strength_lo))
         return ad_fail(NULL, AD_ERR_INVALID, "proof: strength_lo = %g, strength_hi = %g; need 0 < lo <= hi",
                        d->strength_lo, d->strength_hi);
+    const int sharing = d->lab_share_count > 1;
+    if (d->lab_share_count < 0 || d->lab_share_index < 0 ||
+        (sharing ? d->lab_share_index >= d->lab_share_count : d->lab_share_index != 0) ||
+        (sharing && d->stop_after_bank))
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: lab_share_index = %d, lab_share_count = %d, stop_after_bank = %d; "
+                       "need 0 <= index < count (or both 0), and no share with stop_after_bank",
+                       d->lab_share_index, d->lab_share_count, d->stop_after_bank);
     const double t0 = (double)time(NULL);
     char path[1200], sub[1100];
     snprintf(sub, sizeof sub, "%s/cases", dir);
     if (!make_dir(dir) || !make_dir(sub))
         return ad_fail(NULL, AD_ERR_IO, "proof: cannot create '%s': %s", sub, strerror(errno));
     ad_rig_def model;
-    AD_TRY(ad_rig_def_init(&model, d->scale, soil, d->depth_m));
+    if (d->model)
+        model = *d->model;
+    else
+        AD_TRY(ad_rig_def_init(&model, d->scale, soil, d->depth_m));
     model.threads = d->diagnose.threads;
     /* what the labs and the bank depend on, in canonical text: the material as the materials
        file writes it, the scale, the depth, the sensor */
     unsigned long long h = 1469598103934665603ull;
     {
         char mpath[1200], txt[512];
-        snprintf(mpath, sizeof mpath, "%s/model_material.txt", dir);
+        /* a share writes its own copy (the shares run at once; the text is the same) */
+        if (sharing)
+            snprintf(mpath, sizeof mpath, "%s/model_material.share%d.txt", dir, d->lab_share_index);
+        else
+            snprintf(mpath, sizeof mpath, "%s/model_material.txt", dir);
         AD_TRY(ad_materials_write(mpath, &model.soil, 1));
         FILE *mf = fopen(mpath, "rb");
         int ch;
@@ -396,15 +476,19 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
         }
         if (mf)
             fclose(mf);
+        if (sharing)
+            remove(mpath);
         const ad_sensor_def *sn = &d->sensor;
         snprintf(txt, sizeof txt, "%s %.17g %s | %.17g %.17g %.17g %.17g %.17g %.17g %d %.17g %.17g %.17g %.17g %.17g",
                  ad_scale_name(d->scale), d->depth_m, ad_version_string(), sn->gain, sn->offset_N, sn->delay_s,
                  sn->noise_sd_N, sn->noise_ar1, sn->sample_rate_Hz, sn->anchor_channels, sn->clip_N, sn->stick_slip_N,
                  sn->stick_slip_period_s, sn->creep_fraction, sn->creep_time_s);
         h = fnv(h, txt, strlen(txt));
+        if (d->model)
+            h = model_def_hash(h, d->model);
     }
     ad_rig_bank bank;
-    AD_TRY(bank_kept(d, &model, h, dir, &bank));
+    AD_TRY(bank_kept(d, &model, h, dir, &bank, sharing));
     pv_noise nz;
     ad_status st = pv_noise_make(&bank, d->sensor.noise_sd_N, !d->lab_casts_from_model, &nz);
     if (st != AD_OK) {
@@ -428,7 +512,10 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
        arguments finds the same answers, and keeps the case files already written. */
     char next[1300];
     snprintf(path, sizeof path, "%s/answers.csv", dir);
-    snprintf(next, sizeof next, "%s/answers.next", dir);
+    if (sharing)
+        snprintf(next, sizeof next, "%s/answers.next%d", dir, d->lab_share_index);
+    else
+        snprintf(next, sizeof next, "%s/answers.next", dir);
     if (st == AD_OK)
         st = write_answers(next, cs, d->cases, h);
     const int resume = st == AD_OK && same_files(next, path);
@@ -441,13 +528,20 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
                  rep->answers_hash, resume ? "; resuming: the case files present are kept" : "");
         say(d, line);
     }
+    if (st == AD_OK && d->stop_after_bank) {
+        free(cs);
+        free(sum);
+        free(fin);
+        ad_rig_bank_free(&bank);
+        rep->seconds = (double)time(NULL) - t0;
+        return AD_OK;
+    }
     /* 1. the labs, all simulated and written before any is diagnosed */
     ad_rig_def *labs = st == AD_OK ? calloc((size_t)d->cases, sizeof *labs) : NULL;
     ad_sensor_def *sns = st == AD_OK ? calloc((size_t)d->cases, sizeof *sns) : NULL;
-    ad_recording **sims = st == AD_OK ? calloc((size_t)d->cases, sizeof *sims) : NULL;
     char (*what)[96] = st == AD_OK ? calloc((size_t)d->cases, sizeof *what) : NULL;
     const char **wp = st == AD_OK ? calloc((size_t)d->cases, sizeof *wp) : NULL;
-    if (st == AD_OK && (!labs || !sns || !sims || !what || !wp))
+    if (st == AD_OK && (!labs || !sns || !what || !wp))
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
     /* the labs still to run (all, unless resuming), compacted into jobs 0..n_run */
     int *pending = st == AD_OK ? calloc((size_t)d->cases, sizeof *pending) : NULL;
@@ -456,7 +550,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
     for (int i = 0; i < d->cases && st == AD_OK; i++) {
         snprintf(path, sizeof path, "%s/case_%03d.csv", sub, i);
-        if (resume && readable(path))
+        if ((resume && readable(path)) || (sharing && i % d->lab_share_count != d->lab_share_index))
             continue;
         st = lab_def(d, &model, &cs[i], &labs[n_run], &sns[n_run]);
         snprintf(what[n_run], sizeof what[n_run], "proof: lab %d of %d (packing seed %lu)", i + 1, d->cases,
@@ -464,24 +558,23 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
         wp[n_run] = what[n_run];
         pending[n_run++] = i;
     }
-    if (st == AD_OK)
-        st = ad_rig_simulate_many(&d->diagnose, labs, wp, n_run, sims);
-    for (int j = 0; j < n_run && st == AD_OK; j++) {
-        ad_recording *rec;
-        snprintf(path, sizeof path, "%s/case_%03d.csv", sub, pending[j]);
-        st = ad_sensor_read(&sns[j], sims[j], "diagnosis proof case; the truth is in answers.csv", &rec);
-        if (st == AD_OK)
-            st = ad_recording_write(rec, path);
-        ad_recording_destroy(rec);
+    if (st == AD_OK) {
+        lab_jobs lj = {d, labs, sns, wp, pending, sub};
+        st = ad_run_jobs(n_run, d->diagnose.threads, lab_job, &lj, "proof: lab");
     }
-    for (int j = 0; sims && j < n_run; j++)
-        ad_recording_destroy(sims[j]);
     free(pending);
     free(labs);
     free(sns);
-    free(sims);
     free(what);
     free(wp);
+    if (st == AD_OK && sharing) { /* this share's labs are written: the rest is another call's */
+        free(cs);
+        free(sum);
+        free(fin);
+        ad_rig_bank_free(&bank);
+        rep->seconds = (double)time(NULL) - t0;
+        return AD_OK;
+    }
     /* 2. blind: each case read back from its file and diagnosed, on min(threads, cases)
        threads (each case's final DEM run with the threads left over) */
     if (st == AD_OK)
