@@ -197,16 +197,26 @@ installcheck: deps
 	test ! -e $(STAGE)/lib/pkgconfig/anchordem.pc
 	@echo "installcheck: OK"
 
-# libFuzzer harnesses (clang; Debian clang + libclang-rt-14-dev): build/fuzz/<name>;
-# run e.g. build/fuzz/fuzz_materials -max_total_time=60 (seeds: data/materials.txt,
-# fuzz/seeds_stl/, fuzz/seeds_recording/; .ci/run shows the CI invocations)
+# libFuzzer harnesses (clang; Debian clang + libclang-rt-14-dev): build/fuzz/<name>, one per
+# reader (recording CSV, materials file, STL mesh, checkpoint, study journal); run e.g.
+# build/fuzz/fuzz_materials -max_total_time=60 (seeds: data/materials.txt, fuzz/seeds_stl/,
+# fuzz/seeds_recording/, fuzz/seeds_checkpoint/, fuzz/seeds_journal/; .ci/run shows the CI
+# invocations)
+# The library is compiled once for all harnesses (coverage-instrumented objects in
+# build/fuzz/obj, -fsanitize=fuzzer-no-link), each harness linked against them.
 FUZZ_SRC := $(sort $(wildcard fuzz/*.c))
-fuzz:
-	@mkdir -p build/fuzz
-	for s in $(FUZZ_SRC); do \
-	  clang $(CPPFLAGS_ALL) -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -fopenmp \
-	    -Wno-pass-failed -fsanitize=fuzzer,address,undefined $$s $(LIB_SRC) $(LIBS_DEP) \
-	    -o build/fuzz/$$(basename $$s .c) || exit 1; done
+FUZZ_BIN := $(patsubst fuzz/%.c,build/fuzz/%,$(FUZZ_SRC))
+FUZZ_OBJ := $(patsubst lib/%.c,build/fuzz/obj/%.o,$(LIB_SRC))
+FUZZ_CFLAGS := $(CPPFLAGS_ALL) -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -fopenmp -Wno-pass-failed
+fuzz: $(FUZZ_BIN)
+.SECONDARY: $(FUZZ_OBJ)
+
+build/fuzz/obj/%.o: lib/%.c $(wildcard include/anchordem/*.h) $(wildcard lib/*/*.h)
+	@mkdir -p $(dir $@)
+	clang $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link,address,undefined -c $< -o $@
+
+build/fuzz/%: fuzz/%.c $(FUZZ_OBJ)
+	clang $(FUZZ_CFLAGS) -fsanitize=fuzzer,address,undefined $< $(FUZZ_OBJ) $(LIBS_DEP) -o $@
 
 # Seed checkpoints of fuzz/fuzz_checkpoint.c (small valid files covering every section; made
 # again whenever the checkpoint format changes): fuzz/seeds_checkpoint/*.adck
@@ -218,10 +228,15 @@ fuzz-seeds: deps $(STATIC)
 
 # The whole Check binary under valgrind memcheck (apt-get install valgrind): no fork, so
 # valgrind sees the cases; definite and indirect leaks are errors; tests/valgrind.supp holds
-# the suppressions (libgomp's thread pool). Some 30-50x slower than natively: the full suite
-# takes hours on 2 cores (calib's compression and repose cases dominate; checkpoint ~8 min,
-# materials + shapes + probe + study ~5 min), so it is not part of .ci/run; select with
-# CK_RUN_SUITE=<suite> and CK_RUN_CASE=<case>, as for make check.
+# the suppressions (libgomp's thread pool). Some 30-100x slower than natively: the full suite
+# takes hours on 2 cores (calib's compression and repose cases, validate's rig and scenario's
+# probe dominate), so it is not part of .ci/run; select with CK_RUN_SUITE=<suite> and
+# CK_RUN_CASE=<case>, as for make check. Measured 2026-12-13 (one suite at a time on a loaded
+# host), 0 errors and 0 bytes definitely or indirectly lost each: common 3 s, contact 2 s,
+# materials 2 s, shapes 4 s, record 2 s, study 4 s, recording 11 s, probe 73 s, checkpoint
+# 104 s, bond 106 s, physics 484 s, diagnose 31 min, validate's "surface" case 58 s; journal:
+# one uninitialised read (a refusal message quoted past its line; fixed, with a test). Not
+# yet run through: bed, calib, scenario, validate's "rig" case, journal since then.
 VALGRIND ?= valgrind
 VALGRIND_FLAGS ?= --tool=memcheck --leak-check=full --errors-for-leak-kinds=definite,indirect \
     --error-exitcode=1 --num-callers=30 --suppressions=tests/valgrind.supp

@@ -13,6 +13,9 @@ DIRS=${CHECK_MPI_DIRECTIONS:-3}
 OUT=${CHECK_MPI_OUT:-build/check_mpi}
 # containers run as root; OpenMPI refuses that unless told
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_WAIT_POLICY=PASSIVE
+# CHECK_MPI_ONLY: the parts to run (default "stable_region calibrate diagnose")
+ONLY=${CHECK_MPI_ONLY:-stable_region calibrate diagnose}
+part() { case " $ONLY " in *" $1 "*) return 0 ;; esac; return 1; }
 FILES="stable_region.csv table4.md stable_region.vtk region_horizontal.dat region_vertical.dat region_3d.dat"
 rm -rf "$OUT"
 mkdir -p "$OUT"
@@ -27,6 +30,7 @@ same() { # $1 $2: the region files and the stdout figures (not the timings and c
   cmp "$OUT/figures_a" "$OUT/figures_b" || { echo "check-mpi: stdout figures differ ($3)" >&2; exit 1; }
 }
 
+if part stable_region; then
 t0=$(date +%s)
 "$SERIAL_BIN" $args --threads 2 --out "$OUT/serial" > "$OUT/serial.txt" 2> "$OUT/serial.err"
 t1=$(date +%s)
@@ -47,10 +51,12 @@ same "$OUT/serial" "$OUT/serial_again" "$OUT/serial_again.txt"
 echo "check-mpi: stable_region OK: $DIRS directions, $(sed -n 's/^trials_run: //p' "$OUT/serial.txt") trials;" \
      "serial $((t1 - t0)) s, 2 ranks $((t2 - t1)) s; region files byte-identical;" \
      "resumed over 2 ranks and serially on the ranks' journal: 0 trials"
+fi
 
 # calibrate: the compression test's seeds over 2 ranks (seed s on rank (s - 1) mod 2). The
 # sigma_c fit is rank 0's sequential part: the MPI run reads it back from a copy of the
 # serial run's journal, so what runs over the ranks is what is spread, the seeds.
+if part calibrate; then
 CAL_MPI=$(dirname "$MPI_BIN")/calibrate
 CAL_SERIAL=$(dirname "$SERIAL_BIN")/calibrate
 cal="--test compression --material regolith --scale test --seeds ${CHECK_MPI_SEEDS:-2}"
@@ -73,14 +79,18 @@ grep -q 'runs from the journal' "$OUT/cal_mpi2.err" ||
 for f in materials.txt regolith_ucs_seed1.csv; do
   cmp "$OUT/cal_serial/$f" "$OUT/cal_mpi2/$f" || { echo "check-mpi: calibrate: $f differs" >&2; exit 1; }
 done
-cmp "$OUT/cal_serial.txt" "$OUT/cal_mpi2.txt" || { echo "check-mpi: calibrate: stdout figures differ" >&2; exit 1; }
+grep -v '^materials_file:' "$OUT/cal_serial.txt" > "$OUT/figures_a" # the --out paths differ
+grep -v '^materials_file:' "$OUT/cal_mpi2.txt" > "$OUT/figures_b"
+cmp "$OUT/figures_a" "$OUT/figures_b" || { echo "check-mpi: calibrate: stdout figures differ" >&2; exit 1; }
 echo "check-mpi: calibrate OK: $(sed -n 's/^seeds: //p' "$OUT/cal_serial.txt") seeds," \
      "ucs_Pa $(sed -n 's/^ucs_Pa: //p' "$OUT/cal_serial.txt"); serial $((t1 - t0)) s (with the fit)," \
      "2 ranks $((t2 - t1)) s; materials file, seed-1 curve and figures byte-identical"
+fi
 
 # diagnose --prove: the proof's labs over 2 ranks (rank 0 the bank and the answers, each rank
 # its share of the labs, rank 0 the diagnoses). Regolith, whose soft bonds make a test-scale
 # DEM run a few seconds; 4 cases, one model seed, two T effects.
+if part diagnose; then
 DG_MPI=$(dirname "$MPI_BIN")/diagnose
 DG_SERIAL=$(dirname "$SERIAL_BIN")/diagnose
 prove="--prove --scale test --material regolith --cases ${CHECK_MPI_CASES:-4} --seeds 1 --bootstrap 10 --effects sensor,rope"
@@ -105,3 +115,4 @@ labs=$(grep -c '^diagnose: proof: lab [0-9]* of' "$OUT/prove_mpi2.err" || true)
   { echo "check-mpi: diagnose --prove: $labs labs run over 2 ranks; want ${CHECK_MPI_CASES:-4}" >&2; exit 1; }
 echo "check-mpi: diagnose --prove OK: $(sed -n 's/^cases: //p' "$OUT/prove_serial.txt") cases; serial $((t1 - t0)) s," \
      "2 ranks $((t2 - t1)) s; proof.md, answers, case files and figures byte-identical"
+fi

@@ -231,6 +231,31 @@ START_TEST(another_study_is_refused)
     const char *second = (const char *)memchr(buf, '\n', n) + 1; /* the entry line, without its header */
     append_bytes(path, second, n - (size_t)(second - buf));
     ck_assert_int_eq(ad_journal_open(path, "critical", 0x1111, &j), AD_ERR_INVALID);
+    /* a short foreign line: the message quotes that line only, not what follows it (the
+       quote once ran on into the next line, and past the end of the data: valgrind) */
+    char path3[160];
+    snprintf(path3, sizeof path3, "%s/short.txt", dir);
+    ck_assert_int_eq(ad_journal_open(path3, "critical", 0x2222, &j), AD_OK);
+    const char *one[1] = {"a"};
+    const double v1[1] = {1};
+    ck_assert_int_eq(ad_journal_put(j, "t", one, v1, 1), AD_OK);
+    ad_journal_close(j);
+    f = fopen(path3, "rb");
+    const size_t n3 = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    const char *line3 = (const char *)memchr(buf, '\n', n3) + 1;
+    ck_assert_msg(n3 - (size_t)(line3 - buf) < 60, "a line shorter than the quote (%zu bytes)", n3 - (size_t)(line3 - buf));
+    char mixed[160];
+    snprintf(mixed, sizeof mixed, "%s/mixed.txt", dir);
+    ck_assert_int_eq(ad_journal_open(mixed, "critical", 0x1111, &j), AD_OK);
+    ad_journal_close(j);
+    append_bytes(mixed, line3, n3 - (size_t)(line3 - buf));
+    append_bytes(mixed, "#MARKER after the foreign line\n", 31);
+    ck_assert_int_eq(ad_journal_open(mixed, "critical", 0x1111, &j), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "MARKER") == NULL && strstr(ad_last_error(), "t | a=1") != NULL, "%s",
+                  ad_last_error());
+    remove(path3);
+    remove(mixed);
     /* not a journal at all: refused, and left as it was */
     snprintf(csv, sizeof csv, "%s/data.csv", dir);
     f = fopen(csv, "w");

@@ -130,9 +130,11 @@ static ad_status parse_line(ad_journal *j, const char *s, size_t n, int *seen_he
     if (s[0] == '#')
         return AD_OK; /* a comment */
     if (n < 18 || s[16] != ' ' || memcmp(s, hash_hex, 16) != 0)
+        /* s is not terminated at n: both quotes are bounded by the line (valgrind saw the
+           longer one read past it, into the rest of the read buffer) */
         return ad_fail(NULL, AD_ERR_INVALID,
-                       "journal '%s': a line of a different study (def hash %.16s, this study's %s): '%.60s'", j->path,
-                       s, hash_hex, s);
+                       "journal '%s': a line of a different study (def hash %.*s, this study's %s): '%.*s'", j->path,
+                       (int)(n < 16 ? n : 16), s, hash_hex, (int)(n < 60 ? n : 60), s);
     const char *key = s + 17, *end = s + n;
     const char *bar = NULL;
     for (const char *p = key; p + 2 < end; p++)
