@@ -6,6 +6,8 @@
  *
  *   diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]
  *            [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]
+ *            [--strength-runs K]   (K DEM runs per seed at perturbed bond strengths: the null
+ *                                   re-tunes through them; 0: by a force scale; default 2)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
  *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
  *
@@ -39,8 +41,10 @@ static void usage(void)
 {
     fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
                     "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
+                    "                [--strength-runs K]\n"
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
-                    "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n");
+                    "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
+                    "                [--bank-runs K] [--strength-runs K]\n");
 }
 
 int main(int argc, char **argv)
@@ -50,7 +54,7 @@ int main(int argc, char **argv)
     const char *effects = NULL;
     int lab_casts_from_model = 0;
     double theta_sd = -1;
-    int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0;
+    int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -79,6 +83,8 @@ int main(int argc, char **argv)
             theta_sd = atof(argv[++i]);
         else if (!strcmp(a, "--bank-runs") && v)
             bank_runs = atoi(argv[++i]);
+        else if (!strcmp(a, "--strength-runs") && v)
+            strength_runs = atoi(argv[++i]);
         else if (!strcmp(a, "--effects") && v)
             effects = argv[++i];
         else if (!strcmp(a, "--bootstrap") && v)
@@ -112,6 +118,8 @@ int main(int argc, char **argv)
         dd.diagnosis.bootstrap_sets = bootstrap;
     if (bank_runs > 0)
         dd.bank_runs = bank_runs;
+    if (strength_runs >= 0)
+        dd.strength_runs = strength_runs;
     if (effects) {
         /* a comma-separated list of catalogue names */
         dd.diagnosis.effects = 0;

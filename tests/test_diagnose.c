@@ -790,6 +790,77 @@ START_TEST(test_emulator_site_strength)
 }
 END_TEST
 
+/* ---- the null re-tuned through a strength bank ----
+ * A bonded bed answers a weaker bond by breaking earlier: here the soil law at bond strength
+ * θ peaks at θ·fpk after θ·xpk (the same initial stiffness), which no force scale F' = sF
+ * reproduces. A recording of a lab at θ = 0.93 (1.4 prior sd), noise only, must come out
+ * "no mismatch" with the strength re-tuned through the bank, and s must recover θ. */
+#define TOL_STRENGTH 0.01 /* re-tuned bond-strength factor against the lab's, absolute */
+static gen gen_theta(double theta)
+{
+    gen g = gen_default();
+    g.fpk *= theta;
+    g.xpk *= theta;
+    return g;
+}
+
+START_TEST(test_strength_bank_null)
+{
+    const double theta = 0.93;
+    double factors[2];
+    ck_assert_int_eq(ad_rig_strength_values(0.05, 2, factors), AD_OK);
+    ck_assert_rel(factors[0], exp(-0.125), 1e-12, "strength bank factor below 1");
+    ck_assert_rel(factors[1], exp(0.125), 1e-12, "strength bank factor above 1");
+    gen gb = gen_theta(1.0), gr = gen_theta(theta);
+    gr.noise_F = 0.3;
+    gr.noise_X = 1e-6;
+    gr.noise_A = 0.2;
+    gr.seed = 7;
+    ad_recording *base = gen_run(&gb), *rec = gen_run(&gr), *bank[2];
+    for (int k = 0; k < 2; k++) {
+        gen g = gen_theta(factors[k]);
+        bank[k] = gen_run(&g);
+    }
+    for (int with = 0; with < 2; with++) {
+        ad_diagnosis_def def = test_def();
+        ad_diagnosis *d;
+        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+        const ad_recording *seeds[1] = {base};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+        if (with)
+            ck_assert_msg(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, factors, 2) == AD_OK,
+                          "%s", ad_diagnosis_errmsg(d));
+        ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+        ad_diagnosis_summary s;
+        ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+        if (with) {
+            ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "strength bank: verdict %s (%s)",
+                          ad_verdict_name(s.verdict), s.message);
+            ck_assert_msg(fabs(s.strength_scale - theta) <= TOL_STRENGTH, "re-tuned strength %g, lab %g",
+                          s.strength_scale, theta);
+        } else /* the force scale cannot re-tune it: something is (wrongly) found */
+            ck_assert_msg(s.verdict != AD_VERDICT_NO_MISMATCH, "force scale: verdict %s (%s)",
+                          ad_verdict_name(s.verdict), s.message);
+        ad_diagnosis_destroy(d);
+    }
+    /* bad input */
+    ad_diagnosis_def def = test_def();
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+    const double one[2] = {1.0, 1.1};
+    ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, one, 2), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 1, (const ad_recording *const *)bank, factors, 2), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, factors, 2), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, factors, 2), AD_ERR_STATE);
+    ad_diagnosis_destroy(d);
+    destroy_all(bank, 2);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* ---- two conditions: a joint fit and the leave-one-condition-out check; the report ---- */
 START_TEST(test_two_conditions_report)
 {
@@ -1097,6 +1168,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_out_of_catalogue);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
+    tcase_add_test(fit, test_strength_bank_null);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
     TCase *bad = tcase_create("bad_input");

@@ -230,6 +230,20 @@ int ad_diagnosis_condition_count(const ad_diagnosis *d);
 ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
                                 const ad_recording *const *runs, const double *values, int k);
 
+/* Adds the strength bank of condition (0-based): k >= 1 DEM runs of the condition at the
+ * calibrated parameters but the bond strengths (critical normal and shear stress) scaled by
+ * factors[0..k) (distinct, in [0.5, 2], not 1: the baseline stands for 1), with the
+ * baseline's columns (and, for a condition compared with one cast, on that cast). The null
+ * then re-tunes the calibrated strength through DEM: its strength s (and every candidate's)
+ * is the bond-strength factor, the curve at s emulated over the bank as an R effect's is
+ * (ad_diagnosis_add_bank), with the prior (s − 1)/strength_prior_sd and the fit range the
+ * bank's span and 10 % beyond; an R effect's emulated curve carries the strength's change
+ * on top, to first order in normalised time. Without it s is a force scale (F' = sF).
+ * AD_ERR_NULL, AD_ERR_INVALID, AD_ERR_STATE (a strength bank exists; after run),
+ * AD_ERR_NOMEM. */
+ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const ad_recording *const *runs,
+                                         const double *factors, int k);
+
 /* Runs the pipeline (docs/diagnosis.md): noise and AR(1) ρ per channel from the residual's
  * second differences (plus seed scatter), the mismatch map (phases, feature deltas / σ, PELT
  * change points of the residual), the null fit (strength scale s with its Gaussian prior)

@@ -48,6 +48,10 @@ typedef struct ad_rig_diagnosis_def {
                                     realisation scatter); default 3 */
     unsigned long first_seed;    /* seeds first_seed, first_seed + 1, ...; default 1 */
     int bank_runs;               /* DEM runs per R effect and condition, 2..8; default 3 */
+    int strength_runs;           /* DEM runs per packing seed at perturbed bond strengths (the
+                                    null re-tunes the calibrated strength through them,
+                                    ad_diagnosis_add_strength_bank), 0..8; 0: the null
+                                    re-tunes by a force scale; default 2 */
     int final_run;               /* 1 (default): a real DEM run at the fitted values of the
                                     chosen effect, and the fit re-scored on it */
     int threads;                 /* OpenMP threads per DEM run (0: all) */
@@ -66,6 +70,9 @@ typedef struct ad_rig_bank {
     int runs[AD_EFFECT_COUNT];               /* 0 for T effects and disabled ones */
     double value[AD_EFFECT_COUNT][8];
     ad_recording *run[AD_EFFECT_COUNT][8];
+    int strength_runs;                       /* per seed; 0 if none */
+    double strength_value[8];                /* the bond-strength factors */
+    ad_recording *strength_run[16][8];       /* [seed][value] */
 } ad_rig_bank;
 ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_def *rig, ad_rig_bank *out);
 void ad_rig_bank_free(ad_rig_bank *bank);
@@ -75,6 +82,15 @@ void ad_rig_bank_free(ad_rig_bank *bank);
  * count. On failure the message names the run. */
 ad_status ad_rig_simulate_many(const ad_rig_diagnosis_def *def, ad_rig_def *rigs, const char *const *what,
                                int n, ad_recording **out);
+
+/* The strength part of a bank alone (bank->baseline and the R runs left as they are):
+ * def->strength_runs runs per seed at the factors ad_rig_strength_values gives for
+ * def->diagnosis.strength_prior_sd, the critical normal and shear stresses of the bonds
+ * scaled. */
+ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_def *rig, ad_rig_bank *bank);
+/* The strength bank's factors: k points evenly spaced in ln(factor) over ±2.5 sd from k + 1
+ * candidates, the one nearest 1 left out (the baseline stands for it); k in 1..8. */
+ad_status ad_rig_strength_values(double sd, int k, double *factors);
 
 /* The bank's values for an R effect: k points evenly spaced over its bounds (on a log scale
  * for a factor) from k + 1 candidates, the one nearest the null value left out. */
@@ -119,11 +135,14 @@ ad_rig_proof_def ad_rig_proof_def_default(void);
 
 typedef struct ad_rig_proof_report {
     ad_score_result score;
-    /* detection floor of each effect parameter: the distance from its null value (on a log
-       scale for a factor: |ln(p / null)|) at which a force curve moves by 2 σ at some point,
-       σ the diagnosis's noise model (sensor noise and the model seeds' scatter); NaN when the
-       parameter's bounds are reached first (not planted then) */
+    /* detection floor of each effect parameter: the smallest distance from its null value
+       (on a log scale for a factor: |ln(p / null)|) at which the selection accepts it in a
+       pilot (the model's first cast with the effect, read through the proof's sensor, diagnosed
+       as a case is with that effect the only candidate and floor_threshold as the threshold:
+       ΔBIC over the re-tuned null beyond it, interval excluding the null, a feature moved);
+       NaN when it is not accepted within its bounds (not planted then) */
     double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
+    double floor_threshold;          /* the pilot's bootstrap threshold (ΔBIC) */
     int pair_cases, pair_one_named;  /* two-effect mixtures, and those explained by one of
                                         the two */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */

@@ -117,6 +117,10 @@ static void cond_free(dg_cond *c)
     }
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         dg_emulator_destroy(c->emu[e]);
+    dg_emulator_destroy(c->emu_s);
+    dg_trace_free(&c->emu_s_tr);
+    dg_trace_free(&c->emu_s_null);
+    dg_trace_free(&c->emu_mix_tr);
     memset(c, 0, sizeof *c);
 }
 
@@ -370,6 +374,67 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, cons
         dg_trace_free(&tr[i]);
     free(tr);
     return st == AD_OK ? AD_OK : ad_fail_keep(&d->err, st);
+}
+
+ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const ad_recording *const *runs,
+                                         const double *factors, int k)
+{
+    if (!d)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_add_strength_bank: d is NULL");
+    if (!runs || !factors)
+        return ad_fail(&d->err, AD_ERR_NULL, "ad_diagnosis_add_strength_bank: %s is NULL",
+                       !runs ? "runs" : "factors");
+    if (d->ran)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_add_strength_bank: the diagnosis has run");
+    if (condition < 0 || condition >= d->n_cond)
+        return ad_fail(&d->err, AD_ERR_INVALID, "ad_diagnosis_add_strength_bank: condition = %d; must be in 0..%d",
+                       condition, d->n_cond - 1);
+    if (k < 1 || k > 64)
+        return ad_fail(&d->err, AD_ERR_INVALID, "ad_diagnosis_add_strength_bank: k = %d runs; must be in 1..64", k);
+    dg_cond *c = &d->cond[condition];
+    if (c->emu_s)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_add_strength_bank: condition %s has a strength bank",
+                       c->name);
+    for (int i = 0; i < k; i++) {
+        if (!runs[i])
+            return ad_fail(&d->err, AD_ERR_NULL, "ad_diagnosis_add_strength_bank: runs[%d] is NULL", i);
+        if (!(factors[i] >= 0.5 && factors[i] <= 2.0) || factors[i] == 1.0)
+            return ad_fail(&d->err, AD_ERR_INVALID,
+                           "ad_diagnosis_add_strength_bank: factors[%d] = %g; must be in [0.5, 2] and not 1 "
+                           "(the baseline stands for 1)", i, factors[i]);
+    }
+    dg_trace *tr = calloc((size_t)k, sizeof *tr);
+    ad_status st = tr ? AD_OK : ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
+    for (int i = 0; st == AD_OK && i < k; i++) {
+        st = dg_trace_from_recording(runs[i], "a strength bank run", &tr[i]);
+        for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++)
+            if (c->has[ch] && !tr[i].ch[ch])
+                st = ad_fail(NULL, AD_ERR_INVALID,
+                             "ad_diagnosis_add_strength_bank: runs[%d] lacks column %s, which condition %s uses",
+                             i, dg_channel_names[ch], c->name);
+    }
+    dg_emulator *e = NULL;
+    if (st == AD_OK)
+        st = dg_emulator_create(DG_EMU_STRENGTH, &c->base, 1.0, tr, factors, k, d->def.onset_fraction, &e);
+    int has[DG_NCH];
+    for (int ch = 0; ch < DG_NCH; ch++)
+        has[ch] = c->has[ch];
+    if (st == AD_OK && (dg_trace_alloc(&c->emu_s_tr, DG_EMU_MAX_POINTS, has) != AD_OK ||
+                        dg_trace_alloc(&c->emu_s_null, DG_EMU_MAX_POINTS, has) != AD_OK))
+        st = ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
+    if (st == AD_OK)
+        st = dg_emulator_eval_timed(e, 1.0, &c->emu_s_null, &c->tpk_null, &c->tend_null);
+    for (int i = 0; tr && i < k; i++)
+        dg_trace_free(&tr[i]);
+    free(tr);
+    if (st != AD_OK) {
+        dg_emulator_destroy(e);
+        dg_trace_free(&c->emu_s_tr);
+        dg_trace_free(&c->emu_s_null);
+        return ad_fail_keep(&d->err, st);
+    }
+    c->emu_s = e;
+    return AD_OK;
 }
 
 /* ---- results ---- */

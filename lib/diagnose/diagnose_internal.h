@@ -97,6 +97,16 @@ void dg_emulator_span(const dg_emulator *e, double *lo, double *hi);
 /* The emulated curve at p into out (room for DG_EMU_MAX_POINTS points; the channels present in
  * both out and the bank). */
 ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out);
+/* The same, with the emulated curve's peak time and duration (NULL to skip). */
+ad_status dg_emulator_eval_timed(const dg_emulator *e, double p, dg_trace *out, double *tpk, double *tend);
+/* The effect id of the bond-strength emulator (the null's re-tuning through DEM runs). */
+#define DG_EMU_STRENGTH AD_EFFECT_COUNT
+/* Two changes of one baseline b combined to first order in normalised time: a (an R effect's
+ * emulated curve, or a re-run) plus s − b (the strength emulator at s against its null
+ * value), at a's points; the peak time and duration shift by those of s − b. Each trace comes
+ * with its peak time and duration (from its first time). out has room for a->n points. */
+ad_status dg_emulator_combine(const dg_trace *a, double tpk_a, double tend_a, const dg_trace *s, double tpk_s,
+                              double tend_s, const dg_trace *b, double tpk_b, double tend_b, dg_trace *out);
 
 /* ---- noise, features ---- */
 /* Whitened, standardised residual: e0 = r0/σ, e_i = (r_i − ρ r_{i−1})/(σ√(1−ρ²)). */
@@ -140,6 +150,12 @@ typedef struct dg_cond {
     double sigma[DG_NCH], rho[DG_NCH], seed_sigma[DG_NCH];
     dg_phases phases;
     dg_emulator *emu[AD_EFFECT_COUNT];
+    /* the null's re-tuning through DEM: the bond-strength emulator (NULL: a force scale) */
+    dg_emulator *emu_s;
+    dg_trace emu_s_tr, emu_s_null, emu_mix_tr; /* at s, at 1, an R effect or re-run combined */
+    size_t mix_cap;
+    double tpk_null, tend_null; /* of emu_s_null */
+    int base_rerun;             /* base holds a re-run (ad_diagnosis_rescore) */
     double *null_g[DG_NCH], *final_g[DG_NCH]; /* model curves on the grid after run */
     double *scratch[DG_NCH];  /* model evaluation */
     dg_trace emu_tr;          /* emulator output */
@@ -166,6 +182,7 @@ struct ad_diagnosis {
     /* fit ranges of each effect's parameters (absolute), and their physical bounds */
     double fit_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], fit_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
     double phys_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], phys_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
+    double s_lo, s_hi;      /* fit range of the strength s (the strength banks' span with them) */
     int n_cand;
     ad_candidate cand[AD_EFFECT_COUNT + 1];
     dg_fit fits[AD_EFFECT_COUNT + 2]; /* null, candidates, then DG_PAIR_SLOT */

@@ -26,6 +26,11 @@ struct dg_emulator {
     gsl_interp **interp; /* DG_NCH × m + 2, NULL where a channel is absent; then tpk, tend */
 };
 
+static const char *emu_name(int effect)
+{
+    return effect == DG_EMU_STRENGTH ? "strength" : ad_effect_name(effect);
+}
+
 void dg_emulator_span(const dg_emulator *e, double *lo, double *hi)
 {
     *lo = e->p[0];
@@ -129,12 +134,12 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         if (!(ref.peak_time_s > 0) || !(ref.peak_N > 0))
             st = ad_fail(NULL, AD_ERR_INVALID,
                          "bank of %s: the run at %g has its force peak (%g N) at its start; needs a "
-                         "rising curve", ad_effect_name(effect), psorted[i], ref.peak_N);
+                         "rising curve", emu_name(effect), psorted[i], ref.peak_N);
         e->tpk[i] = ref.peak_time_s;
         e->tend[i] = t->t[t->n - 1] - t->t[0];
         if (!(e->tend[i] > e->tpk[i]))
             st = ad_fail(NULL, AD_ERR_INVALID, "bank of %s: the run at %g ends at its force peak; needs "
-                         "the curve after the peak", ad_effect_name(effect), psorted[i]);
+                         "the curve after the peak", emu_name(effect), psorted[i]);
         frac_pre += e->tpk[i] / e->tend[i] / K;
         rows = t->n > rows ? t->n : rows;
         for (int c = 0; c < DG_NCH; c++)
@@ -144,7 +149,7 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         for (int i = 1; i < K; i++)
             if (!(psorted[i] > psorted[i - 1]))
                 st = ad_fail(NULL, AD_ERR_INVALID, "bank of %s: value %g given twice; values must "
-                             "be distinct", ad_effect_name(effect), psorted[i]);
+                             "be distinct", emu_name(effect), psorted[i]);
     if (st == AD_OK) {
         memcpy(pv, psorted, K * sizeof *pv);
         e->m = 2 * rows < 100 ? 100 : 2 * rows < DG_EMU_MAX_POINTS ? 2 * rows : DG_EMU_MAX_POINTS;
@@ -208,11 +213,20 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
 
 ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out)
 {
+    return dg_emulator_eval_timed(e, p, out, NULL, NULL);
+}
+
+ad_status dg_emulator_eval_timed(const dg_emulator *e, double p, dg_trace *out, double *tpk_out, double *tend_out)
+{
     const double tpk = node_eval(e, e->interp[DG_NCH * e->m], e->tpk, p);
     const double tend = node_eval(e, e->interp[DG_NCH * e->m + 1], e->tend, p);
+    if (tpk_out)
+        *tpk_out = tpk;
+    if (tend_out)
+        *tend_out = tend;
     if (!(tpk > 0) || !(tend > tpk) || !isfinite(tend))
         return ad_fail(NULL, AD_ERR_NUMERIC, "emulator of %s: peak time %g s, end %g s at %g; the bank "
-                       "does not extend that far", ad_effect_name(e->effect), tpk, tend, p);
+                       "does not extend that far", emu_name(e->effect), tpk, tend, p);
     out->n = e->m;
     for (size_t i = 0; i < e->m; i++)
         out->t[i] = tau_time(e->tau[i], tpk, tend);
@@ -220,5 +234,33 @@ ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out)
         if (e->has[c] && out->ch[c])
             for (size_t i = 0; i < e->m; i++)
                 out->ch[c][i] = node_eval(e, e->interp[c * e->m + i], e->col[c] + i * e->k, p);
+    return AD_OK;
+}
+
+/* Value of a trace's channel at normalised time tau (peak time tpk, duration tend, from its
+ * first time). */
+static double at_tau(const dg_trace *tr, const double *y, double tau, double tpk, double tend, size_t *hint)
+{
+    return dg_interp_at(tr->t, y, tr->n, tr->t[0] + tau_time(tau, tpk, tend), hint);
+}
+
+ad_status dg_emulator_combine(const dg_trace *a, double tpk_a, double tend_a, const dg_trace *s, double tpk_s,
+                              double tend_s, const dg_trace *b, double tpk_b, double tend_b, dg_trace *out)
+{
+    const double tpk = tpk_a + (tpk_s - tpk_b), tend = tend_a + (tend_s - tend_b);
+    if (!(tpk > 0) || !(tend > tpk) || !(tpk_a > 0) || !(tend_a > tpk_a))
+        return ad_fail(NULL, AD_ERR_NUMERIC, "emulator: combined peak time %g s, end %g s; the strength "
+                       "and the effect's banks do not combine there", tpk, tend);
+    size_t hs[DG_NCH] = {0}, hb[DG_NCH] = {0};
+    out->n = a->n;
+    for (size_t i = 0; i < a->n; i++) {
+        const double t = a->t[i] - a->t[0];
+        const double tau = t < tpk_a ? t / tpk_a : 1.0 + (t - tpk_a) / (tend_a - tpk_a);
+        out->t[i] = a->t[0] + tau_time(tau, tpk, tend);
+        for (int c = 0; c < DG_NCH; c++)
+            if (out->ch[c] && a->ch[c] && s->ch[c] && b->ch[c])
+                out->ch[c][i] = a->ch[c][i] + at_tau(s, s->ch[c], tau, tpk_s, tend_s, &hs[c]) -
+                                at_tau(b, b->ch[c], tau, tpk_b, tend_b, &hb[c]);
+    }
     return AD_OK;
 }

@@ -26,6 +26,7 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
     dg_tparams_null(&p);
     p.strength = m->s;
     const dg_trace *src = &c->base;
+    double tpk_src = c->ref.peak_time_s, tend_src = c->base.t[c->base.n - 1] - c->base.t[0];
     const int effects[2] = {m->fixed_effect, m->effect};
     const double *thetas[2] = {m->fixed_theta, m->theta};
     for (int k = 0; k < 2; k++) {
@@ -42,8 +43,31 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
         if (src != &c->base)
             return ad_fail(&d->err, AD_ERR_INVALID, "diagnosis: two R effects (%s, %s) cannot be combined",
                            ad_effect_name(effects[0]), ad_effect_name(e));
-        AD_TRY(dg_emulator_eval(c->emu[e], thetas[k][0], &c->emu_tr));
+        AD_TRY(dg_emulator_eval_timed(c->emu[e], thetas[k][0], &c->emu_tr, &tpk_src, &tend_src));
         src = &c->emu_tr;
+    }
+    if (c->emu_s) {
+        /* the re-tuning through DEM: the bond strength s emulated over its bank, not a force
+           scale; an R effect (or a re-run) carries the strength's change on top of it */
+        double tpk_s, tend_s;
+        AD_TRY(dg_emulator_eval_timed(c->emu_s, m->s, &c->emu_s_tr, &tpk_s, &tend_s));
+        p.strength = 1.0;
+        if (src == &c->base && !c->base_rerun)
+            src = &c->emu_s_tr;
+        else {
+            if (c->mix_cap < src->n) {
+                int has[DG_NCH];
+                for (int ch = 0; ch < DG_NCH; ch++)
+                    has[ch] = c->has[ch];
+                dg_trace_free(&c->emu_mix_tr);
+                c->mix_cap = 0;
+                AD_TRY(dg_trace_alloc(&c->emu_mix_tr, src->n, has));
+                c->mix_cap = src->n;
+            }
+            AD_TRY(dg_emulator_combine(src, tpk_src, tend_src, &c->emu_s_tr, tpk_s, tend_s, &c->emu_s_null,
+                                       c->tpk_null, c->tend_null, &c->emu_mix_tr));
+            src = &c->emu_mix_tr;
+        }
     }
     return dg_transform(src, &p, &c->rig, c->tg, c->n, out, &c->work);
 }
@@ -162,6 +186,11 @@ ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int
      * not bind (a pegged s has no derivative and would spoil every covariance) */
     x.lo[0] = 1.0 - 20.0 * sd > 0.05 ? 1.0 - 20.0 * sd : 0.05;
     x.hi[0] = 1.0 + 20.0 * sd;
+    /* emulated through strength banks: within their span (10 % beyond) */
+    if (d->s_hi > d->s_lo) {
+        x.lo[0] = fmax(x.lo[0], d->s_lo);
+        x.hi[0] = fmin(x.hi[0], d->s_hi);
+    }
     for (int k = 0; k < x.np; k++) {
         x.lo[k + 1] = d->fit_lo[effect][k];
         x.hi[k + 1] = d->fit_hi[effect][k];

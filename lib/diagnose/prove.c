@@ -166,7 +166,7 @@ static ad_status write_answers(const char *path, const pv_case *cs, int n, unsig
         return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s': %s", tmp, strerror(errno));
     fprintf(f, "# model_hash: %016llx\n", model_hash);
     fprintf(f, "case,kind,effect1,param1,value1a,value1b,strength1,effect2,param2,value2a,value2b,strength2,"
-               "outside,outside_a,outside_b,theta,lab_seed\n");
+               "outside,outside_a,outside_b,theta,lab_seed,sensor_seed\n");
     static const char *const kind[4] = {"null", "single", "pair", "outside"};
     for (int i = 0; i < n; i++) {
         const pv_case *c = &cs[i];
@@ -174,8 +174,8 @@ static ad_status write_answers(const char *path, const pv_case *cs, int n, unsig
         for (int s = 0; s < 2; s++)
             fprintf(f, ",%s,%d,%.17g,%.17g,%.6g", ad_effect_name(c->effect[s]), c->param[s], c->value[s][0],
                     c->value[s][1], c->strength[s]);
-        fprintf(f, ",%s,%.17g,%.17g,%.17g,%lu\n", c->kind == PV_OUTSIDE ? outside_name[c->outside] : "none",
-                c->outside_value[0], c->outside_value[1], c->theta, c->lab_seed);
+        fprintf(f, ",%s,%.17g,%.17g,%.17g,%lu,%lu\n", c->kind == PV_OUTSIDE ? outside_name[c->outside] : "none",
+                c->outside_value[0], c->outside_value[1], c->theta, c->lab_seed, c->sensor_seed);
     }
     if (fclose(f) != 0 || rename(tmp, path) != 0)
         return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s': %s", path, strerror(errno));
@@ -266,15 +266,26 @@ static unsigned long long fnv(unsigned long long h, const void *p, size_t n)
     return h;
 }
 
-static int same_files(const char *a, const char *b)
+/* Line `line` (0-based) of a file into buf; 0 if it has none. */
+static int line_of(FILE *f, int line, char *buf, size_t cap)
+{
+    rewind(f);
+    for (int i = 0; i <= line; i++)
+        if (!fgets(buf, (int)cap, f))
+            return 0;
+    return 1;
+}
+
+/* Whether line `line` of files a and b is present and the same in both (as are their two
+   header lines: the model's hash and the columns). */
+static int same_line(const char *a, const char *b, int line)
 {
     FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
     int same = fa && fb;
-    while (same) {
-        const int ca = fgetc(fa), cb = fgetc(fb);
-        same = ca == cb;
-        if (ca == EOF || cb == EOF)
-            break;
+    char la[1024], lb[1024];
+    for (int k = 0; same && k < 3; k++) {
+        const int want = k < 2 ? k : line;
+        same = line_of(fa, want, la, sizeof la) && line_of(fb, want, lb, sizeof lb) && !strcmp(la, lb);
     }
     if (fa)
         fclose(fa);
@@ -295,18 +306,50 @@ static int readable(const char *path)
 /* The model's bank, kept in dir/bank/ with a key (the model def's hash and the bank's
    settings): a proof started again with the same arguments reads it back instead of running
    it again (nothing of value lost with a stopped run). */
+static ad_status write_strength(const ad_rig_bank *bank, const char *bdir)
+{
+    char path[1300];
+    ad_status st = AD_OK;
+    for (int s = 0; s < bank->seeds && st == AD_OK; s++)
+        for (int k = 0; k < bank->strength_runs && st == AD_OK; k++) {
+            snprintf(path, sizeof path, "%s/strength_%d_%d.csv", bdir, s, k);
+            st = ad_recording_write(bank->strength_run[s][k], path);
+        }
+    return st;
+}
+
+static ad_status write_key(const char *key, const char *l1, const char *l2)
+{
+    FILE *f = fopen(key, "w");
+    if (!f)
+        return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
+    fputs(l1, f);
+    fputs(l2, f);
+    if (fclose(f) != 0)
+        return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
+    return AD_OK;
+}
+
+/* The model's bank, kept in dir/bank/ with a key (the model def's hash and the bank's
+   settings; the strength bank's settings on a second line): a proof started again with the
+   same arguments reads it back instead of running it again (nothing of value lost with a
+   stopped run); a changed strength bank alone is run again alone. */
 static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, unsigned long long h,
                            const char *dir, ad_rig_bank *bank)
 {
-    char bdir[1100], key[1200], path[1300], want[256], have[256] = "";
+    char bdir[1100], key[1200], path[1300], want[256], want2[256], have[256] = "", have2[256] = "";
     snprintf(bdir, sizeof bdir, "%s/bank", dir);
     snprintf(key, sizeof key, "%s/key.txt", bdir);
     snprintf(want, sizeof want, "model %016llx seeds %d first %lu runs %d effects %u\n", h, d->diagnose.seeds,
              d->diagnose.first_seed, d->diagnose.bank_runs, d->diagnose.diagnosis.effects);
+    snprintf(want2, sizeof want2, "strength runs %d sd %.17g\n", d->diagnose.strength_runs,
+             d->diagnose.diagnosis.strength_prior_sd);
     FILE *f = fopen(key, "r");
     if (f) {
         if (!fgets(have, sizeof have, f))
             have[0] = 0;
+        if (!fgets(have2, sizeof have2, f))
+            have2[0] = 0;
         fclose(f);
     }
     if (!strcmp(want, have)) {
@@ -329,6 +372,29 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
                 bank->runs[e] = k + 1;
             }
         }
+        int strength_ok = st == AD_OK && !strcmp(want2, have2);
+        if (strength_ok && d->diagnose.strength_runs > 0) {
+            ad_status s2 = ad_rig_strength_values(d->diagnose.diagnosis.strength_prior_sd, d->diagnose.strength_runs,
+                                                  bank->strength_value);
+            for (int s = 0; s < bank->seeds && s2 == AD_OK; s++)
+                for (int k = 0; k < d->diagnose.strength_runs && s2 == AD_OK; k++) {
+                    snprintf(path, sizeof path, "%s/strength_%d_%d.csv", bdir, s, k);
+                    s2 = ad_recording_read(path, &bank->strength_run[s][k], &re);
+                }
+            bank->strength_runs = d->diagnose.strength_runs;
+            strength_ok = s2 == AD_OK;
+        }
+        if (st == AD_OK && !strength_ok) {
+            say(d, "proof: the model's bank read back from bank/; its strength bank is run again");
+            st = ad_rig_strength_bank_make(&d->diagnose, model, bank);
+            if (st == AD_OK)
+                st = write_strength(bank, bdir);
+            if (st == AD_OK)
+                st = write_key(key, want, want2);
+            if (st != AD_OK)
+                ad_rig_bank_free(bank);
+            return st;
+        }
         if (st == AD_OK) {
             say(d, "proof: the model's bank read back from bank/ (same model and settings)");
             return AD_OK;
@@ -346,13 +412,10 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
             snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
             st = ad_recording_write(bank->run[e][k], path);
         }
-    if (st == AD_OK && !(f = fopen(key, "w")))
-        st = ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
-    if (f) {
-        fputs(want, f);
-        if (fclose(f) != 0 && st == AD_OK)
-            st = ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
-    }
+    if (st == AD_OK)
+        st = write_strength(bank, bdir);
+    if (st == AD_OK)
+        st = write_key(key, want, want2);
     if (st != AD_OK)
         ad_rig_bank_free(bank);
     return st;
@@ -411,7 +474,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
         ad_rig_bank_free(&bank);
         return st;
     }
-    st = pv_floors(d, &bank, &nz, rep->floor);
+    st = pv_floors(d, &model, &bank, &nz, rep->floor, &rep->floor_threshold);
     double peak = 0, tpk = 0;
     for (size_t i = 0; i < nz.n; i++)
         if (nz.mean[0][i] > peak)
@@ -431,14 +494,25 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     snprintf(next, sizeof next, "%s/answers.next", dir);
     if (st == AD_OK)
         st = write_answers(next, cs, d->cases, h);
-    const int resume = st == AD_OK && same_files(next, path);
+    /* a case whose line of the answers is unchanged keeps its recording (the model's hash
+       and the columns the same too) */
+    char *keep = st == AD_OK ? calloc((size_t)d->cases, 1) : NULL;
+    int n_keep = 0;
+    if (st == AD_OK && !keep)
+        st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d cases", d->cases);
+    for (int i = 0; st == AD_OK && i < d->cases; i++) {
+        char cpath[1300];
+        snprintf(cpath, sizeof cpath, "%s/case_%03d.csv", sub, i);
+        keep[i] = same_line(next, path, 2 + i) && readable(cpath);
+        n_keep += keep[i];
+    }
     if (st == AD_OK && rename(next, path) != 0)
         st = ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s': %s", path, strerror(errno));
     if (st == AD_OK) {
         file_hash(path, rep->answers_hash, sizeof rep->answers_hash);
         char line[200];
-        snprintf(line, sizeof line, "proof: answers.csv hash %s (read only by the scoring, after every diagnosis)%s",
-                 rep->answers_hash, resume ? "; resuming: the case files present are kept" : "");
+        snprintf(line, sizeof line, "proof: answers.csv hash %s (read only by the scoring, after every diagnosis); "
+                 "%d case recording(s) of an earlier run kept (their truth unchanged)", rep->answers_hash, n_keep);
         say(d, line);
     }
     /* 1. the labs, all simulated and written before any is diagnosed */
@@ -456,7 +530,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d labs", d->cases);
     for (int i = 0; i < d->cases && st == AD_OK; i++) {
         snprintf(path, sizeof path, "%s/case_%03d.csv", sub, i);
-        if (resume && readable(path))
+        if (keep[i])
             continue;
         st = lab_def(d, &model, &cs[i], &labs[n_run], &sns[n_run]);
         snprintf(what[n_run], sizeof what[n_run], "proof: lab %d of %d (packing seed %lu)", i + 1, d->cases,
@@ -477,6 +551,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *d, const ad_material_record *soil
     for (int j = 0; sims && j < n_run; j++)
         ad_recording_destroy(sims[j]);
     free(pending);
+    free(keep);
     free(labs);
     free(sns);
     free(sims);

@@ -1,13 +1,15 @@
-/* The proof's detection floors: how far each effect parameter must move from its null
- * value before the force curves move by 2 σ somewhere (σ: the sensor's noise and the model's
- * realisation scatter, as the diagnosis's noise model has them). T effects are measured through the catalogue's
- * transform of the mean baseline, R effects through the bank's runs. The floors only set the
- * planted strengths; the data themselves are full DEM runs. */
+/* The proof's detection floors: how far each effect parameter must move from its null value
+ * before the selection accepts it, measured in a pilot diagnosis (below), and the noise model
+ * of the proof's data (the seeds' mean and scatter). The floors only set the planted
+ * strengths; the data themselves are full DEM runs. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include <stdio.h>
+
 #include "common/error.h"
+#include "diagnose/diagnose_internal.h"
 #include "diagnose/prove_internal.h"
 
 static const char *const chan[3] = {"force_N", "anchor1_force_N", "anchor2_force_N"};
@@ -98,23 +100,6 @@ double pv_param_at(int effect, int k, double delta, int sign)
     return p.log_scale ? p.null_value * exp(sign * delta) : p.null_value + sign * delta;
 }
 
-/* largest |curve − mean| / σ over the force channels present in both */
-static double move_sigma(const ad_recording *r, const pv_noise *nz)
-{
-    const double *t = ad_recording_column_named(r, "time_s");
-    const size_t m = ad_recording_row_count(r);
-    double worst = 0;
-    for (int c = 0; c < 3; c++) {
-        const double *y = ad_recording_column_named(r, chan[c]);
-        if (!y)
-            continue;
-        size_t j = 0;
-        for (size_t i = 0; i < nz->n; i++)
-            worst = fmax(worst, fabs(interp(t, y, m, nz->t[i], &j) - nz->mean[c][i]) / nz->sigma[c][i]);
-    }
-    return worst;
-}
-
 /* The quantities the catalogue's bounds are relative to, from the mean baseline. */
 typedef struct refs {
     double peak_N, peak_time_s, k0_N_m, k_rope, v_rope;
@@ -166,6 +151,14 @@ static double bound_distance(const ad_effect_param *p, int sign, const refs *r)
     return p->log_scale ? sign * log(b / p->null_value) : sign * (b - p->null_value);
 }
 
+static void null_params(int e, double *v)
+{
+    for (int k = 0; k < ad_effect_param_count(e); k++) {
+        ad_effect_param p;
+        v[k] = ad_effect_param_info(e, k, &p) == AD_OK ? p.null_value : 0;
+    }
+}
+
 int pv_plant_sign(int effect, int k)
 {
     /* a softer rope (a stiffer one hardly shows), a weaker second site; otherwise upward */
@@ -174,72 +167,225 @@ int pv_plant_sign(int effect, int k)
     return +1;
 }
 
-ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_bank *bank, const pv_noise *nz,
-                    double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS])
+/* ---- the floors: what the selection can detect (a pilot) ----
+ * The pilot recording of an effect at distance delta from its null value is the model's first
+ * cast with the effect and read through the proof's sensor (one fixed noise realisation, so
+ * that the search is deterministic): the sensor effects through the sensor model, the other
+ * T effects through the catalogue's transform, the R effects through an emulator over the
+ * bank (the floors only choose the strengths; no case is made this way). It is diagnosed as
+ * a case would be (ad_rig_diagnose, the same model, bank and strength bank), with that effect
+ * the only candidate, the proof's threshold from a bootstrap on the null pilot, and no
+ * final run. The floor is the smallest distance at which that candidate is accepted: its ΔBIC
+ * over the re-tuned null beyond the threshold, its interval excluding the null value, in
+ * bounds, and a feature moved by feature_sigma beyond the re-tuned baseline. */
+
+/* a trace as a recording with base's metadata */
+static ad_status trace_recording(const dg_trace *tr, const ad_recording *base, ad_recording **out)
+{
+    const char *names[1 + DG_NCH];
+    int map[1 + DG_NCH], nc = 1;
+    names[0] = "time_s";
+    for (int c = 0; c < DG_NCH; c++)
+        if (tr->ch[c] && ad_recording_column_index(base, dg_channel_names[c]) >= 0) {
+            map[nc] = c;
+            names[nc++] = dg_channel_names[c];
+        }
+    ad_recording *r;
+    AD_TRY(ad_recording_create(names, nc, &r));
+    ad_status st = AD_OK;
+    for (int i = 0; i < ad_recording_meta_count(base) && st == AD_OK; i++)
+        st = ad_recording_set_meta(r, ad_recording_meta_key(base, i), ad_recording_meta_value(base, i));
+    double row[1 + DG_NCH];
+    for (size_t i = 0; i < tr->n && st == AD_OK; i++) {
+        row[0] = tr->t[i];
+        for (int k = 1; k < nc; k++)
+            row[k] = tr->ch[map[k]][i];
+        st = ad_recording_append(r, row);
+    }
+    if (st != AD_OK) {
+        ad_recording_destroy(r);
+        return st;
+    }
+    *out = r;
+    return AD_OK;
+}
+
+typedef struct pilot {
+    const ad_rig_proof_def *d;
+    const ad_rig_def *model;
+    const ad_rig_bank *bank;
+    const ad_recording *cast; /* the model's first cast */
+    dg_emulator *emu[AD_EFFECT_COUNT];
+    double threshold;
+} pilot;
+
+/* The pilot recording of effect e at parameter values val (NULL: the null pilot). */
+static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_recording **out)
+{
+    ad_sensor_def sn = pl->d->sensor;
+    sn.seed = 7777;
+    ad_recording *sim = NULL;
+    const ad_recording *src = pl->cast;
+    if (e >= 0 && ad_effect_kind_of(e) == AD_EFFECT_RERUN) {
+        dg_trace tr;
+        int has[DG_NCH] = {1, 1, 1, 1};
+        AD_TRY(dg_trace_alloc(&tr, DG_EMU_MAX_POINTS, has));
+        ad_status st = dg_emulator_eval(pl->emu[e], val[0], &tr);
+        if (st == AD_OK)
+            st = trace_recording(&tr, pl->cast, &sim);
+        dg_trace_free(&tr);
+        AD_TRY(st);
+        src = sim;
+    } else if (e == AD_EFFECT_SENSOR || e == AD_EFFECT_DELAY) {
+        ad_rig_def r = *pl->model;
+        AD_TRY(ad_rig_set_effect(&r, &sn, e, val));
+    } else if (e >= 0) {
+        ad_diag_rig rig = pl->d->diagnose.diagnosis.rig;
+        AD_TRY(ad_effect_apply(e, val, &rig, pl->cast, &sim));
+        src = sim;
+    }
+    ad_status st = ad_sensor_read(&sn, src, "detection-floor pilot", out);
+    ad_recording_destroy(sim);
+    if (st == AD_OK && !pl->d->lab_casts_from_model) {
+        /* a lab with its own cast: compared with the model's mean, as such a case is */
+        char seed[32];
+        snprintf(seed, sizeof seed, "%lu", pl->d->lab_seed0);
+        st = ad_recording_set_meta(*out, "packing_seed", seed);
+        if (st != AD_OK)
+            ad_recording_destroy(*out);
+    }
+    return st;
+}
+
+/* Diagnoses a pilot recording with effect e the only candidate (e < 0: all, with the
+ * bootstrap); *accepted: e's candidate accepted; *threshold: the threshold used. */
+static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec, int *accepted, double *threshold)
+{
+    ad_rig_diagnosis_def dd = pl->d->diagnose;
+    dd.final_run = 0;
+    dd.log = NULL;
+    dd.diagnosis.second_effect = 0;
+    if (e >= 0) {
+        dd.diagnosis.effects = 1u << e;
+        dd.diagnosis.threshold = pl->threshold;
+    }
+    const ad_recording *recs[1] = {rec};
+    const char *names[1] = {"pilot"};
+    ad_diagnosis *g = NULL;
+    AD_TRY(ad_rig_diagnose(&dd, pl->model, pl->bank, recs, names, 1, NULL, &g, NULL));
+    ad_diagnosis_summary s;
+    ad_status st = ad_diagnosis_summary_get(g, &s);
+    *accepted = 0;
+    if (threshold)
+        *threshold = s.threshold;
+    for (int k = 0; st == AD_OK && e >= 0 && k < ad_diagnosis_candidate_count(g); k++) {
+        ad_candidate c;
+        st = ad_diagnosis_candidate_get(g, k, &c);
+        if (st == AD_OK && c.effect == e)
+            *accepted = c.accepted;
+    }
+    ad_diagnosis_destroy(g);
+    return st;
+}
+
+static ad_status pilot_accepts(const pilot *pl, int e, const double *val, int *accepted)
+{
+    ad_recording *rec;
+    AD_TRY(pilot_recording(pl, e, val, &rec));
+    const ad_status st = pilot_diagnose(pl, e, rec, accepted, NULL);
+    ad_recording_destroy(rec);
+    return st;
+}
+
+static ad_status pilot_emulators(pilot *pl)
+{
+    dg_trace base;
+    AD_TRY(dg_trace_from_recording(pl->cast, "the model's cast", &base));
+    ad_status st = AD_OK;
+    for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
+        const int k = pl->bank->runs[e];
+        if (k < 2 || !(pl->d->diagnose.diagnosis.effects & (1u << e)))
+            continue;
+        dg_trace tr[8];
+        memset(tr, 0, sizeof tr);
+        for (int i = 0; i < k && st == AD_OK; i++)
+            st = dg_trace_from_recording(pl->bank->run[e][i], "a bank run", &tr[i]);
+        ad_effect_param p;
+        if (st == AD_OK)
+            st = ad_effect_param_info(e, 0, &p);
+        /* a bank the emulator cannot use leaves the effect without a floor (not planted) */
+        if (st == AD_OK && dg_emulator_create(e, &base, p.null_value, tr, pl->bank->value[e], k, 0.05,
+                                              &pl->emu[e]) != AD_OK)
+            pl->emu[e] = NULL;
+        for (int i = 0; i < k; i++)
+            dg_trace_free(&tr[i]);
+    }
+    dg_trace_free(&base);
+    return st;
+}
+
+ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad_rig_bank *bank, const pv_noise *nz,
+                    double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], double *threshold)
 {
     refs rf;
     AD_TRY(baseline_refs(nz, &rf));
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
             floor[e][k] = NAN;
-    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
+    pilot pl = {.d = d, .model = model, .bank = bank, .cast = bank->baseline[0]};
+    ad_status st = pilot_emulators(&pl);
+    /* the threshold: the bootstrap on the null pilot, every candidate */
+    ad_recording *null_rec = NULL;
+    if (st == AD_OK)
+        st = pilot_recording(&pl, AD_EFFECT_NONE, NULL, &null_rec);
+    int dummy;
+    if (st == AD_OK)
+        st = isnan(d->diagnose.diagnosis.threshold)
+                 ? pilot_diagnose(&pl, AD_EFFECT_NONE, null_rec, &dummy, &pl.threshold)
+                 : (pl.threshold = d->diagnose.diagnosis.threshold, AD_OK);
+    ad_recording_destroy(null_rec);
+    *threshold = pl.threshold;
+    for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
         if (!(d->diagnose.diagnosis.effects & (1u << e)))
             continue;
-        for (int k = 0; k < ad_effect_param_count(e); k++) {
+        const int rerun = ad_effect_kind_of(e) == AD_EFFECT_RERUN;
+        if (rerun && !pl.emu[e])
+            continue;
+        if (e == AD_EFFECT_BEARING || e == AD_EFFECT_TILT) {
+            double m = d->diagnose.diagnosis.rig.probe_mass_kg;
+            if (!(m > 0) && ad_recording_meta(bank->baseline[0], "probe_mass_kg"))
+                ad_recording_meta_double(bank->baseline[0], "probe_mass_kg", &m);
+            if (!(m > 0))
+                continue; /* not fitted without the mass */
+        }
+        for (int k = 0; k < ad_effect_param_count(e) && st == AD_OK; k++) {
             ad_effect_param p;
-            AD_TRY(ad_effect_param_info(e, k, &p));
-            if (ad_effect_kind_of(e) == AD_EFFECT_RERUN) {
-                /* the bank: the smallest distance at which a run moves 2 σ, interpolated
-                   linearly from the null (0 σ) through the runs in order of distance */
-                double best = NAN, dprev = 0, mprev = 0;
-                for (int pass = 0; pass < bank->runs[e]; pass++) {
-                    int near = -1;
-                    double dn = INFINITY;
-                    for (int i = 0; i < bank->runs[e]; i++) {
-                        const double v = bank->value[e][i];
-                        const double di = pv_plant_sign(e, k) * (p.log_scale ? log(v / p.null_value) : v - p.null_value);
-                        if (di > dprev && di < dn)
-                            dn = di, near = i;
-                    }
-                    if (near < 0)
-                        break;
-                    const double m = move_sigma(bank->run[e][near], nz);
-                    if (m >= 2.0) {
-                        best = dprev + (2.0 - mprev) / (m - mprev) * (dn - dprev);
-                        break;
-                    }
-                    dprev = dn, mprev = m;
-                }
-                floor[e][k] = best;
-                continue;
-            }
-            /* T: bisection in log distance between 1e-6 of the bound and the bound */
+            st = ad_effect_param_info(e, k, &p);
             const int sg = pv_plant_sign(e, k);
-            const double dmax = bound_distance(&p, sg, &rf);
-            if (!(dmax > 0) || !isfinite(dmax))
+            double dmax;
+            if (rerun) {
+                /* within the bank, the side planted on */
+                double lo, hi;
+                dg_emulator_span(pl.emu[e], &lo, &hi);
+                const double end = sg > 0 ? hi : lo;
+                dmax = p.log_scale ? sg * log(end / p.null_value) : sg * (end - p.null_value);
+            } else
+                dmax = bound_distance(&p, sg, &rf);
+            if (st != AD_OK || !(dmax > 0) || !isfinite(dmax))
                 continue;
             double val[AD_EFFECT_MAX_PARAMS];
-            for (int q = 0; q < ad_effect_param_count(e); q++) {
-                ad_effect_param pq;
-                AD_TRY(ad_effect_param_info(e, q, &pq));
-                val[q] = pq.null_value;
-            }
-            ad_diag_rig rig = d->diagnose.diagnosis.rig;
-            double lo = log(1e-6 * dmax), hi = log(dmax);
+            null_params(e, val);
             val[k] = pv_param_at(e, k, dmax, sg);
-            ad_recording *tr;
-            AD_TRY(ad_effect_apply(e, val, &rig, nz->mean_rec, &tr));
-            const double mmax = move_sigma(tr, nz);
-            ad_recording_destroy(tr);
-            if (mmax < 2.0)
-                continue;
-            for (int it = 0; it < 40; it++) {
+            int acc = 0;
+            st = pilot_accepts(&pl, e, val, &acc);
+            if (st != AD_OK || !acc)
+                continue; /* not detectable within its bounds: not planted */
+            double lo = log(1e-4 * dmax), hi = log(dmax);
+            for (int it = 0; it < 10 && st == AD_OK; it++) {
                 const double mid = 0.5 * (lo + hi);
                 val[k] = pv_param_at(e, k, exp(mid), sg);
-                AD_TRY(ad_effect_apply(e, val, &rig, nz->mean_rec, &tr));
-                const double m = move_sigma(tr, nz);
-                ad_recording_destroy(tr);
-                if (m >= 2.0)
+                st = pilot_accepts(&pl, e, val, &acc);
+                if (acc)
                     hi = mid;
                 else
                     lo = mid;
@@ -247,5 +393,7 @@ ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_bank *bank, const pv
             floor[e][k] = exp(hi);
         }
     }
-    return AD_OK;
+    for (int e = 0; e < AD_EFFECT_COUNT; e++)
+        dg_emulator_destroy(pl.emu[e]);
+    return st;
 }

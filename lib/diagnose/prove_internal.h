@@ -18,9 +18,11 @@ typedef struct pv_noise {
 ad_status pv_noise_make(const ad_rig_bank *bank, double sensor_sd_N, int with_scatter, pv_noise *out);
 void pv_noise_free(pv_noise *n);
 
-/* Floors of every effect parameter (ad_rig_proof_report.floor). */
-ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_bank *bank, const pv_noise *noise,
-                    double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS]);
+/* Floors of every effect parameter (ad_rig_proof_report.floor): the smallest distance from
+ * the null value at which a pilot diagnosis accepts the effect (prove_floor.c); *threshold:
+ * the pilot's bootstrap threshold. */
+ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const ad_rig_bank *bank,
+                    const pv_noise *noise, double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], double *threshold);
 
 /* Parameter k of effect e at distance delta from its null value (a factor: exp(±delta) ×
  * null), sign +1 or −1. */

@@ -76,10 +76,12 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
                "false positives ≤ 5 %%; out-of-catalogue flagged (unexplained or ambiguous) ≥ 80 %%; median "
                "parameter error ≤ 15 %%.\n\n");
     fprintf(f, "## Detection floors\n\nDistance from the null value (a factor: |ln(p/null)|) at which "
-               "the force curves move by 2 σ somewhere; σ(t) combines the sensor noise and the model's "
-               "realisation scatter over its %d packing seeds. A parameter whose bounds are reached "
-               "first (—) is not planted.\n\n| effect | parameter | floor |\n|---|---|---|\n",
-            d->diagnose.seeds);
+               "the selection accepts the effect in a pilot: the model's first cast with the effect, read "
+               "through the proof's sensor, diagnosed as a case is with that effect the only candidate "
+               "against the re-tuned null, at the pilot's bootstrap threshold ΔBIC %.3g (accepted: ΔBIC "
+               "beyond it, interval excluding the null, in bounds, a feature moved by %.3g σ). A "
+               "parameter not accepted within its bounds (—) is not planted.\n\n| effect | parameter | "
+               "floor |\n|---|---|---|\n", rep->floor_threshold, d->diagnose.diagnosis.feature_sigma);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < ad_effect_param_count(e); k++) {
             ad_effect_param p;

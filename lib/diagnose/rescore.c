@@ -44,6 +44,7 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
             saved[i] = d->cond[i].base;
             saved_ref[i] = d->cond[i].ref;
             d->cond[i].base = tr[i];
+            d->cond[i].base_rerun = 1;
             dg_reference(&tr[i], d->def.onset_fraction, &d->cond[i].ref);
         }
         dg_fit f;
@@ -62,6 +63,7 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
         }
         for (int i = 0; i < n; i++) {
             d->cond[i].base = saved[i];
+            d->cond[i].base_rerun = 0;
             d->cond[i].ref = saved_ref[i];
         }
         if (st == AD_OK) {

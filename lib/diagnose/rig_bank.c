@@ -17,6 +17,7 @@ ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void)
     d.seeds = 3;
     d.first_seed = 1;
     d.bank_runs = 3;
+    d.strength_runs = 2;
     d.final_run = 1;
     return d;
 }
@@ -60,7 +61,28 @@ void ad_rig_bank_free(ad_rig_bank *b)
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int i = 0; i < 8; i++)
             ad_recording_destroy(b->run[e][i]);
+    for (int s = 0; s < 16; s++)
+        for (int i = 0; i < 8; i++)
+            ad_recording_destroy(b->strength_run[s][i]);
     memset(b, 0, sizeof *b);
+}
+
+ad_status ad_rig_strength_values(double sd, int k, double *f)
+{
+    if (!f)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_strength_values: factors is NULL");
+    if (!(sd > 0 && sd <= 0.2))
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_strength_values: sd = %g; must be in (0, 0.2]", sd);
+    if (k < 1 || k > 8)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_strength_values: k = %d; must be in 1..8", k);
+    int skip = 0;
+    for (int j = 1; j <= k; j++)
+        if (fabs(-1.0 + 2.0 * j / k) < fabs(-1.0 + 2.0 * skip / k))
+            skip = j;
+    for (int j = 0, i = 0; j <= k; j++)
+        if (j != skip)
+            f[i++] = exp(2.5 * sd * (-1.0 + 2.0 * j / k));
+    return AD_OK;
 }
 
 typedef struct sim_jobs {
@@ -99,7 +121,7 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: seeds = %d; must be in 1..16", d->seeds);
     if (d->bank_runs < 2 || d->bank_runs > 8)
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: bank_runs = %d; must be in 2..8", d->bank_runs);
-    enum { MAXJ = 16 + AD_EFFECT_COUNT * 8 };
+    enum { MAXJ = 16 + AD_EFFECT_COUNT * 8 + 16 * 8 };
     ad_rig_def jobs[MAXJ];
     char what[MAXJ][128];
     const char *wp[MAXJ];
@@ -124,6 +146,20 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
                      1e3 * rig->probe.anchor_depth_m);
         }
     }
+    const int n_strength = d->strength_runs;
+    if (n_strength < 0 || n_strength > 8)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: strength_runs = %d; must be in 0..8", n_strength);
+    if (n_strength > 0)
+        AD_TRY(ad_rig_strength_values(d->diagnosis.strength_prior_sd, n_strength, out->strength_value));
+    for (int s = 0; s < d->seeds && n_strength > 0; s++)
+        for (int i = 0; i < n_strength; i++, n++) {
+            jobs[n] = *rig;
+            jobs[n].bed.seed = d->first_seed + (unsigned long)s;
+            jobs[n].soil.bond.critical_normal_stress_Pa *= out->strength_value[i];
+            jobs[n].soil.bond.critical_shear_stress_Pa *= out->strength_value[i];
+            snprintf(what[n], sizeof what[n], "model: bond strength x %.4g, depth %.0f mm, packing seed %lu",
+                     out->strength_value[i], 1e3 * rig->probe.anchor_depth_m, jobs[n].bed.seed);
+        }
     for (int i = 0; i < n; i++)
         wp[i] = what[i];
     const ad_status st = ad_rig_simulate_many(d, jobs, wp, n, res);
@@ -139,7 +175,56 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
             out->run[e][i] = res[j++];
         out->runs[e] = d->bank_runs;
     }
+    for (int s = 0; s < d->seeds && n_strength > 0; s++)
+        for (int i = 0; i < n_strength; i++)
+            out->strength_run[s][i] = res[j++];
+    out->strength_runs = n_strength;
     if (st != AD_OK)
         ad_rig_bank_free(out);
+    return st;
+}
+
+ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *b)
+{
+    if (!d || !rig || !b)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_strength_bank_make: NULL argument");
+    if (d->strength_runs < 0 || d->strength_runs > 8 || d->seeds < 1 || d->seeds > 16)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: strength_runs = %d, seeds = %d; must be in 0..8, 1..16",
+                       d->strength_runs, d->seeds);
+    for (int s = 0; s < 16; s++)
+        for (int i = 0; i < 8; i++) {
+            ad_recording_destroy(b->strength_run[s][i]);
+            b->strength_run[s][i] = NULL;
+        }
+    b->strength_runs = 0;
+    const int k = d->strength_runs;
+    if (k == 0)
+        return AD_OK;
+    AD_TRY(ad_rig_strength_values(d->diagnosis.strength_prior_sd, k, b->strength_value));
+    enum { MAXJ = 16 * 8 };
+    ad_rig_def jobs[MAXJ];
+    char what[MAXJ][128];
+    const char *wp[MAXJ];
+    ad_recording *res[MAXJ] = {0};
+    int n = 0;
+    for (int s = 0; s < d->seeds; s++)
+        for (int i = 0; i < k; i++, n++) {
+            jobs[n] = *rig;
+            jobs[n].bed.seed = d->first_seed + (unsigned long)s;
+            jobs[n].soil.bond.critical_normal_stress_Pa *= b->strength_value[i];
+            jobs[n].soil.bond.critical_shear_stress_Pa *= b->strength_value[i];
+            snprintf(what[n], sizeof what[n], "model: bond strength x %.4g, depth %.0f mm, packing seed %lu",
+                     b->strength_value[i], 1e3 * rig->probe.anchor_depth_m, jobs[n].bed.seed);
+            wp[n] = what[n];
+        }
+    const ad_status st = ad_rig_simulate_many(d, jobs, wp, n, res);
+    for (int j = 0; j < n; j++) {
+        if (st == AD_OK)
+            b->strength_run[j / k][j % k] = res[j];
+        else
+            ad_recording_destroy(res[j]);
+    }
+    if (st == AD_OK)
+        b->strength_runs = k;
     return st;
 }

@@ -164,6 +164,39 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             n_base = 1;
         }
         st = ad_diagnosis_add_condition(g, names && names[i] ? names[i] : name, recs[i], base, n_base);
+        /* the strength bank: the cast's own runs, or the seeds' mean at each factor */
+        for (int k = 0; k < b->strength_runs && st == AD_OK && b->seeds >= 1; k++)
+            for (int s = 0; s < b->seeds; s++)
+                if (!b->strength_run[s][k])
+                    st = ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: the strength bank lacks seed %d's run %d", s, k);
+        if (st == AD_OK && b->strength_runs > 0) {
+            ad_recording *sr[8] = {0};
+            for (int k = 0; k < b->strength_runs && st == AD_OK; k++) {
+                if (casts[i] >= 0)
+                    continue;
+                const ad_recording *per_seed[16];
+                for (int s = 0; s < b->seeds; s++)
+                    per_seed[s] = b->strength_run[s][k];
+                st = shifted(per_seed[0], per_seed[0], per_seed, b->seeds, &sr[k]);
+            }
+            const ad_recording *use[8];
+            for (int k = 0; k < b->strength_runs; k++)
+                use[k] = casts[i] >= 0 ? b->strength_run[casts[i]][k] : sr[k];
+            if (st == AD_OK)
+                st = ad_diagnosis_add_strength_bank(g, i, use, b->strength_value, b->strength_runs);
+            if (st != AD_OK && st != AD_ERR_NOMEM && d->log) {
+                /* a strength bank the emulator cannot use: the null re-tunes by a force scale */
+                char line[512];
+                snprintf(line, sizeof line, "diagnosis: the strength bank of %s not used: %s",
+                         names && names[i] ? names[i] : name, ad_diagnosis_errmsg(g));
+#pragma omp critical(ad_rig_log)
+                d->log(line, d->user);
+            }
+            if (st == AD_ERR_INVALID)
+                st = AD_OK;
+            for (int k = 0; k < b->strength_runs; k++)
+                ad_recording_destroy(sr[k]);
+        }
         for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
             if (b->runs[e] < 2)
                 continue;

@@ -8,6 +8,20 @@
 
 ad_status dg_ranges(ad_diagnosis *d)
 {
+    /* the strength s: through the strength banks, their common span and 10 % beyond */
+    d->s_lo = d->s_hi = 0;
+    double a = -INFINITY, b = INFINITY;
+    for (int i = 0; i < d->n_cond; i++)
+        if (d->cond[i].emu_s) {
+            double l, h;
+            dg_emulator_span(d->cond[i].emu_s, &l, &h);
+            a = fmax(a, l);
+            b = fmin(b, h);
+        }
+    if (isfinite(a) && isfinite(b) && b > a) {
+        d->s_lo = fmax(0.5 * a, a - 0.1 * (b - a));
+        d->s_hi = b + 0.1 * (b - a);
+    }
     for (int e = 0; e < AD_EFFECT_COUNT; e++) {
         const dg_effect_row *row = dg_effect(e);
         for (int k = 0; k < row->np; k++) {
