@@ -123,6 +123,42 @@ START_TEST(diverged_state_is_reported_not_written)
 }
 END_TEST
 
+/* A drilled hole widens continuously from the wished-in-place carving: grains at gaps g from
+ * a plane (negative: overlapping) are removed when g < clearance − tolerance. */
+START_TEST(drilled_hole_is_continuous_in_clearance)
+{
+    const double R = 1e-3, tol = 1e-5;                         /* m */
+    const double gaps[6] = {-2e-5, -5e-6, 0.0, 2e-6, 1e-5, 5e-5}; /* m */
+    const double clear[4] = {0.0, 1e-6, 3e-5, 1e-4};           /* m */
+    const size_t expect[4] = {1, 1, 5, 6};  /* gaps below c − tol: {-2e-5}, the same, 5, all */
+    for (int c = 0; c < 4; c++) {
+        ad_bed_def d = ad_bed_def_default();
+        int mat;
+        ad_bed *b = new_bed(d, &mat, 1e7);
+        ad_wall_def w = ad_wall_def_default();
+        w.type = AD_WALL_PLANE;
+        w.material = mat;
+        w.point_m = (ad_vec3){0, 0, 0};
+        w.normal = (ad_vec3){0, 0, 1};
+        int wid;
+        ck_assert_int_eq(ad_bed_add_wall(b, &w, &wid), AD_OK);
+        for (int k = 0; k < 6; k++) {
+            ad_particle_def p = ad_particle_def_default();
+            p.radius_m = R;
+            p.material = mat;
+            p.position_m = (ad_vec3){3 * R * k, 0, R + gaps[k]};
+            ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+        }
+        size_t gone = 99;
+        ck_assert_int_eq(ad_bed_remove_within(b, wid, clear[c], tol, &gone), AD_OK);
+        ck_assert_msg(gone == expect[c], "clearance %g m: %zu removed, expected %zu", clear[c], gone, expect[c]);
+        ck_assert_uint_eq(ad_bed_count(b), 6 - expect[c]);
+        ck_assert_int_eq(ad_bed_remove_within(b, wid, -1e-6, tol, NULL), AD_ERR_INVALID);
+        ad_bed_destroy(b);
+    }
+}
+END_TEST
+
 START_TEST(wall_load_balances_weight)
 {
     ad_bed_def d = ad_bed_def_default();
@@ -620,6 +656,7 @@ Suite *suite_bed(void)
     tcase_add_test(tc, misuse_returns_documented_status);
     tcase_add_test(tc, diverged_state_is_reported_not_written);
     tcase_add_test(tc, wall_load_balances_weight);
+    tcase_add_test(tc, drilled_hole_is_continuous_in_clearance);
     tcase_add_test(tc, state_hash_identical_for_1_and_2_threads);
     tcase_add_test(tc, history_survives_rebuilds);
     tcase_add_test(tc, pack_is_reproducible_and_validates);

@@ -139,6 +139,11 @@ ad_status ad_bed_remove_touching(ad_bed *bed, int wall, double clearance_m, size
 /* Removes only the particles that overlap the wall or shape by more than max_overlap_m ≥ 0
  * (keeps those merely in contact with it: grains settled against a wished-in-place anchor). */
 ad_status ad_bed_remove_overlapping(ad_bed *bed, int wall, double max_overlap_m, size_t *removed);
+/* A drilled hole of clearance_m ≥ 0: removes the particles that overlap the wall or shape
+ * grown by clearance_m by more than max_overlap_m ≥ 0 (those nearer its surface than
+ * clearance_m − max_overlap_m). Continuous in clearance_m: at 0 it is
+ * ad_bed_remove_overlapping. */
+ad_status ad_bed_remove_within(ad_bed *bed, int wall, double clearance_m, double max_overlap_m, size_t *removed);
 /* Force the particles exerted on the wall during the last step (N) and the torque about
  * the wall's current reference point (N·m). */
 ad_status ad_bed_wall_load(const ad_bed *bed, int wall, ad_vec3 *force_N,

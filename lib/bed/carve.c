@@ -51,3 +51,10 @@ ad_status ad_bed_remove_overlapping(ad_bed *b, int wall, double max_overlap_m, s
     AD_TRY(check(b, "ad_bed_remove_overlapping", wall, "max_overlap_m", max_overlap_m));
     return carve(b, wall, 0.0, max_overlap_m, removed);
 }
+
+ad_status ad_bed_remove_within(ad_bed *b, int wall, double clearance_m, double max_overlap_m, size_t *removed)
+{
+    AD_TRY(check(b, "ad_bed_remove_within", wall, "clearance_m", clearance_m));
+    AD_TRY(check(b, "ad_bed_remove_within", wall, "max_overlap_m", max_overlap_m));
+    return carve(b, wall, clearance_m, max_overlap_m, removed);
+}

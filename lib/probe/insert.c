@@ -384,12 +384,13 @@ ad_status ad_probe_insert(ad_bed *bed, const ad_anchor_bed_def *bd, const ad_pro
         for (int k = 0; k < pt->legs; k++)
             is_anchor |= s == pt->anchor_shape[k];
         size_t gone = 0;
-        /* a drilled hole (clearance > 0) removes every grain within the clearance; otherwise
-         * only grains pushed into a shape are removed, and those that settled against it keep
+        /* only grains pushed into a shape are removed, and those that settled against it keep
          * their contacts (removing every touching grain would leave each anchor in a tunnel
-         * with no grain against it: no bearing until the probe has moved) */
-        if (is_anchor && bd->clearance_m > 0)
-            st = ad_bed_remove_touching(bed, cp->shape[s].wall, bd->clearance_m, &gone);
+         * with no grain against it: no bearing until the probe has moved); a drilled hole of
+         * clearance c removes the grains pushed into the anchor grown by c, so that the hole
+         * widens continuously from the wished-in-place anchor at c = 0 */
+        if (is_anchor)
+            st = ad_bed_remove_within(bed, cp->shape[s].wall, bd->clearance_m, bd->carve_tolerance * rf, &gone);
         else
             st = ad_bed_remove_overlapping(bed, cp->shape[s].wall, bd->carve_tolerance * rf, &gone);
         if (st != AD_OK) {
