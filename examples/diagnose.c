@@ -6,8 +6,11 @@
  *
  *   diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]
  *            [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]
- *            [--strength-runs K]   (K DEM runs per seed at perturbed bond strengths: the null
- *                                   re-tunes through them; 0: by a force scale; default 2)
+ *            [--strength-runs K] [--first-seed S]
+ *     --strength-runs K: K DEM runs per seed at perturbed bond strengths, through which the
+ *       null re-tunes the calibrated strength (0: by a force scale); default 2
+ *     --first-seed S: the model's packing seeds are S, S + 1, ... (default 1); a recording
+ *       whose packing_seed is one of them is compared with that cast alone
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
  *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
  *
@@ -41,7 +44,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
                     "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
-                    "                [--strength-runs K]\n"
+                    "                [--strength-runs K] [--first-seed S]\n"
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
                     "                [--bank-runs K] [--strength-runs K]\n");
@@ -55,7 +58,7 @@ int main(int argc, char **argv)
     int lab_casts_from_model = 0;
     double theta_sd = -1;
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
-    unsigned long seed = 1;
+    unsigned long seed = 1, first_seed = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -72,6 +75,8 @@ int main(int argc, char **argv)
             seed = strtoul(argv[++i], NULL, 10);
         else if (!strcmp(a, "--seeds") && v)
             seeds = atoi(argv[++i]);
+        else if (!strcmp(a, "--first-seed") && v)
+            first_seed = strtoul(argv[++i], NULL, 10);
         else if (!strcmp(a, "--lab-casts") && v) {
             const char *c = argv[++i];
             if (strcmp(c, "own") && strcmp(c, "model")) {
@@ -114,6 +119,8 @@ int main(int argc, char **argv)
     dd.log = log_line;
     if (seeds > 0)
         dd.seeds = seeds;
+    if (first_seed > 0)
+        dd.first_seed = first_seed;
     if (bootstrap > 0)
         dd.diagnosis.bootstrap_sets = bootstrap;
     if (bank_runs > 0)

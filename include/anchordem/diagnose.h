@@ -277,7 +277,8 @@ typedef struct ad_diagnosis_summary {
     double bootstrap_q95;        /* 95th percentile of max_k ΔBIC_k on null data (NaN when
                                     def.threshold was given) */
     int bootstrap_sets;          /* 0 when def.threshold was given */
-    double strength_scale;       /* the null fit's s */
+    double strength_scale;       /* the null fit's s: the bond-strength factor with strength
+                                    banks, else a force scale */
     double rms_before_N;         /* force_N RMS of rec − baseline over all conditions, N */
     double rms_null_N;           /* after the null fit (re-tuned baseline), N */
     double rms_after_N;          /* after the final model, N */

@@ -368,7 +368,7 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, cons
                              i, dg_channel_names[ch], c->name);
     }
     if (st == AD_OK)
-        st = dg_emulator_create(effect, &c->base, p->null_value, tr, values, k, d->def.onset_fraction,
+        st = dg_emulator_create(effect, &c->base, p->null_value, tr, values, k, d->def.onset_fraction, 0,
                                 &c->emu[effect]);
     for (int i = 0; tr && i < k; i++)
         dg_trace_free(&tr[i]);
@@ -415,7 +415,7 @@ ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const a
     }
     dg_emulator *e = NULL;
     if (st == AD_OK)
-        st = dg_emulator_create(DG_EMU_STRENGTH, &c->base, 1.0, tr, factors, k, d->def.onset_fraction, &e);
+        st = dg_emulator_create(DG_EMU_STRENGTH, &c->base, 1.0, tr, factors, k, d->def.onset_fraction, 1, &e);
     int has[DG_NCH];
     for (int ch = 0; ch < DG_NCH; ch++)
         has[ch] = c->has[ch];
@@ -423,7 +423,7 @@ ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const a
                         dg_trace_alloc(&c->emu_s_null, DG_EMU_MAX_POINTS, has) != AD_OK))
         st = ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
     if (st == AD_OK)
-        st = dg_emulator_eval_timed(e, 1.0, &c->emu_s_null, &c->tpk_null, &c->tend_null);
+        st = dg_emulator_eval(e, 1.0, &c->emu_s_null);
     for (int i = 0; tr && i < k; i++)
         dg_trace_free(&tr[i]);
     free(tr);

@@ -89,24 +89,23 @@ double dg_reference_value(const char *reference, const dg_ref *ref, const dg_rig
 
 /* Emulator of an R effect over a bank of runs. */
 typedef struct dg_emulator dg_emulator;
+/* plain 1: the curves are interpolated in the parameter at each time itself (no alignment of
+ * their peaks: for a parameter whose runs may change which of several peaks is the highest,
+ * as the bond strength does on a small bed). */
 ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value,
                              const dg_trace *runs, const double *values, int k, double onset_frac,
-                             dg_emulator **out);
+                             int plain, dg_emulator **out);
 void dg_emulator_destroy(dg_emulator *e);
 void dg_emulator_span(const dg_emulator *e, double *lo, double *hi);
 /* The emulated curve at p into out (room for DG_EMU_MAX_POINTS points; the channels present in
  * both out and the bank). */
 ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out);
-/* The same, with the emulated curve's peak time and duration (NULL to skip). */
-ad_status dg_emulator_eval_timed(const dg_emulator *e, double p, dg_trace *out, double *tpk, double *tend);
 /* The effect id of the bond-strength emulator (the null's re-tuning through DEM runs). */
 #define DG_EMU_STRENGTH AD_EFFECT_COUNT
-/* Two changes of one baseline b combined to first order in normalised time: a (an R effect's
- * emulated curve, or a re-run) plus s − b (the strength emulator at s against its null
- * value), at a's points; the peak time and duration shift by those of s − b. Each trace comes
- * with its peak time and duration (from its first time). out has room for a->n points. */
-ad_status dg_emulator_combine(const dg_trace *a, double tpk_a, double tend_a, const dg_trace *s, double tpk_s,
-                              double tend_s, const dg_trace *b, double tpk_b, double tend_b, dg_trace *out);
+/* Two changes of one baseline b combined to first order: a (an R effect's emulated curve, or
+ * a re-run) plus s − b (the strength emulator at s against its value at 1), at a's times
+ * (each trace's time from its own first). out has room for a->n points. */
+ad_status dg_emulator_combine(const dg_trace *a, const dg_trace *s, const dg_trace *b, dg_trace *out);
 
 /* ---- noise, features ---- */
 /* Whitened, standardised residual: e0 = r0/σ, e_i = (r_i − ρ r_{i−1})/(σ√(1−ρ²)). */
@@ -154,7 +153,6 @@ typedef struct dg_cond {
     dg_emulator *emu_s;
     dg_trace emu_s_tr, emu_s_null, emu_mix_tr; /* at s, at 1, an R effect or re-run combined */
     size_t mix_cap;
-    double tpk_null, tend_null; /* of emu_s_null */
     int base_rerun;             /* base holds a re-run (ad_diagnosis_rescore) */
     double *null_g[DG_NCH], *final_g[DG_NCH]; /* model curves on the grid after run */
     double *scratch[DG_NCH];  /* model evaluation */

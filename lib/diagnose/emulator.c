@@ -16,6 +16,8 @@
 
 struct dg_emulator {
     int effect, k;
+    int plain;          /* 1: interpolated at each time itself (tau = t), no peak alignment */
+    double plain_dt;    /* its time step */
     int has[DG_NCH];
     size_t m;
     double *p;          /* k node values, ascending */
@@ -76,7 +78,7 @@ static double node_eval(const dg_emulator *e, const gsl_interp *it, const double
 }
 
 ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value, const dg_trace *runs,
-                             const double *values, int k, double onset_frac, dg_emulator **out)
+                             const double *values, int k, double onset_frac, int plain, dg_emulator **out)
 {
     (void)onset_frac;
     *out = NULL;
@@ -98,6 +100,7 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
     double *pv = malloc(K * sizeof *pv);
     e->p = pv;
     e->effect = effect;
+    e->plain = plain;
     e->k = K;
     for (int i = 0; i < k; i++) {
         tr[i] = &runs[i];
@@ -137,7 +140,7 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
                          "rising curve", emu_name(effect), psorted[i], ref.peak_N);
         e->tpk[i] = ref.peak_time_s;
         e->tend[i] = t->t[t->n - 1] - t->t[0];
-        if (!(e->tend[i] > e->tpk[i]))
+        if (!plain && !(e->tend[i] > e->tpk[i]))
             st = ad_fail(NULL, AD_ERR_INVALID, "bank of %s: the run at %g ends at its force peak; needs "
                          "the curve after the peak", emu_name(effect), psorted[i]);
         frac_pre += e->tpk[i] / e->tend[i] / K;
@@ -153,6 +156,19 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
     if (st == AD_OK) {
         memcpy(pv, psorted, K * sizeof *pv);
         e->m = 2 * rows < 100 ? 100 : 2 * rows < DG_EMU_MAX_POINTS ? 2 * rows : DG_EMU_MAX_POINTS;
+        if (plain) {
+            /* the baseline's own sampling step (the runs share it), so that the emulator is
+               exact at the nodes' sample times: a resampled DEM curve is off by newtons at
+               its kinks */
+            double t_max = 0;
+            for (int i = 0; i < K; i++)
+                t_max = fmax(t_max, e->tend[i]);
+            const double dt = base->n >= 2 ? base->t[1] - base->t[0] : 0;
+            const double want = dt > 0 ? floor(t_max / dt + 1e-9) + 1 : 0;
+            if (want >= 2 && want <= DG_EMU_MAX_POINTS)
+                e->m = (size_t)want;
+            e->plain_dt = want >= 2 && want <= DG_EMU_MAX_POINTS ? dt : t_max / (double)(e->m - 1);
+        }
         e->tau = malloc(e->m * sizeof *e->tau);
         e->interp = calloc(DG_NCH * e->m + 2, sizeof *e->interp);
         if (!e->tau || !e->interp)
@@ -167,8 +183,9 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         size_t m_pre = (size_t)(frac_pre * e->m);
         m_pre = m_pre < 20 ? 20 : m_pre > e->m - 20 ? e->m - 20 : m_pre;
         for (size_t i = 0; i < e->m; i++)
-            e->tau[i] = i < m_pre ? (double)i / (double)m_pre
-                                  : 1.0 + (double)(i - m_pre) / (double)(e->m - m_pre - 1);
+            e->tau[i] = plain ? e->plain_dt * (double)i
+                        : i < m_pre ? (double)i / (double)m_pre
+                                    : 1.0 + (double)(i - m_pre) / (double)(e->m - m_pre - 1);
         for (int c = 0; c < DG_NCH; c++) {
             if (!e->has[c])
                 continue;
@@ -177,7 +194,8 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
                 size_t hint = 0;
                 for (size_t i = 0; i < e->m; i++)
                     e->col[c][i * K + kk] = dg_interp_at(t->t, t->ch[c], t->n,
-                                                         t->t[0] + tau_time(e->tau[i], e->tpk[kk], e->tend[kk]),
+                                                         t->t[0] + (plain ? e->tau[i]
+                                                                          : tau_time(e->tau[i], e->tpk[kk], e->tend[kk])),
                                                          &hint);
             }
             for (size_t i = 0; st == AD_OK && i < e->m; i++) {
@@ -213,23 +231,14 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
 
 ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out)
 {
-    return dg_emulator_eval_timed(e, p, out, NULL, NULL);
-}
-
-ad_status dg_emulator_eval_timed(const dg_emulator *e, double p, dg_trace *out, double *tpk_out, double *tend_out)
-{
     const double tpk = node_eval(e, e->interp[DG_NCH * e->m], e->tpk, p);
     const double tend = node_eval(e, e->interp[DG_NCH * e->m + 1], e->tend, p);
-    if (tpk_out)
-        *tpk_out = tpk;
-    if (tend_out)
-        *tend_out = tend;
-    if (!(tpk > 0) || !(tend > tpk) || !isfinite(tend))
+    if (!e->plain && (!(tpk > 0) || !(tend > tpk) || !isfinite(tend)))
         return ad_fail(NULL, AD_ERR_NUMERIC, "emulator of %s: peak time %g s, end %g s at %g; the bank "
                        "does not extend that far", emu_name(e->effect), tpk, tend, p);
     out->n = e->m;
     for (size_t i = 0; i < e->m; i++)
-        out->t[i] = tau_time(e->tau[i], tpk, tend);
+        out->t[i] = e->plain ? e->tau[i] : tau_time(e->tau[i], tpk, tend);
     for (int c = 0; c < DG_NCH; c++)
         if (e->has[c] && out->ch[c])
             for (size_t i = 0; i < e->m; i++)
@@ -237,30 +246,17 @@ ad_status dg_emulator_eval_timed(const dg_emulator *e, double p, dg_trace *out, 
     return AD_OK;
 }
 
-/* Value of a trace's channel at normalised time tau (peak time tpk, duration tend, from its
- * first time). */
-static double at_tau(const dg_trace *tr, const double *y, double tau, double tpk, double tend, size_t *hint)
+ad_status dg_emulator_combine(const dg_trace *a, const dg_trace *s, const dg_trace *b, dg_trace *out)
 {
-    return dg_interp_at(tr->t, y, tr->n, tr->t[0] + tau_time(tau, tpk, tend), hint);
-}
-
-ad_status dg_emulator_combine(const dg_trace *a, double tpk_a, double tend_a, const dg_trace *s, double tpk_s,
-                              double tend_s, const dg_trace *b, double tpk_b, double tend_b, dg_trace *out)
-{
-    const double tpk = tpk_a + (tpk_s - tpk_b), tend = tend_a + (tend_s - tend_b);
-    if (!(tpk > 0) || !(tend > tpk) || !(tpk_a > 0) || !(tend_a > tpk_a))
-        return ad_fail(NULL, AD_ERR_NUMERIC, "emulator: combined peak time %g s, end %g s; the strength "
-                       "and the effect's banks do not combine there", tpk, tend);
     size_t hs[DG_NCH] = {0}, hb[DG_NCH] = {0};
     out->n = a->n;
     for (size_t i = 0; i < a->n; i++) {
         const double t = a->t[i] - a->t[0];
-        const double tau = t < tpk_a ? t / tpk_a : 1.0 + (t - tpk_a) / (tend_a - tpk_a);
-        out->t[i] = a->t[0] + tau_time(tau, tpk, tend);
+        out->t[i] = a->t[i];
         for (int c = 0; c < DG_NCH; c++)
             if (out->ch[c] && a->ch[c] && s->ch[c] && b->ch[c])
-                out->ch[c][i] = a->ch[c][i] + at_tau(s, s->ch[c], tau, tpk_s, tend_s, &hs[c]) -
-                                at_tau(b, b->ch[c], tau, tpk_b, tend_b, &hb[c]);
+                out->ch[c][i] = a->ch[c][i] + dg_interp_at(s->t, s->ch[c], s->n, s->t[0] + t, &hs[c]) -
+                                dg_interp_at(b->t, b->ch[c], b->n, b->t[0] + t, &hb[c]);
     }
     return AD_OK;
 }

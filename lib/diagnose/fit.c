@@ -26,7 +26,6 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
     dg_tparams_null(&p);
     p.strength = m->s;
     const dg_trace *src = &c->base;
-    double tpk_src = c->ref.peak_time_s, tend_src = c->base.t[c->base.n - 1] - c->base.t[0];
     const int effects[2] = {m->fixed_effect, m->effect};
     const double *thetas[2] = {m->fixed_theta, m->theta};
     for (int k = 0; k < 2; k++) {
@@ -43,14 +42,13 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
         if (src != &c->base)
             return ad_fail(&d->err, AD_ERR_INVALID, "diagnosis: two R effects (%s, %s) cannot be combined",
                            ad_effect_name(effects[0]), ad_effect_name(e));
-        AD_TRY(dg_emulator_eval_timed(c->emu[e], thetas[k][0], &c->emu_tr, &tpk_src, &tend_src));
+        AD_TRY(dg_emulator_eval(c->emu[e], thetas[k][0], &c->emu_tr));
         src = &c->emu_tr;
     }
     if (c->emu_s) {
         /* the re-tuning through DEM: the bond strength s emulated over its bank, not a force
            scale; an R effect (or a re-run) carries the strength's change on top of it */
-        double tpk_s, tend_s;
-        AD_TRY(dg_emulator_eval_timed(c->emu_s, m->s, &c->emu_s_tr, &tpk_s, &tend_s));
+        AD_TRY(dg_emulator_eval(c->emu_s, m->s, &c->emu_s_tr));
         p.strength = 1.0;
         if (src == &c->base && !c->base_rerun)
             src = &c->emu_s_tr;
@@ -64,8 +62,7 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
                 AD_TRY(dg_trace_alloc(&c->emu_mix_tr, src->n, has));
                 c->mix_cap = src->n;
             }
-            AD_TRY(dg_emulator_combine(src, tpk_src, tend_src, &c->emu_s_tr, tpk_s, tend_s, &c->emu_s_null,
-                                       c->tpk_null, c->tend_null, &c->emu_mix_tr));
+            AD_TRY(dg_emulator_combine(src, &c->emu_s_tr, &c->emu_s_null, &c->emu_mix_tr));
             src = &c->emu_mix_tr;
         }
     }

@@ -314,7 +314,7 @@ static ad_status pilot_emulators(pilot *pl)
         if (st == AD_OK)
             st = ad_effect_param_info(e, 0, &p);
         /* a bank the emulator cannot use leaves the effect without a floor (not planted) */
-        if (st == AD_OK && dg_emulator_create(e, &base, p.null_value, tr, pl->bank->value[e], k, 0.05,
+        if (st == AD_OK && dg_emulator_create(e, &base, p.null_value, tr, pl->bank->value[e], k, 0.05, 0,
                                               &pl->emu[e]) != AD_OK)
             pl->emu[e] = NULL;
         for (int i = 0; i < k; i++)
@@ -369,8 +369,8 @@ ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad
                 dg_emulator_span(pl.emu[e], &lo, &hi);
                 const double end = sg > 0 ? hi : lo;
                 dmax = p.log_scale ? sg * log(end / p.null_value) : sg * (end - p.null_value);
-            } else
-                dmax = bound_distance(&p, sg, &rf);
+            } else /* inside the bound: an estimate on the bound is pegged, never accepted */
+                dmax = 0.8 * bound_distance(&p, sg, &rf);
             if (st != AD_OK || !(dmax > 0) || !isfinite(dmax))
                 continue;
             double val[AD_EFFECT_MAX_PARAMS];
@@ -381,6 +381,19 @@ ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad
             if (st != AD_OK || !acc)
                 continue; /* not detectable within its bounds: not planted */
             double lo = log(1e-4 * dmax), hi = log(dmax);
+            /* accepted almost at the null value: the pilot's null itself is taken for the
+               effect, and no floor can be measured (not planted; proof.md says so) */
+            val[k] = pv_param_at(e, k, exp(lo), sg);
+            st = st == AD_OK ? pilot_accepts(&pl, e, val, &acc) : st;
+            if (st != AD_OK || acc) {
+                if (st == AD_OK && d->diagnose.log) {
+                    char line[160];
+                    snprintf(line, sizeof line, "proof: %s.%s accepted at 1e-4 of its bound in the pilot: no floor",
+                             ad_effect_name(e), p.name);
+                    d->diagnose.log(line, d->diagnose.user);
+                }
+                continue;
+            }
             for (int it = 0; it < 10 && st == AD_OK; it++) {
                 const double mid = 0.5 * (lo + hi);
                 val[k] = pv_param_at(e, k, exp(mid), sg);
@@ -390,7 +403,34 @@ ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad
                 else
                     lo = mid;
             }
+            /* an R effect's floor far below the bank's run nearest the null is the emulator's
+               straight line from the null to that run, not a measurement: not planted */
+            if (rerun) {
+                double nearest = INFINITY;
+                for (int i = 0; i < bank->runs[e]; i++) {
+                    const double v = bank->value[e][i];
+                    const double di = sg * (p.log_scale ? log(v / p.null_value) : v - p.null_value);
+                    if (di > 0)
+                        nearest = fmin(nearest, di);
+                }
+                if (exp(hi) < 0.1 * nearest) {
+                    if (d->diagnose.log) {
+                        char line[200];
+                        snprintf(line, sizeof line, "proof: %s.%s: floor %.3g below 0.1 of the bank's nearest run "
+                                 "(%.3g): not resolved by the bank, not planted", ad_effect_name(e), p.name, exp(hi),
+                                 nearest);
+                        d->diagnose.log(line, d->diagnose.user);
+                    }
+                    continue;
+                }
+            }
             floor[e][k] = exp(hi);
+            if (d->diagnose.log) {
+                char line[160];
+                snprintf(line, sizeof line, "proof: floor of %s.%s: %.4g%s (pilot threshold ΔBIC %.3g)",
+                         ad_effect_name(e), p.name, floor[e][k], p.log_scale ? " (log)" : "", pl.threshold);
+                d->diagnose.log(line, d->diagnose.user);
+            }
         }
     }
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
