@@ -16,6 +16,8 @@
 
 struct dg_emulator {
     int effect, k;
+    int plain;          /* 1: interpolated at each time itself (tau = t), no peak alignment */
+    double plain_dt;    /* its time step */
     int has[DG_NCH];
     size_t m;
     double *p;          /* k node values, ascending */
@@ -25,6 +27,11 @@ struct dg_emulator {
     double *col[DG_NCH]; /* m × k: column i holds the k node values at tau[i] */
     gsl_interp **interp; /* DG_NCH × m + 2, NULL where a channel is absent; then tpk, tend */
 };
+
+static const char *emu_name(int effect)
+{
+    return effect == DG_EMU_STRENGTH ? "strength" : ad_effect_name(effect);
+}
 
 void dg_emulator_span(const dg_emulator *e, double *lo, double *hi)
 {
@@ -71,7 +78,7 @@ static double node_eval(const dg_emulator *e, const gsl_interp *it, const double
 }
 
 ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value, const dg_trace *runs,
-                             const double *values, int k, double onset_frac, dg_emulator **out)
+                             const double *values, int k, double onset_frac, int plain, dg_emulator **out)
 {
     (void)onset_frac;
     *out = NULL;
@@ -93,6 +100,7 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
     double *pv = malloc(K * sizeof *pv);
     e->p = pv;
     e->effect = effect;
+    e->plain = plain;
     e->k = K;
     for (int i = 0; i < k; i++) {
         tr[i] = &runs[i];
@@ -129,12 +137,12 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         if (!(ref.peak_time_s > 0) || !(ref.peak_N > 0))
             st = ad_fail(NULL, AD_ERR_INVALID,
                          "bank of %s: the run at %g has its force peak (%g N) at its start; needs a "
-                         "rising curve", ad_effect_name(effect), psorted[i], ref.peak_N);
+                         "rising curve", emu_name(effect), psorted[i], ref.peak_N);
         e->tpk[i] = ref.peak_time_s;
         e->tend[i] = t->t[t->n - 1] - t->t[0];
-        if (!(e->tend[i] > e->tpk[i]))
+        if (!plain && !(e->tend[i] > e->tpk[i]))
             st = ad_fail(NULL, AD_ERR_INVALID, "bank of %s: the run at %g ends at its force peak; needs "
-                         "the curve after the peak", ad_effect_name(effect), psorted[i]);
+                         "the curve after the peak", emu_name(effect), psorted[i]);
         frac_pre += e->tpk[i] / e->tend[i] / K;
         rows = t->n > rows ? t->n : rows;
         for (int c = 0; c < DG_NCH; c++)
@@ -144,10 +152,23 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         for (int i = 1; i < K; i++)
             if (!(psorted[i] > psorted[i - 1]))
                 st = ad_fail(NULL, AD_ERR_INVALID, "bank of %s: value %g given twice; values must "
-                             "be distinct", ad_effect_name(effect), psorted[i]);
+                             "be distinct", emu_name(effect), psorted[i]);
     if (st == AD_OK) {
         memcpy(pv, psorted, K * sizeof *pv);
         e->m = 2 * rows < 100 ? 100 : 2 * rows < DG_EMU_MAX_POINTS ? 2 * rows : DG_EMU_MAX_POINTS;
+        if (plain) {
+            /* the baseline's own sampling step (the runs share it), so that the emulator is
+               exact at the nodes' sample times: a resampled DEM curve is off by newtons at
+               its kinks */
+            double t_max = 0;
+            for (int i = 0; i < K; i++)
+                t_max = fmax(t_max, e->tend[i]);
+            const double dt = base->n >= 2 ? base->t[1] - base->t[0] : 0;
+            const double want = dt > 0 ? floor(t_max / dt + 1e-9) + 1 : 0;
+            if (want >= 2 && want <= DG_EMU_MAX_POINTS)
+                e->m = (size_t)want;
+            e->plain_dt = want >= 2 && want <= DG_EMU_MAX_POINTS ? dt : t_max / (double)(e->m - 1);
+        }
         e->tau = malloc(e->m * sizeof *e->tau);
         e->interp = calloc(DG_NCH * e->m + 2, sizeof *e->interp);
         if (!e->tau || !e->interp)
@@ -162,8 +183,9 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         size_t m_pre = (size_t)(frac_pre * e->m);
         m_pre = m_pre < 20 ? 20 : m_pre > e->m - 20 ? e->m - 20 : m_pre;
         for (size_t i = 0; i < e->m; i++)
-            e->tau[i] = i < m_pre ? (double)i / (double)m_pre
-                                  : 1.0 + (double)(i - m_pre) / (double)(e->m - m_pre - 1);
+            e->tau[i] = plain ? e->plain_dt * (double)i
+                        : i < m_pre ? (double)i / (double)m_pre
+                                    : 1.0 + (double)(i - m_pre) / (double)(e->m - m_pre - 1);
         for (int c = 0; c < DG_NCH; c++) {
             if (!e->has[c])
                 continue;
@@ -172,7 +194,8 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
                 size_t hint = 0;
                 for (size_t i = 0; i < e->m; i++)
                     e->col[c][i * K + kk] = dg_interp_at(t->t, t->ch[c], t->n,
-                                                         t->t[0] + tau_time(e->tau[i], e->tpk[kk], e->tend[kk]),
+                                                         t->t[0] + (plain ? e->tau[i]
+                                                                          : tau_time(e->tau[i], e->tpk[kk], e->tend[kk])),
                                                          &hint);
             }
             for (size_t i = 0; st == AD_OK && i < e->m; i++) {
@@ -210,15 +233,30 @@ ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out)
 {
     const double tpk = node_eval(e, e->interp[DG_NCH * e->m], e->tpk, p);
     const double tend = node_eval(e, e->interp[DG_NCH * e->m + 1], e->tend, p);
-    if (!(tpk > 0) || !(tend > tpk) || !isfinite(tend))
+    if (!e->plain && (!(tpk > 0) || !(tend > tpk) || !isfinite(tend)))
         return ad_fail(NULL, AD_ERR_NUMERIC, "emulator of %s: peak time %g s, end %g s at %g; the bank "
-                       "does not extend that far", ad_effect_name(e->effect), tpk, tend, p);
+                       "does not extend that far", emu_name(e->effect), tpk, tend, p);
     out->n = e->m;
     for (size_t i = 0; i < e->m; i++)
-        out->t[i] = tau_time(e->tau[i], tpk, tend);
+        out->t[i] = e->plain ? e->tau[i] : tau_time(e->tau[i], tpk, tend);
     for (int c = 0; c < DG_NCH; c++)
         if (e->has[c] && out->ch[c])
             for (size_t i = 0; i < e->m; i++)
                 out->ch[c][i] = node_eval(e, e->interp[c * e->m + i], e->col[c] + i * e->k, p);
+    return AD_OK;
+}
+
+ad_status dg_emulator_combine(const dg_trace *a, const dg_trace *s, const dg_trace *b, dg_trace *out)
+{
+    size_t hs[DG_NCH] = {0}, hb[DG_NCH] = {0};
+    out->n = a->n;
+    for (size_t i = 0; i < a->n; i++) {
+        const double t = a->t[i] - a->t[0];
+        out->t[i] = a->t[i];
+        for (int c = 0; c < DG_NCH; c++)
+            if (out->ch[c] && a->ch[c] && s->ch[c] && b->ch[c])
+                out->ch[c][i] = a->ch[c][i] + dg_interp_at(s->t, s->ch[c], s->n, s->t[0] + t, &hs[c]) -
+                                dg_interp_at(b->t, b->ch[c], b->n, b->t[0] + t, &hb[c]);
+    }
     return AD_OK;
 }

@@ -45,6 +45,27 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
         AD_TRY(dg_emulator_eval(c->emu[e], thetas[k][0], &c->emu_tr));
         src = &c->emu_tr;
     }
+    if (c->emu_s) {
+        /* the re-tuning through DEM: the bond strength s emulated over its bank, not a force
+           scale; an R effect (or a re-run) carries the strength's change on top of it */
+        AD_TRY(dg_emulator_eval(c->emu_s, m->s, &c->emu_s_tr));
+        p.strength = 1.0;
+        if (src == &c->base && !c->base_rerun)
+            src = &c->emu_s_tr;
+        else {
+            if (c->mix_cap < src->n) {
+                int has[DG_NCH];
+                for (int ch = 0; ch < DG_NCH; ch++)
+                    has[ch] = c->has[ch];
+                dg_trace_free(&c->emu_mix_tr);
+                c->mix_cap = 0;
+                AD_TRY(dg_trace_alloc(&c->emu_mix_tr, src->n, has));
+                c->mix_cap = src->n;
+            }
+            AD_TRY(dg_emulator_combine(src, &c->emu_s_tr, &c->emu_s_null, &c->emu_mix_tr));
+            src = &c->emu_mix_tr;
+        }
+    }
     return dg_transform(src, &p, &c->rig, c->tg, c->n, out, &c->work);
 }
 
@@ -162,6 +183,11 @@ ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int
      * not bind (a pegged s has no derivative and would spoil every covariance) */
     x.lo[0] = 1.0 - 20.0 * sd > 0.05 ? 1.0 - 20.0 * sd : 0.05;
     x.hi[0] = 1.0 + 20.0 * sd;
+    /* emulated through strength banks: within their span (10 % beyond) */
+    if (d->s_hi > d->s_lo) {
+        x.lo[0] = fmax(x.lo[0], d->s_lo);
+        x.hi[0] = fmin(x.hi[0], d->s_hi);
+    }
     for (int k = 0; k < x.np; k++) {
         x.lo[k + 1] = d->fit_lo[effect][k];
         x.hi[k + 1] = d->fit_hi[effect][k];
