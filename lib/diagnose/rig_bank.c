@@ -112,6 +112,18 @@ ad_status ad_rig_simulate_many(const ad_rig_diagnosis_def *d, ad_rig_def *rigs, 
     return ad_run_jobs(n, d->threads, sim_job, &j, "rig simulation");
 }
 
+/* The model rig of packing seed index s with its bond strengths scaled by f, and its label. */
+static void strength_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, int s, double f,
+                         ad_rig_def *job, char *what, size_t cap)
+{
+    *job = *rig;
+    job->bed.seed = d->first_seed + (unsigned long)s;
+    job->soil.bond.critical_normal_stress_Pa *= f;
+    job->soil.bond.critical_shear_stress_Pa *= f;
+    snprintf(what, cap, "model: bond strength x %.4g, depth %.0f mm, packing seed %lu", f,
+             1e3 * rig->probe.anchor_depth_m, job->bed.seed);
+}
+
 ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *out)
 {
     if (!d || !rig || !out)
@@ -152,14 +164,8 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     if (n_strength > 0)
         AD_TRY(ad_rig_strength_values(d->diagnosis.strength_prior_sd, n_strength, out->strength_value));
     for (int s = 0; s < d->seeds && n_strength > 0; s++)
-        for (int i = 0; i < n_strength; i++, n++) {
-            jobs[n] = *rig;
-            jobs[n].bed.seed = d->first_seed + (unsigned long)s;
-            jobs[n].soil.bond.critical_normal_stress_Pa *= out->strength_value[i];
-            jobs[n].soil.bond.critical_shear_stress_Pa *= out->strength_value[i];
-            snprintf(what[n], sizeof what[n], "model: bond strength x %.4g, depth %.0f mm, packing seed %lu",
-                     out->strength_value[i], 1e3 * rig->probe.anchor_depth_m, jobs[n].bed.seed);
-        }
+        for (int i = 0; i < n_strength; i++, n++)
+            strength_job(d, rig, s, out->strength_value[i], &jobs[n], what[n], sizeof what[n]);
     for (int i = 0; i < n; i++)
         wp[i] = what[i];
     const ad_status st = ad_rig_simulate_many(d, jobs, wp, n, res);
@@ -209,12 +215,7 @@ ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_
     int n = 0;
     for (int s = 0; s < d->seeds; s++)
         for (int i = 0; i < k; i++, n++) {
-            jobs[n] = *rig;
-            jobs[n].bed.seed = d->first_seed + (unsigned long)s;
-            jobs[n].soil.bond.critical_normal_stress_Pa *= b->strength_value[i];
-            jobs[n].soil.bond.critical_shear_stress_Pa *= b->strength_value[i];
-            snprintf(what[n], sizeof what[n], "model: bond strength x %.4g, depth %.0f mm, packing seed %lu",
-                     b->strength_value[i], 1e3 * rig->probe.anchor_depth_m, jobs[n].bed.seed);
+            strength_job(d, rig, s, b->strength_value[i], &jobs[n], what[n], sizeof what[n]);
             wp[n] = what[n];
         }
     const ad_status st = ad_rig_simulate_many(d, jobs, wp, n, res);
