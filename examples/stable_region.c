@@ -16,7 +16,8 @@
  * --inclination-deg D sets the anchors' axis angle below the horizontal (default 60, the
  * paper's "60°"; 30 reads it from the vertical, docs/study.md §9.3); --trial-time S sets each
  * trial's time limit (default by scale: test 0.25, demo 0.3, paper 1 s); --resolution F the
- * bracket width in newtons (default 10, the paper's ranges).
+ * bracket width in newtons (default by scale: 5 at demo scale, whose forces are a quarter of
+ * the paper's; 10, the paper's ranges, at test and paper scale).
  *
  * Built with `make MPI=1` (mpicc, AD_MPI) and started as `mpirun -np R stable_region …`, the
  * directions are spread over the R ranks (direction i on rank i mod R, each rank with its

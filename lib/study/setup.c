@@ -58,9 +58,14 @@ ad_status ad_anchoring_study_def_init(ad_anchoring_study_def *d, ad_scale scale,
         rf = 0.004, rc = 0.012, depth = 0.05, foot = 0.12, half = 0.19, bed_depth = 0.09, dia = 0.008;
         t->stop.max_time_s = 0.3;
         d->critical.ramp_rate_N_s = 400.0; /* a shorter ramp run: the demo's 20-minute budget */
-        /* the paper's 10 N bracket, within the demo's 20-minute budget; the demo's forces are
-           about a quarter of the paper's (10–25 N), and `stable_region --resolution 5` tells
-           its directions apart at about 1.7× the trials (docs/study.md §9.4) */
+        /* the demo's forces are about a quarter of the paper's (10–25 N): a 5 N bracket tells
+           its directions apart where the paper's 10 N ties them. With trials still moving at
+           the limit counted as failing, the 400 N/s ramp fails at 3.6–8.1× the bracket's
+           middle (geometric mean 6.0 over the ten directions), not at the elastic 2×: the
+           bracket starts from ramp / 6, 22 step trials in all instead of 60 (docs/study.md
+           §9.5) */
+        d->critical.resolution_N = 5.0;
+        d->critical.step_amplification = 6.0;
         d->bed.fine_zone_radius_m = 2 * dia + 2 * rf; /* ~2.5k particles */
     } else if (scale == AD_SCALE_TEST) {
         /* a small, light probe (2 kg) on a ~1.5k-particle bed: seconds per trial */
