@@ -36,7 +36,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (ad_probe_body_state(p, k, &bs) != AD_OK)
             abort();
     }
-    /* a few steps (errors such as a time step above the guard are fine; crashes are not) */
+    /* a few steps (errors such as a time step above the guard are fine; crashes are not), on
+       one thread: the file's thread count (up to 1024) would otherwise start that many
+       OpenMP threads per input, which costs the fuzzer its speed, not correctness */
+    if (ad_bed_set_threads(b, 1) != AD_OK)
+        abort();
     (void)ad_bed_step(b, 3);
     ad_probe_destroy(p);
     ad_bed_destroy(b);

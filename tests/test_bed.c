@@ -1,5 +1,6 @@
 /* Suite bed: misuse, walls, packing and zones, settling, determinism, history across
  * neighbour-list rebuilds, clone. */
+#include <malloc.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -648,6 +649,95 @@ START_TEST(moving_wall_and_tiny_gravity)
 }
 END_TEST
 
+/* Regression (fuzz_checkpoint, 2026-12-13: a heap overflow in the neighbour-list build): a
+ * list that holds rolling springs after its bed stopped using type C (here the contact is
+ * switched to no rolling; in the fuzz case a checkpoint said so) must grow them with the
+ * other per-pair arrays when the pairs outgrow it. Checked on the allocation itself
+ * (glibc's malloc_usable_size), so the test fails without a sanitizer too. */
+START_TEST(rolling_springs_grow_with_the_list_after_type_c_is_off)
+{
+    ad_bed_def d = ad_bed_def_default();
+    d.gravity_m_s2 = (ad_vec3){0, 0, 0};
+    int mat;
+    ad_bed *b = new_bed(d, &mat, 1e7);
+    ad_contact_def c = ad_contact_def_default();
+    c.rolling_model = AD_ROLLING_C;
+    c.rolling_friction = 0.3;
+    ck_assert_int_eq(ad_bed_set_contact(b, mat, mat, &c), AD_OK);
+    ad_particle_def p = ad_particle_def_default();
+    p.material = mat;
+    p.radius_m = 0.002;
+    const double a = 0.00398; /* spacing: neighbours overlap by 20 µm */
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            for (int k = 0; k < 3; k++) {
+                p.position_m = (ad_vec3){i * a, j * a, k * a};
+                ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+            }
+    ck_assert_int_eq(ad_bed_step(b, 5), AD_OK);
+    ck_assert_ptr_nonnull(b->list.mr);
+    const size_t cap0 = b->list.cap;
+    c.rolling_model = AD_ROLLING_NONE;
+    ck_assert_int_eq(ad_bed_set_contact(b, mat, mat, &c), AD_OK);
+    /* two blocks of 512 touching grains beside the first, one rebuild each: the lists are
+       double-buffered, so the second rebuild fills the one that kept the springs */
+    for (int round = 0; round < 2; round++) {
+        for (int i = 0; i < 8; i++)
+            for (int j = 0; j < 8; j++)
+                for (int k = 0; k < 8; k++) {
+                    p.position_m = (ad_vec3){0.05 * (round + 1) + i * a, j * a, k * a};
+                    ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+                }
+        ck_assert_int_eq(ad_bed_step(b, 5), AD_OK);
+    }
+    const ad_nlist *lists[2] = {&b->list, &b->spare};
+    int grown = 0;
+    for (int k = 0; k < 2; k++) {
+        grown |= lists[k]->cap > cap0;
+        if (lists[k]->mr)
+            ck_assert_uint_ge(malloc_usable_size(lists[k]->mr), 3 * lists[k]->cap * sizeof(double));
+    }
+    ck_assert_msg(grown, "the list did not outgrow its first capacity (%zu pairs)", cap0);
+    ad_energy e;
+    ck_assert_int_eq(ad_bed_energy(b, &e), AD_OK);
+    ck_assert(isfinite(e.kinetic_J));
+    ad_bed_destroy(b);
+}
+END_TEST
+
+/* Regression (fuzz_checkpoint, 2026-12-13: float-to-integer conversions out of range in the
+ * cell grid and the spatial sort): a nanometre grain 1e11 m out lies 5e19 of its cells from
+ * the origin, beyond a 64-bit cell index. The grid clamps far cells, so the step is defined
+ * (clang's UBSan checks the conversion) and the ordinary pair beside it still meets. */
+START_TEST(far_out_tiny_grain_keeps_the_grid_defined)
+{
+    ad_bed_def d = ad_bed_def_default();
+    d.gravity_m_s2 = (ad_vec3){0, 0, 0};
+    int mat;
+    ad_bed *b = new_bed(d, &mat, 1e7);
+    ad_particle_def p = ad_particle_def_default();
+    p.material = mat;
+    p.radius_m = 0.002;
+    p.position_m = (ad_vec3){0, 0, 0};
+    ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+    p.position_m = (ad_vec3){0.0039, 0, 0}; /* overlapping by 0.1 mm */
+    ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+    p.radius_m = 1e-9;
+    p.position_m = (ad_vec3){1e11, -1e11, 1e11};
+    ck_assert_int_eq(ad_bed_add_particle(b, &p, NULL), AD_OK);
+    ck_assert_int_eq(ad_bed_sort_spatial(b), AD_OK);
+    ck_assert_int_eq(ad_bed_step(b, 3), AD_OK);
+    ad_particle_view v;
+    ad_bed_view(b, &v);
+    int pushed = 0;
+    for (size_t i = 0; i < ad_bed_count(b); i++)
+        if (v.radius[i] > 1e-3)
+            pushed += fabs(v.vx[i]) > 0;
+    ck_assert_int_eq(pushed, 2);
+    ad_bed_destroy(b);
+}
+END_TEST
+
 Suite *suite_bed(void)
 {
     Suite *s = suite_create("bed");
@@ -662,6 +752,8 @@ Suite *suite_bed(void)
     tcase_add_test(tc, pack_is_reproducible_and_validates);
     tcase_add_test(tc, walls_of_revolution_hold_a_sphere);
     tcase_add_test(tc, moving_wall_and_tiny_gravity);
+    tcase_add_test(tc, rolling_springs_grow_with_the_list_after_type_c_is_off);
+    tcase_add_test(tc, far_out_tiny_grain_keeps_the_grid_defined);
     suite_add_tcase(s, tc);
     TCase *tp = tcase_create("packing");
     tcase_set_timeout(tp, AD_TEST_TIMEOUT_S);

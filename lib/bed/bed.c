@@ -563,11 +563,14 @@ ad_status ad_bed_sort_spatial(ad_bed *b)
         free(perm);
         return ad_fail(&b->err, AD_ERR_NOMEM, "bed: no memory to sort particles");
     }
-    double inv = 1.0 / (2.0 * rmin);
+    /* cells of one smallest diameter, clamped to the 21 bits a Morton code holds per axis
+       (beyond 2^21 cells the far particles share the last cell: the order only serves the
+       cache, and the conversion stays defined for any finite extent) */
+    const double inv = 1.0 / (2.0 * rmin), top = 2097151.0;
     for (size_t i = 0; i < b->n; i++) {
-        uint64_t cx = (uint64_t)((b->x[i] - lo[0]) * inv);
-        uint64_t cy = (uint64_t)((b->y[i] - lo[1]) * inv);
-        uint64_t cz = (uint64_t)((b->z[i] - lo[2]) * inv);
+        uint64_t cx = (uint64_t)fmin((b->x[i] - lo[0]) * inv, top);
+        uint64_t cy = (uint64_t)fmin((b->y[i] - lo[1]) * inv, top);
+        uint64_t cz = (uint64_t)fmin((b->z[i] - lo[2]) * inv, top);
         k[i].code = ad_morton_spread3(cx) | ad_morton_spread3(cy) << 1 | ad_morton_spread3(cz) << 2;
         k[i].index = i;
     }

@@ -106,14 +106,23 @@ static inline uint64_t cell_hash(int64_t ix, int64_t iy, int64_t iz)
     return ((uint64_t)ix * 73856093u) ^ ((uint64_t)iy * 19349663u) ^ ((uint64_t)iz * 83492791u);
 }
 
+/* The cell of coordinate v at inverse cell size ic, clamped to ±2^60 so that the conversion
+ * is defined for any finite coordinate and radius (far-out cells share the end cells: the
+ * hash only groups candidates, the distance test decides) and differences of two cells
+ * cannot overflow. */
+static inline int64_t cell_of(double v, double ic)
+{
+    const double c = floor(v * ic), lim = 1152921504606846976.0; /* 2^60 */
+    return c < -lim ? -(int64_t)1152921504606846976 : c > lim ? (int64_t)1152921504606846976 : (int64_t)c;
+}
+
 void ad_hgrid_insert(ad_hgrid *g, int32_t k, double r, double x, double y, double z)
 {
     int l = ad_hgrid_level_of(g->r_min, r);
     if (l >= g->n_levels)
         l = g->n_levels - 1;
     double ic = g->inv_cell[l];
-    uint64_t b = cell_hash((int64_t)floor(x * ic), (int64_t)floor(y * ic), (int64_t)floor(z * ic)) &
-                 g->mask[l];
+    uint64_t b = cell_hash(cell_of(x, ic), cell_of(y, ic), cell_of(z, ic)) & g->mask[l];
     g->next[k] = g->head[l][b];
     g->head[l][b] = k;
     g->count[l]++;
@@ -131,25 +140,35 @@ int ad_hgrid_buckets(const ad_hgrid *g, int level, double x, double y, double z,
     if (level >= g->n_levels || g->count[level] == 0)
         return 0;
     const double ic = g->inv_cell[level];
-    const int64_t x0 = (int64_t)floor((x - reach) * ic), x1 = (int64_t)floor((x + reach) * ic);
-    const int64_t y0 = (int64_t)floor((y - reach) * ic), y1 = (int64_t)floor((y + reach) * ic);
-    const int64_t z0 = (int64_t)floor((z - reach) * ic), z1 = (int64_t)floor((z + reach) * ic);
+    const int64_t x0 = cell_of(x - reach, ic), x1 = cell_of(x + reach, ic);
+    const int64_t y0 = cell_of(y - reach, ic), y1 = cell_of(y + reach, ic);
+    const int64_t z0 = cell_of(z - reach, ic), z1 = cell_of(z + reach, ic);
     uint64_t small[64];
     uint64_t *ids = small;
-    size_t ncell = (size_t)((x1 - x0 + 1) * (y1 - y0 + 1) * (z1 - z0 + 1));
+    /* a reach over more cells than the level has buckets visits every bucket once instead */
+    const size_t nbucket = (size_t)g->mask[level] + 1;
+    const double ncell_d = (double)(x1 - x0 + 1) * (double)(y1 - y0 + 1) * (double)(z1 - z0 + 1);
+    const int all = ncell_d > (double)nbucket;
+    const size_t ncell = all ? nbucket : (size_t)ncell_d;
     if (ncell > 64) {
         ids = malloc(ncell * sizeof *ids);
         if (!ids)
             return -1;
     }
     size_t m = 0;
-    for (int64_t iz = z0; iz <= z1; iz++)
-        for (int64_t iy = y0; iy <= y1; iy++)
-            for (int64_t ix = x0; ix <= x1; ix++) {
-                uint64_t b = cell_hash(ix, iy, iz) & g->mask[level];
-                if (g->head[level][b] >= 0)
-                    ids[m++] = b;
-            }
+    if (all) {
+        for (size_t b = 0; b < nbucket; b++)
+            if (g->head[level][b] >= 0)
+                ids[m++] = b;
+    } else {
+        for (int64_t iz = z0; iz <= z1; iz++)
+            for (int64_t iy = y0; iy <= y1; iy++)
+                for (int64_t ix = x0; ix <= x1; ix++) {
+                    uint64_t b = cell_hash(ix, iy, iz) & g->mask[level];
+                    if (g->head[level][b] >= 0)
+                        ids[m++] = b;
+                }
+    }
     if (m > 1) {
         if (m <= 32) { /* insertion sort for the common 27-cell case */
             for (size_t a = 1; a < m; a++) {

@@ -64,7 +64,11 @@ static int nlist_reserve_rows(ad_nlist *l, size_t n_rows)
 
 static int nlist_reserve_pairs(ad_nlist *l, size_t n_pairs, int want_mr)
 {
-    if (n_pairs <= l->cap && (!want_mr || l->mr))
+    /* the rolling springs grow with the rest whenever the list has them: a list that kept
+       them after its bed stopped wanting them (or read them from a checkpoint) must not
+       fall behind the other arrays; and the arrays exist even for no pairs, so that a row
+       pointer is never an offset from NULL */
+    if (n_pairs <= l->cap && l->partner && (!want_mr || l->mr))
         return 0;
     size_t c = l->cap > n_pairs ? l->cap : n_pairs + n_pairs / 4 + 64;
 #define GROW(ptr, per)                                  \
@@ -79,7 +83,7 @@ static int nlist_reserve_pairs(ad_nlist *l, size_t n_pairs, int want_mr)
     GROW(l->xi, 3 * sizeof(double));
     GROW(l->jload, 6 * sizeof(double));
     GROW(l->jslot, sizeof(uint32_t));
-    if (want_mr)
+    if (want_mr || l->mr)
         GROW(l->mr, 3 * sizeof(double));
 #undef GROW
     l->cap = c;

@@ -189,8 +189,8 @@ static void check_joints(ad_ck *c, const ad_probe *p)
             return;
         ad_ck_expect(c, j->first_row == next_row && j->n_rows == ad_joint_row_count(d) &&
                             j->n_rows <= p->n_rows - next_row,
-                     "joint %d: rows %d..%d do not follow the joints before it", k, j->first_row,
-                     j->first_row + j->n_rows - 1);
+                     "joint %d: rows %d..%lld do not follow the joints before it", k, j->first_row,
+                     (long long)j->first_row + j->n_rows - 1);
         next_row += j->n_rows;
         const double v[6] = {d->stiffness_N_m, d->damping_N_s_m, d->rot_stiffness_Nm_rad, d->rot_damping_Nm_s_rad,
                              d->axial_stiffness_N_m, d->axial_damping_N_s_m};
