@@ -191,6 +191,9 @@ typedef struct ad_diagnosis_def {
                                    default 0.05 */
     int second_effect;          /* 1: when the chosen effect leaves a structured residual, try a
                                    second one on top of it (forward step); default 1 */
+    int emulator_noise;         /* 1: the strength emulator's realisation error, measured by a
+                                   leave-one-out of the strength bank, is a term of the noise
+                                   model (docs/diagnosis.md §2); 0: not; default 1 */
     double bound_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS]; /* absolute bounds replacing the
                                    catalogue's; NaN (the default) keeps the catalogue's */
     double bound_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
@@ -341,6 +344,14 @@ ad_status ad_diagnosis_map_get(const ad_diagnosis *d, size_t index, ad_mismatch 
  * scatter included in sigma. AD_ERR_INVALID if the channel is not used. */
 ad_status ad_diagnosis_noise(const ad_diagnosis *d, int condition, const char *channel,
                              double *sigma, double *rho, double *seed_sigma);
+/* The second term of that noise model, the strength emulator's realisation error (a condition
+ * with a strength bank that has a run on each side of 1, def.emulator_noise on): loo_rms, the
+ * RMS over the grid of the bank's leave-one-out prediction error (N or m); sd, the RMS over the
+ * grid of the term's sd at the re-tuned strength (after ad_diagnosis_run; before it, at 1,
+ * where it is 0); rho, its lag-1 coefficient. All three 0 where the condition has no such
+ * term. AD_ERR_INVALID if the channel is not used. */
+ad_status ad_diagnosis_emulator_noise(const ad_diagnosis *d, int condition, const char *channel,
+                                      double *loo_rms, double *sd, double *rho);
 /* Force RMS of one phase of a condition before (rec − baseline) and after the final model;
  * NaN for an empty phase. */
 ad_status ad_diagnosis_phase_rms(const ad_diagnosis *d, int condition, int phase,

@@ -29,6 +29,7 @@ ad_diagnosis_def ad_diagnosis_def_default(void)
     d.sigma_floor_rel = 1e-3;
     d.onset_fraction = 0.05;
     d.second_effect = 1;
+    d.emulator_noise = 1;
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
             d.bound_lo[e][k] = d.bound_hi[e][k] = NAN;
@@ -71,6 +72,8 @@ static ad_status check_def(const ad_diagnosis_def *d)
         "diagnosis: onset_fraction = %g; must be in (0, 0.5)", d->onset_fraction);
     REQ(d->second_effect == 0 || d->second_effect == 1, "diagnosis: second_effect = %d; must be 0 or 1",
         d->second_effect);
+    REQ(d->emulator_noise == 0 || d->emulator_noise == 1, "diagnosis: emulator_noise = %d; must be 0 or 1",
+        d->emulator_noise);
     REQ((d->effects & ~AD_EFFECT_ALL) == 0, "diagnosis: effects = 0x%x; only bits 0..%d exist",
         d->effects, AD_EFFECT_COUNT - 1);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
@@ -114,6 +117,11 @@ static void cond_free(dg_cond *c)
         free(c->null_g[ch]);
         free(c->final_g[ch]);
         free(c->scratch[ch]);
+        free(c->emu_c[ch]);
+        free(c->emu_a[ch]);
+        free(c->kf_ku[ch]);
+        free(c->kf_kz[ch]);
+        free(c->kf_is[ch]);
     }
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         dg_emulator_destroy(c->emu[e]);
@@ -434,6 +442,11 @@ ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const a
         return ad_fail_keep(&d->err, st);
     }
     c->emu_s = e;
+    /* the emulator's realisation error, from the bank's leave-one-out (noise.c) */
+    if (d->def.emulator_noise && (st = dg_emu_noise_setup(c)) != AD_OK) {
+        c->emu_on = 0;
+        return ad_fail_keep(&d->err, st);
+    }
     return AD_OK;
 }
 
@@ -500,6 +513,29 @@ ad_status ad_diagnosis_noise(const ad_diagnosis *d, int condition, const char *c
     *sigma = d->cond[condition].sigma[ch];
     *rho = d->cond[condition].rho[ch];
     *seed_sigma = d->cond[condition].seed_sigma[ch];
+    return AD_OK;
+}
+
+ad_status ad_diagnosis_emulator_noise(const ad_diagnosis *d, int condition, const char *channel,
+                                      double *loo_rms, double *sd, double *rho)
+{
+    if (!d || !loo_rms || !sd || !rho)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_emulator_noise: NULL argument");
+    const int ch = channel_index(channel);
+    if (condition < 0 || condition >= d->n_cond || ch < 0 || !d->cond[condition].has[ch])
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "ad_diagnosis_emulator_noise: condition %d (0..%d), channel %s: not a used channel",
+                       condition, d->n_cond - 1, channel ? channel : "(null)");
+    const dg_cond *c = &d->cond[condition];
+    *loo_rms = *sd = *rho = 0.0;
+    if (!c->emu_on)
+        return AD_OK;
+    double ss = 0;
+    for (size_t i = 0; i < c->n; i++)
+        ss += c->emu_a[ch][i] * c->emu_a[ch][i];
+    *loo_rms = c->emu_loo_rms[ch];
+    *sd = sqrt(ss / (double)c->n);
+    *rho = c->emu_rho[ch];
     return AD_OK;
 }
 

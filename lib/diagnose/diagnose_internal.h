@@ -3,6 +3,7 @@
 #ifndef AD_DIAGNOSE_INTERNAL_H
 #define AD_DIAGNOSE_INTERNAL_H
 
+#include <math.h>
 #include <stddef.h>
 
 #include "anchordem/diagnose.h"
@@ -106,6 +107,14 @@ ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out);
  * a re-run) plus s − b (the strength emulator at s against its value at 1), at a's times
  * (each trace's time from its own first). out has room for a->n points. */
 ad_status dg_emulator_combine(const dg_trace *a, const dg_trace *s, const dg_trace *b, dg_trace *out);
+/* The emulator's nodes (ascending, the baseline's included): their count, and their values
+ * into *p (NULL to skip). */
+int dg_emulator_nodes(const dg_emulator *e, const double **p);
+/* Leave-one-out of a plain emulator: node j (interior, 1..k−2) predicted from the other nodes
+ * by the same interpolation in p (gsl_interp_steffen with >= 3 of them, else linear), and
+ * err->ch[c][i] = node j − prediction at the emulator's times err->t (room for
+ * DG_EMU_MAX_POINTS points; the channels present in err and the emulator). */
+ad_status dg_emulator_loo(const dg_emulator *e, int j, dg_trace *err);
 
 /* ---- noise, features ---- */
 /* Whitened, standardised residual: e0 = r0/σ, e_i = (r_i − ρ r_{i−1})/(σ√(1−ρ²)). */
@@ -147,6 +156,15 @@ typedef struct dg_cond {
     double *base_g[DG_NCH];   /* baseline on the grid */
     int has[DG_NCH];
     double sigma[DG_NCH], rho[DG_NCH], seed_sigma[DG_NCH];
+    /* the emulator's realisation error (docs/diagnosis.md §2), a second AR(1) component of the
+       noise, on when emu_on: emu_c[ch][i] the strength bank's leave-one-out squared error per
+       unit of the interpolation law, smoothed in time; emu_a[ch][i] the component's sd at the
+       strength emu_s_at; emu_rho its lag-1 coefficient; emu_loo_rms the leave-one-out RMS.
+       kf_*: the gains of the Kalman whitening filter of the two components (dg_noise_prepare) */
+    int emu_on;
+    double *emu_c[DG_NCH], *emu_a[DG_NCH];
+    double emu_rho[DG_NCH], emu_loo_rms[DG_NCH], emu_s_at;
+    double *kf_ku[DG_NCH], *kf_kz[DG_NCH], *kf_is[DG_NCH];
     dg_phases phases;
     dg_emulator *emu[AD_EFFECT_COUNT];
     /* the null's re-tuning through DEM: the bond-strength emulator (NULL: a force scale) */
@@ -159,6 +177,56 @@ typedef struct dg_cond {
     dg_trace emu_tr;          /* emulator output */
     dg_work work;
 } dg_cond;
+
+/* ---- the noise model of a condition's channel: AR(1) (σ, ρ) plus, when emu_on, the
+ * emulator's realisation error a_i z_i, z a unit AR(1) of coefficient emu_rho (noise.c) ---- */
+/* The leave-one-out of c's strength bank (c->emu_s) onto the grid: emu_c, emu_rho,
+ * emu_loo_rms; emu_on = 1 when the bank has an interior node (a run on each side of it). */
+ad_status dg_emu_noise_setup(dg_cond *c);
+/* The term at strength s (emu_a) and the whitening filter; nothing when !emu_on. */
+void dg_emu_noise_at(dg_cond *c, double s);
+/* The Kalman gains of the two-component model after a change of σ, ρ or emu_a. */
+void dg_noise_prepare(dg_cond *c);
+/* Marginal variance σ² + a_i², and long-run variance σ²(1+ρ)/(1−ρ) + a_i²(1+ρ_e)/(1−ρ_e), of
+ * channel ch at grid point i. */
+double dg_noise_var(const dg_cond *c, int ch, size_t i);
+double dg_noise_lrv(const dg_cond *c, int ch, size_t i);
+
+/* Whitening of one channel's residual, point by point (no allocation): the AR(1) innovations
+ * (r_i − ρ r_{i−1})/(σ√(1−ρ²)) without the emulator term, the standardised Kalman innovations
+ * of the two-component model with it. */
+typedef struct dg_whitener {
+    const double *ku, *kz, *is, *a; /* NULL is: plain AR(1) */
+    double sg, rho, si, rho_e;
+    double mu, mz, prev;
+} dg_whitener;
+static inline void dg_whitener_init(const dg_cond *c, int ch, dg_whitener *w)
+{
+    w->sg = c->sigma[ch];
+    w->rho = c->rho[ch];
+    w->si = w->sg * sqrt(1.0 - w->rho * w->rho);
+    w->rho_e = c->emu_rho[ch];
+    w->is = c->emu_on ? c->kf_is[ch] : NULL;
+    w->ku = c->kf_ku[ch];
+    w->kz = c->kf_kz[ch];
+    w->a = c->emu_a[ch];
+    w->mu = w->mz = w->prev = 0.0;
+}
+/* The whitened value of residual r at grid point j (j = 0, 1, ... in order). */
+static inline double dg_whitener_step(dg_whitener *w, size_t j, double r)
+{
+    if (!w->is) {
+        const double e = j == 0 ? r / w->sg : (r - w->rho * w->prev) / w->si;
+        w->prev = r;
+        return e;
+    }
+    /* predict (u, z) from the last update, innovation, update with the precomputed gains */
+    const double pu = j ? w->rho * w->mu : 0.0, pz = j ? w->rho_e * w->mz : 0.0;
+    const double nu = r - pu - w->a[j] * pz;
+    w->mu = pu + w->ku[j] * nu;
+    w->mz = pz + w->kz[j] * nu;
+    return nu * w->is[j];
+}
 
 /* One fit; fixed_effect (AD_EFFECT_NONE if none) is a first effect held at fixed_theta while
  * effect is fitted on top of it (the forward step). */

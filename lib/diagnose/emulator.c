@@ -260,3 +260,47 @@ ad_status dg_emulator_combine(const dg_trace *a, const dg_trace *s, const dg_tra
     }
     return AD_OK;
 }
+
+int dg_emulator_nodes(const dg_emulator *e, const double **p)
+{
+    if (p)
+        *p = e->p;
+    return e->k;
+}
+
+ad_status dg_emulator_loo(const dg_emulator *e, int j, dg_trace *err)
+{
+    if (!e->plain || j < 1 || j > e->k - 2)
+        return ad_fail(NULL, AD_ERR_INVALID, "emulator of %s: leave-one-out of node %d; needs the plain "
+                       "emulator and an interior node (1..%d)", emu_name(e->effect), j, e->k - 2);
+    const int k = e->k - 1;
+    double *p = malloc((size_t)k * sizeof *p), *y = malloc((size_t)k * sizeof *y);
+    gsl_interp *it = gsl_interp_alloc(k >= 3 ? gsl_interp_steffen : gsl_interp_linear, (size_t)k);
+    ad_status st = p && y && it ? AD_OK : ad_fail(NULL, AD_ERR_NOMEM, "emulator: out of memory");
+    for (int q = 0, m = 0; st == AD_OK && q < e->k; q++)
+        if (q != j)
+            p[m++] = e->p[q];
+    err->n = e->m;
+    for (size_t i = 0; st == AD_OK && i < e->m; i++)
+        err->t[i] = e->tau[i];
+    for (int c = 0; st == AD_OK && c < DG_NCH; c++) {
+        if (!e->has[c] || !err->ch[c])
+            continue;
+        for (size_t i = 0; st == AD_OK && i < e->m; i++) {
+            const double *col = e->col[c] + i * e->k;
+            for (int q = 0, m = 0; q < e->k; q++)
+                if (q != j)
+                    y[m++] = col[q];
+            double v;
+            if (gsl_interp_init(it, p, y, (size_t)k) != 0 || gsl_interp_eval_e(it, p, y, e->p[j], NULL, &v) != 0)
+                st = ad_fail(NULL, AD_ERR_NUMERIC, "emulator: gsl_interp failed in the leave-one-out");
+            else
+                err->ch[c][i] = col[j] - v;
+        }
+    }
+    if (it)
+        gsl_interp_free(it);
+    free(p);
+    free(y);
+    return st;
+}

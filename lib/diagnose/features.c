@@ -97,63 +97,83 @@ void dg_phases_find(const double *f, size_t n, double onset_frac, dg_phases *out
     }
 }
 
+/* Noise sd of channel ch at grid point i (σ, or with the emulator's term σ² + a_i²), and the
+ * long-run sd over the grid points [a, b) (σ times the AR(1) inflation infl, or the mean of
+ * the two components' long-run variance). */
+static double sd_at(const dg_cond *c, int ch, size_t i)
+{
+    return c->emu_on ? sqrt(dg_noise_var(c, ch, i)) : c->sigma[ch];
+}
+
+static double lr_sd(const dg_cond *c, int ch, size_t a, size_t b, double infl)
+{
+    if (!c->emu_on || b <= a)
+        return infl * c->sigma[ch];
+    double s = 0;
+    for (size_t i = a; i < b; i++)
+        s += dg_noise_lrv(c, ch, i);
+    return sqrt(s / (double)(b - a));
+}
+
 void dg_feature_sigma(const dg_cond *c, double onset_frac, dg_features *sig)
 {
     memset(sig, 0, sizeof *sig);
     const double *t = c->tg, *f = c->y[DG_F];
     const size_t n = c->n;
-    const double sf = c->sigma[DG_F], rho = c->rho[DG_F];
+    const double rho = c->rho[DG_F];
     const double dt = (t[n - 1] - t[0]) / (double)(n - 1);
     size_t ip = 0;
     for (size_t i = 1; i < n; i++)
         if (f[i] > f[ip])
             ip = i;
     /* peak: one reading's noise plus the seeds' scatter */
-    sig->peak_N = sqrt(sf * sf + c->seed_peak_sd_N * c->seed_peak_sd_N);
+    const double sp = sd_at(c, DG_F, ip);
+    sig->peak_N = sqrt(sp * sp + c->seed_peak_sd_N * c->seed_peak_sd_N);
     /* peak time: half the width of the top within 2σ of the peak */
     size_t a = ip, b = ip;
-    while (a > 0 && f[a - 1] >= f[ip] - 2 * sf)
+    while (a > 0 && f[a - 1] >= f[ip] - 2 * sp)
         a--;
-    while (b + 1 < n && f[b + 1] >= f[ip] - 2 * sf)
+    while (b + 1 < n && f[b + 1] >= f[ip] - 2 * sp)
         b++;
     sig->peak_time_s = fmax(dt, 0.5 * (t[b] - t[a]));
     if (c->has[DG_X]) {
-        const double *x = c->y[DG_X];
-        sig->peak_x_m = sqrt(c->sigma[DG_X] * c->sigma[DG_X] + 0.25 * (x[b] - x[a]) * (x[b] - x[a]));
+        const double *x = c->y[DG_X], sx = sd_at(c, DG_X, ip);
+        sig->peak_x_m = sqrt(sx * sx + 0.25 * (x[b] - x[a]) * (x[b] - x[a]));
         sig->has_x = 1;
     }
     /* stiffness: the least-squares slope's standard error σ/√Σ(a − ā)² over 10–50 % */
     const double *ab = c->has[DG_X] ? c->y[DG_X] : t;
     double s1 = 0, s2 = 0;
-    size_t m = 0, i50 = ip;
+    size_t m = 0, i50 = ip, i10 = ip;
     for (size_t i = 0; i <= ip; i++)
         if (f[i] >= 0.1 * f[ip] && f[i] <= 0.5 * f[ip]) {
             s1 += ab[i];
             s2 += ab[i] * ab[i];
             m++;
             i50 = i;
+            i10 = i < i10 ? i : i10;
         }
     const double sxx = m ? s2 - s1 * s1 / m : 0;
     const double infl = sqrt((1 + rho) / (1 - rho)); /* AR(1): fewer independent points */
-    sig->k0 = sxx > 0 ? infl * sf / sqrt(sxx) : INFINITY;
+    sig->k0 = sxx > 0 ? lr_sd(c, DG_F, i10, i50 + 1, infl) / sqrt(sxx) : INFINITY;
     /* onset: σ over the loading rate between the onset and 50 % of the peak */
     size_t i0 = 0;
     while (i0 < ip && f[i0] < onset_frac * f[ip])
         i0++;
     const double rate = i50 > i0 ? (f[i50] - f[i0]) / (t[i50] - t[i0]) : 0;
-    sig->onset_s = rate > 0 ? fmax(dt, sf / rate) : INFINITY;
+    sig->onset_s = rate > 0 ? fmax(dt, sd_at(c, DG_F, i0) / rate) : INFINITY;
     /* offset: the mean of the readings before contact */
     size_t np = 0;
     for (size_t i = 0; i < i0 && t[i] < 0.5 * (t[0] + t[i0]); i++)
         np++;
     sig->has_offset = np >= 3;
-    sig->offset_N = np ? infl * sf / sqrt((double)np) : INFINITY;
+    sig->offset_N = np ? lr_sd(c, DG_F, 0, np, infl) / sqrt((double)np) : INFINITY;
     const size_t tail = n / 10 ? n / 10 : 1;
-    sig->residual_N = infl * sf / sqrt((double)tail);
+    sig->residual_N = lr_sd(c, DG_F, n - tail, n, infl) / sqrt((double)tail);
     if (c->has[DG_A1] && c->has[DG_A2]) {
         const double s = c->y[DG_A1][ip] + c->y[DG_A2][ip];
         sig->has_asym = s > 0;
-        sig->asym = s > 0 ? hypot(c->sigma[DG_A1], c->sigma[DG_A2]) / s : INFINITY;
+        sig->asym = s > 0 ? hypot(sd_at(c, DG_A1, ip), sd_at(c, DG_A2, ip)) / s : INFINITY;
     }
 }
 

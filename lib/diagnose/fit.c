@@ -124,12 +124,11 @@ static int residuals(const gsl_vector *z, void *params, gsl_vector *f)
             if (!c->has[ch])
                 continue;
             const double *y = x->data ? x->data[i * DG_NCH + ch] : c->y[ch];
-            const double sg = c->sigma[ch], rho = c->rho[ch], si = sg * sqrt(1.0 - rho * rho);
-            double prev = 0;
+            dg_whitener w;
+            dg_whitener_init(c, ch, &w);
             for (size_t j = 0; j < c->n; j++) {
                 const double r = st == AD_OK ? y[j] - out[ch][j] : NAN;
-                double e = j == 0 ? r / sg : (r - rho * prev) / si;
-                prev = r;
+                const double e = dg_whitener_step(&w, j, r);
                 gsl_vector_set(f, row++, isfinite(e) ? e : FIT_BAD_RESIDUAL);
             }
         }

@@ -49,15 +49,32 @@ static ad_status push(ad_diagnosis *d, int cond, int ch, int phase, const char *
     return map_push(d, &m);
 }
 
-/* PELT segments (mean cost) of the residual r of one channel; the σ of a segment mean of AR(1)
- * noise is σ√((1+ρ)/(1−ρ)/len), so PELT sees that inflated σ. Calls back per segment. */
-typedef ad_status (*segment_fn)(void *u, size_t a, size_t b, double mean);
-static ad_status segments(const double *r, size_t n, double sigma, double rho, segment_fn fn, void *u)
+/* PELT segments (mean cost) of the residual r of channel ch of condition c; the σ of a segment
+ * mean of AR(1) noise is σ√((1+ρ)/(1−ρ)/len), so PELT sees that inflated σ. With the emulator's
+ * realisation error in the noise model (its sd varies along the curve) the residual is
+ * standardised first, y_i = r_i/√(σ² + a_i²), and PELT sees the mean over the grid of the
+ * standardised long-run variance. Calls back per segment with the raw mean, the size z (mean
+ * over the noise sd: of r/σ, or the mean of y) and the segment's noise sd. buf: n doubles. */
+typedef ad_status (*segment_fn)(void *u, size_t a, size_t b, double mean, double z, double sd);
+static ad_status segments(const dg_cond *c, int ch, const double *r, double *buf, segment_fn fn, void *u)
 {
     size_t cp[MAP_MAX_CP], ncp;
+    const size_t n = c->n;
     const size_t min_len = n / 100 > 5 ? n / 100 : 5;
-    const double s_eff = sigma * sqrt((1 + rho) / (1 - rho));
-    ad_status st = ad_pelt(r, n, s_eff, AD_PELT_MEAN, 0.0, min_len, cp, MAP_MAX_CP, &ncp);
+    const double sigma = c->sigma[ch], rho = c->rho[ch];
+    const double *y = r;
+    double s_eff = sigma * sqrt((1 + rho) / (1 - rho));
+    if (c->emu_on) {
+        double q = 0;
+        for (size_t i = 0; i < n; i++) {
+            const double v = dg_noise_var(c, ch, i);
+            buf[i] = r[i] / sqrt(v);
+            q += dg_noise_lrv(c, ch, i) / v;
+        }
+        y = buf;
+        s_eff = sqrt(q / (double)n);
+    }
+    ad_status st = ad_pelt(y, n, s_eff, AD_PELT_MEAN, 0.0, min_len, cp, MAP_MAX_CP, &ncp);
     if (st == AD_ERR_CAPACITY)
         ncp = 0; /* more than MAP_MAX_CP changes (none written): one segment stands for them */
     else if (st != AD_OK)
@@ -65,10 +82,18 @@ static ad_status segments(const double *r, size_t n, double sigma, double rho, s
     size_t a = 0;
     for (size_t k = 0; k <= ncp; k++) {
         const size_t b = k < ncp ? cp[k] : n;
-        double s = 0;
-        for (size_t i = a; i < b; i++)
-            s += r[i];
-        AD_TRY(fn(u, a, b, s / (double)(b - a)));
+        double sr = 0, sy = 0, sv = 0;
+        for (size_t i = a; i < b; i++) {
+            sr += r[i];
+            sy += y[i];
+            if (c->emu_on)
+                sv += dg_noise_var(c, ch, i);
+        }
+        const double len = (double)(b - a), mean = sr / len;
+        if (c->emu_on)
+            AD_TRY(fn(u, a, b, mean, sy / len, sqrt(sv / len)));
+        else
+            AD_TRY(fn(u, a, b, mean, mean / sigma, sigma));
         a = b;
     }
     return AD_OK;
@@ -79,14 +104,13 @@ typedef struct seg_map {
     int cond, ch;
 } seg_map;
 
-static ad_status seg_to_map(void *u, size_t a, size_t b, double mean)
+static ad_status seg_to_map(void *u, size_t a, size_t b, double mean, double z, double sd)
 {
     seg_map *s = u;
     const dg_cond *c = &s->d->cond[s->cond];
-    const double sg = c->sigma[s->ch];
-    if (!(fabs(mean) > s->d->def.segment_sigma * sg))
+    if (!(fabs(z) > s->d->def.segment_sigma))
         return AD_OK;
-    return push(s->d, s->cond, s->ch, phase_of(c, (a + b) / 2), "residual_segment", mean, sg, c->tg[a],
+    return push(s->d, s->cond, s->ch, phase_of(c, (a + b) / 2), "residual_segment", mean, sd, c->tg[a],
                 c->tg[b - 1]);
 }
 
@@ -133,7 +157,7 @@ ad_status dg_map_build(ad_diagnosis *d)
             depth[nd] = c->depth_m;
             dpk[nd++] = fr.peak_N - fb.peak_N;
         }
-        double *r = malloc(c->n * sizeof *r);
+        double *r = malloc(2 * c->n * sizeof *r);
         if (!r)
             return ad_fail(&d->err, AD_ERR_NOMEM, "diagnosis: out of memory");
         ad_status st = AD_OK;
@@ -143,7 +167,7 @@ ad_status dg_map_build(ad_diagnosis *d)
             for (size_t k = 0; k < c->n; k++)
                 r[k] = c->y[ch][k] - c->base_g[ch][k];
             seg_map u = {d, i, ch};
-            st = segments(r, c->n, c->sigma[ch], c->rho[ch], seg_to_map, &u);
+            st = segments(c, ch, r, r + c->n, seg_to_map, &u);
         }
         free(r);
         AD_TRY(st);
@@ -157,15 +181,16 @@ ad_status dg_map_build(ad_diagnosis *d)
 }
 
 typedef struct seg_max {
-    double sigma, max;
+    double max;
 } seg_max;
-static ad_status seg_track(void *u, size_t a, size_t b, double mean)
+static ad_status seg_track(void *u, size_t a, size_t b, double mean, double z, double sd)
 {
     (void)a;
     (void)b;
+    (void)mean;
+    (void)sd;
     seg_max *s = u;
-    const double z = fabs(mean) / s->sigma;
-    s->max = z > s->max ? z : s->max;
+    s->max = fabs(z) > s->max ? fabs(z) : s->max;
     return AD_OK;
 }
 
@@ -178,18 +203,21 @@ ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, do
         if (!r)
             return ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
         double *e = r + c->n;
-        for (size_t k = 0; k < c->n; k++)
+        dg_whitener w;
+        dg_whitener_init(c, DG_F, &w);
+        for (size_t k = 0; k < c->n; k++) {
             r[k] = c->y[DG_F][k] - g[i][k];
-        dg_whiten(r, c->n, c->sigma[DG_F], c->rho[DG_F], e);
+            e[k] = dg_whitener_step(&w, k, r[k]);
+        }
         const int h = c->n / 10 < 20 ? (int)(c->n / 10) : 20;
         double q, p = 1.0;
         /* with >= 2 seeds the residual holds the realisation's smooth, correlated difference
          * from the seeds' mean, which Ljung–Box would always flag: there only segments beyond
          * segment_sigma of the total σ (noise + seed scatter) count as structure */
         ad_status st = c->n_seeds >= 2 ? AD_OK : ad_ljung_box(e, c->n, h, &q, &p);
-        seg_max sm = {c->sigma[DG_F], 0.0};
+        seg_max sm = {0.0};
         if (st == AD_OK)
-            st = segments(r, c->n, c->sigma[DG_F], c->rho[DG_F], seg_track, &sm);
+            st = segments(c, DG_F, r, e, seg_track, &sm); /* e is no longer needed: the buffer */
         free(r);
         AD_TRY(st);
         pmin = p < pmin ? p : pmin;

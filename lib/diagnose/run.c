@@ -182,8 +182,13 @@ static void effective_n(ad_diagnosis *d)
     for (int i = 0; i < d->n_cond; i++)
         for (int ch = 0; ch < DG_NCH; ch++)
             if (d->cond[i].has[ch]) {
-                const double r = d->cond[i].rho[ch];
-                d->n_eff += d->cond[i].n * (1 - r) / (1 + r); /* n_eff = n(1−ρ)/(1+ρ) */
+                const dg_cond *c = &d->cond[i];
+                const double r = c->rho[ch];
+                if (!c->emu_on)
+                    d->n_eff += c->n * (1 - r) / (1 + r); /* n_eff = n(1−ρ)/(1+ρ) */
+                else /* each point counts as its marginal over its long-run variance */
+                    for (size_t k = 0; k < c->n; k++)
+                        d->n_eff += dg_noise_var(c, ch, k) / dg_noise_lrv(c, ch, k);
             }
 }
 
@@ -250,6 +255,16 @@ static ad_status renoise(ad_diagnosis *d, int *changed)
             }
             double rho = 0;
             AD_TRY(ad_ar1_estimate(out[ch], c->n, &rho));
+            if (c->emu_on) {
+                /* the residual holds the emulator's smooth realisation error as well, which the
+                   noise model carries as its own term: the first component is taken from the
+                   residual's second differences, which cancel a smooth term (§2), not from its
+                   RMS (subtracting the term's variance would need the term exact, and it is an
+                   upper bound) */
+                double sd = 0;
+                AD_TRY(ad_noise_estimate(out[ch], c->n, &sd, &rho));
+                ss = sd * sd * (double)c->n;
+            }
             rho = fmin(0.95, fmax(0.0, rho));
             const double seed2 = c->seed_sigma[ch] * c->seed_sigma[ch] * (1.0 + 1.0 / c->n_seeds);
             const double sg = fmax(sqrt(ss / (double)c->n + seed2), fmax(d->def.sigma_floor_rel * (hi - lo), 1e-300));
@@ -259,6 +274,28 @@ static ad_status renoise(ad_diagnosis *d, int *changed)
                 *changed = 1;
             }
         }
+        dg_noise_prepare(c);
+    }
+    return AD_OK;
+}
+
+/* The emulator's realisation error at the re-tuned strength: its size depends on how far the
+ * lab's strength lies from the bank's nodes (noise.c), so it is set at the null fit's s, and
+ * again once that fit is redone with it (a plug-in, as renoise is: the noise model then stays
+ * fixed while every candidate is fitted and the threshold calibrated). */
+static ad_status emulator_noise(ad_diagnosis *d)
+{
+    int any = 0;
+    for (int i = 0; i < d->n_cond; i++)
+        any |= d->cond[i].emu_on;
+    if (!any)
+        return AD_OK;
+    for (int pass = 0; pass < 2; pass++) {
+        effective_n(d);
+        dg_fit f0;
+        AD_TRY(dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, NULL, 1, &f0));
+        for (int i = 0; i < d->n_cond; i++)
+            dg_emu_noise_at(&d->cond[i], f0.s);
     }
     return AD_OK;
 }
@@ -266,12 +303,15 @@ static ad_status renoise(ad_diagnosis *d, int *changed)
 static ad_status run(ad_diagnosis *d)
 {
     AD_TRY(dg_ranges(d));
+    AD_TRY(emulator_noise(d));
     unsigned skipped = 0;
     AD_TRY(fit_all(d, &skipped));
     int changed = 0;
     AD_TRY(renoise(d, &changed));
-    if (changed)
+    if (changed) {
+        AD_TRY(emulator_noise(d));
         AD_TRY(fit_all(d, &skipped));
+    }
     AD_TRY(dg_select(d));
     d->summary.skipped = skipped;
     return AD_OK;

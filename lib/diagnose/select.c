@@ -3,7 +3,7 @@
  * leave-one-condition-out check.
  *
  * Threshold: B null datasets y* = re-tuned baseline + AR(1) noise at the estimated (σ, ρ) of
- * each channel; every candidate and the null are fitted to each (from the null point); the
+ * each channel (+ the emulator's realisation error a_i z_i where the noise model has it); every candidate and the null are fitted to each (from the null point); the
  * threshold is the 95th percentile of max_k ΔBIC_k, at least min_threshold. This calibrates
  * the family-wise false-positive rate over the catalogue and sidesteps the boundary problem of
  * one-sided strengths, whose likelihood ratio is a χ̄² mixture (Self & Liang, JASA 82, 1987). */
@@ -45,6 +45,16 @@ static ad_status bootstrap(ad_diagnosis *d, double *q95)
                     if (k > 0)
                         e = rho * e + gsl_ran_gaussian(rng, si);
                     data[i * DG_NCH + ch][k] = c->null_g[ch][k] + e;
+                }
+                if (c->emu_on) {
+                    /* the emulator's realisation error: a_k z_k, z a unit AR(1) (ρ_e) */
+                    const double re = c->emu_rho[ch], zi = sqrt(1 - re * re);
+                    double z = gsl_ran_gaussian(rng, 1.0);
+                    for (size_t k = 0; k < c->n; k++) {
+                        if (k > 0)
+                            z = re * z + gsl_ran_gaussian(rng, zi);
+                        data[i * DG_NCH + ch][k] += c->emu_a[ch][k] * z;
+                    }
                 }
             }
         }

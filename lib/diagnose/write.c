@@ -75,10 +75,13 @@ static void write_md(const ad_diagnosis *d, FILE *f)
             s->rms_before_N, s->rms_null_N, s->rms_after_N, s->ljung_box_p, s->max_segment_sigma,
             s->residual_structured ? "structured" : "unstructured");
     fprintf(f, "## Noise model\n\nσ and ρ of the noise from second differences of the residual (with the "
-               "seeds' scatter); the last column is the lag-1 autocorrelation of the residual after the "
+               "seeds' scatter); the emulator's realisation error (a second, smooth term: the RMS of the "
+               "strength bank's leave-one-out error, and the term's RMS and ρ at the re-tuned strength; "
+               "— without one); the last column is the lag-1 autocorrelation of the residual after the "
                "re-tuned baseline, near 1 where a mismatch is left.\n\n"
-               "| condition | channel | σ | ρ (AR(1)) | seed σ | ρ of the null-fit residual |\n"
-               "|---|---|---|---|---|---|\n");
+               "| condition | channel | σ | ρ (AR(1)) | seed σ | emulator: leave-one-out RMS | term RMS | "
+               "term ρ | ρ of the null-fit residual |\n"
+               "|---|---|---|---|---|---|---|---|---|\n");
     for (int i = 0; i < d->n_cond; i++)
         for (int ch = 0; ch < DG_NCH; ch++) {
             const dg_cond *c = &d->cond[i];
@@ -92,8 +95,14 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                 ad_ar1_estimate(r, c->n, &rho_null);
                 free(r);
             }
-            fprintf(f, "| %s | %s | %.4g | %.3f | %.4g | %.3f |\n", c->name, dg_channel_names[ch], c->sigma[ch],
-                    c->rho[ch], c->seed_sigma[ch], rho_null);
+            fprintf(f, "| %s | %s | %.4g | %.3f | %.4g | ", c->name, dg_channel_names[ch], c->sigma[ch],
+                    c->rho[ch], c->seed_sigma[ch]);
+            double loo, sd, rho_e;
+            if (c->emu_on && ad_diagnosis_emulator_noise(d, i, dg_channel_names[ch], &loo, &sd, &rho_e) == AD_OK)
+                fprintf(f, "%.4g | %.4g | %.3f | ", loo, sd, rho_e);
+            else
+                fprintf(f, "— | — | — | ");
+            fprintf(f, "%.3f |\n", rho_null);
         }
     fprintf(f, "\n## Mismatch map (recorded − simulated)\n\n| condition | channel | phase | kind | Δ | σ | Δ/σ | "
                "t from, s | t to, s |\n|---|---|---|---|---|---|---|---|---|\n");
