@@ -861,6 +861,288 @@ START_TEST(test_strength_bank_null)
 }
 END_TEST
 
+/* ---- the emulator's realisation error (docs/diagnosis.md §2) ----
+ * A strength bank whose members differ by a known smooth random perturbation: the response is
+ * linear in θ, B(t) + (θ − 1) D(t) (B the analytic rig at θ = 1, D the slope between the rig at
+ * the bank's two factors), plus on the force channel the field
+ *     δ(θ, t) = κ w(t) [ξ1(t) cos(ω(θ − 1)) + ξ2(t) sin(ω(θ − 1))],
+ * at every θ a perturbation of sd κ w(t), smooth in θ on the scale 1/ω (ξ1, ξ2 independent
+ * unit AR(1) of coefficient ρ_ξ; w a ramp from 0 to 1 over 25 samples after the force passes 5 %
+ * of its peak, none before: DEM runs at any θ agree until the first bond breaks). The linear
+ * part is exactly interpolated, so the emulator's error is δ's alone, with a known sd: for the
+ * leave-one-out of the node at 1 from its neighbours at θ1 = 1 − h− and θ2 = 1 + h+ (weights
+ * w1 = h+/(h− + h+), w2 = h−/(h− + h+)), δ(1) − w1 δ(θ1) − w2 δ(θ2) = κ w (c1 ξ1 + c2 ξ2) with
+ * c1 = 1 − w1 cos ωh− − w2 cos ωh+, c2 = w1 sin ωh− − w2 sin ωh+: mean square κ² (c1² + c2²)
+ * mean(w²); at a lab at θ in [1, θ2], linear interpolation errs by κ w (d1 ξ1 + d2 ξ2) with
+ * d1 = cos ωu − (1 − u/h+) − (u/h+) cos ωh+, d2 = sin ωu − (u/h+) sin ωh+, u = θ − 1. */
+#define EMU_OMEGA 8.0          /* ω: a wavelength of 0.79 in θ, six node spacings */
+#define EMU_RHO_XI 0.9         /* ρ_ξ per sample, for the estimator's check */
+#define EMU_RHO_SMOOTH 0.99    /* ρ_ξ of the null lab's field: a correlation length of 100
+                                  samples, a fifth of the pull */
+#define EMU_NULL_SEEDS 3       /* its realisations (seeds 1, 2, 3) */
+#define TOL_EMU_OFFSET_REL 0.25 /* the offset planted on those labs, relative: the realisation
+                                  error's mean over the pull, 1 N × a few correlation lengths,
+                                  is 0.1–0.2 of the 5 N offset */
+#define EMU_LAB_ERR_N 1.0      /* the null lab's realisation error, RMS N (3.3 sensor σ) */
+#define EMU_SEEDS 16           /* realisations of the field for the estimator's check */
+#define TOL_EMU_MS_REL 0.15    /* mean over the seeds of the leave-one-out mean square, relative
+                                  (the per-seed sampling sd is 0.2, so 0.05 for the mean) */
+#define TOL_EMU_RHO 0.05       /* the term's lag-1 coefficient against ρ_ξ */
+#define TOL_EMU_LAW_REL 0.25   /* the term at the re-tuned strength against the lab's known
+                                  error, mean over the realisations (the law's leading order
+                                  is 0.94 of it at ω = 8) */
+typedef struct emu_field {
+    double kappa, omega;
+    size_t n;
+    double *xi1, *xi2, *w;
+} emu_field;
+
+static void emu_field_make(emu_field *f, const ad_recording *b, double kappa, double rho, unsigned long seed)
+{
+    f->kappa = kappa;
+    f->omega = EMU_OMEGA;
+    f->n = ad_recording_row_count(b);
+    f->xi1 = malloc(f->n * sizeof(double));
+    f->xi2 = malloc(f->n * sizeof(double));
+    f->w = malloc(f->n * sizeof(double));
+    ck_assert(f->xi1 && f->xi2 && f->w);
+    const double *force = ad_recording_column_named(b, "force_N");
+    double peak = 0;
+    for (size_t i = 0; i < f->n; i++)
+        peak = fmax(peak, force[i]);
+    size_t on = 0;
+    while (on < f->n && force[on] < 0.05 * peak)
+        on++;
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, seed);
+    const double si = sqrt(1 - rho * rho);
+    for (size_t i = 0; i < f->n; i++) {
+        f->xi1[i] = i ? rho * f->xi1[i - 1] + gsl_ran_gaussian(rng, si) : gsl_ran_gaussian(rng, 1.0);
+        f->xi2[i] = i ? rho * f->xi2[i - 1] + gsl_ran_gaussian(rng, si) : gsl_ran_gaussian(rng, 1.0);
+        f->w[i] = i < on ? 0.0 : fmin(1.0, (double)(i - on) / 25.0);
+    }
+    gsl_rng_free(rng);
+}
+
+static void emu_field_free(emu_field *f)
+{
+    free(f->xi1);
+    free(f->xi2);
+    free(f->w);
+}
+
+/* A member of the bank (or the lab) at θ: B + (θ − 1) (R2 − R1)/(θ2 − θ1) + δ(θ) on the force,
+ * with, when noise is given, its AR(1) sensor noise on every channel and an offset on the force. */
+static ad_recording *emu_member(const ad_recording *b, const ad_recording *r1, const ad_recording *r2,
+                                double th1, double th2, double theta, const emu_field *f, const gen *noise,
+                                double offset_N)
+{
+    static const char *const cols[] = {"time_s", "force_N", "displacement_m", "anchor1_force_N", "anchor2_force_N"};
+    ad_recording *r;
+    ck_assert_int_eq(ad_recording_create(cols, 5, &r), AD_OK);
+    for (int k = 0; k < ad_recording_meta_count(b); k++)
+        ck_assert_int_eq(ad_recording_set_meta(r, ad_recording_meta_key(b, k), ad_recording_meta_value(b, k)), AD_OK);
+    const double *yb[5], *y1[5], *y2[5];
+    for (int c = 0; c < 5; c++) {
+        yb[c] = ad_recording_column_named(b, cols[c]);
+        y1[c] = ad_recording_column_named(r1, cols[c]);
+        y2[c] = ad_recording_column_named(r2, cols[c]);
+    }
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, noise ? noise->seed : 1);
+    double e[4] = {0, 0, 0, 0};
+    const double sd[4] = {noise ? noise->noise_F : 0, noise ? noise->noise_X : 0, noise ? noise->noise_A : 0,
+                          noise ? noise->noise_A : 0};
+    const double u = theta - 1.0;
+    for (size_t i = 0; i < f->n; i++) {
+        double row[5] = {yb[0][i]};
+        for (int c = 1; c < 5; c++)
+            row[c] = yb[c][i] + u * (y2[c][i] - y1[c][i]) / (th2 - th1);
+        row[1] += f->kappa * f->w[i] * (f->xi1[i] * cos(f->omega * u) + f->xi2[i] * sin(f->omega * u)) + offset_N;
+        for (int c = 0; noise && c < 4; c++) {
+            e[c] = i == 0 ? gsl_ran_gaussian(rng, sd[c])
+                          : noise->rho * e[c] + gsl_ran_gaussian(rng, sd[c] * sqrt(1 - noise->rho * noise->rho));
+            row[c + 1] += e[c];
+        }
+        ck_assert_int_eq(ad_recording_append(r, row), AD_OK);
+    }
+    gsl_rng_free(rng);
+    return r;
+}
+
+/* RMS over the rows of the field's error against linear interpolation between θ = 1 and
+ * 1 + hp, at θ = 1 + u (κ w (d1 ξ1 + d2 ξ2), the comment above). */
+static double emu_lin_error(const emu_field *f, double u, double hp)
+{
+    const double om = f->omega;
+    const double d1 = cos(om * u) - (1 - u / hp) - (u / hp) * cos(om * hp), d2 = sin(om * u) - (u / hp) * sin(om * hp);
+    double ss = 0;
+    for (size_t i = 0; i < f->n; i++) {
+        const double e = f->kappa * f->w[i] * (d1 * f->xi1[i] + d2 * f->xi2[i]);
+        ss += e * e / (double)f->n;
+    }
+    return sqrt(ss);
+}
+
+/* The analytic rig at θ = 1 and at the strength bank's two factors. */
+static void emu_rig(double factors[2], ad_recording *rig[3])
+{
+    ck_assert_int_eq(ad_rig_strength_values(0.05, 2, factors), AD_OK);
+    gen g0 = gen_theta(1.0), g1 = gen_theta(factors[0]), g2 = gen_theta(factors[1]);
+    rig[0] = gen_run(&g0);
+    rig[1] = gen_run(&g1);
+    rig[2] = gen_run(&g2);
+}
+
+START_TEST(test_emulator_noise_estimate)
+{
+    double th[2];
+    ad_recording *rig[3];
+    emu_rig(th, rig);
+    const double hm = 1 - th[0], hp = th[1] - 1, w1 = hp / (hm + hp), w2 = hm / (hm + hp);
+    const double c1 = 1 - w1 * cos(EMU_OMEGA * hm) - w2 * cos(EMU_OMEGA * hp);
+    const double c2 = w1 * sin(EMU_OMEGA * hm) - w2 * sin(EMU_OMEGA * hp);
+    const double kappa = 5.0;
+    double ms_ratio = 0, rho_mean = 0;
+    for (int seed = 0; seed < EMU_SEEDS; seed++) {
+        emu_field f;
+        emu_field_make(&f, rig[0], kappa, EMU_RHO_XI, 100 + (unsigned long)seed);
+        double w2m = 0;
+        for (size_t i = 0; i < f.n; i++)
+            w2m += f.w[i] * f.w[i] / (double)f.n;
+        ad_recording *base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
+        ad_recording *bank[2] = {emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0),
+                                 emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0)};
+        for (int on = 0; on < 2; on++) {
+            ad_diagnosis_def def = test_def();
+            def.emulator_noise = on;
+            ad_diagnosis *d;
+            ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+            const ad_recording *seeds[1] = {base};
+            ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", base, seeds, 1), AD_OK);
+            ck_assert_msg(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2) == AD_OK, "%s",
+                          ad_diagnosis_errmsg(d));
+            double loo, sd, rho;
+            ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "force_N", &loo, &sd, &rho), AD_OK);
+            if (!on) {
+                ck_assert_msg(loo == 0 && sd == 0 && rho == 0, "emulator_noise 0: no term (%g, %g, %g)", loo, sd, rho);
+                ad_diagnosis_destroy(d);
+                continue;
+            }
+            ck_assert_msg(sd == 0, "before the run the term is at s = 1, a node: %g", sd);
+            ms_ratio += loo * loo / (kappa * kappa * (c1 * c1 + c2 * c2) * w2m) / EMU_SEEDS;
+            rho_mean += rho / EMU_SEEDS;
+            /* the linear response is interpolated exactly: no term where there is no field */
+            double lx, sx, rx;
+            ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "displacement_m", &lx, &sx, &rx), AD_OK);
+            ck_assert_msg(lx <= 1e-12, "displacement: leave-one-out RMS %g m, exactly linear in θ", lx);
+            ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "nonesuch", &lx, &sx, &rx), AD_ERR_INVALID);
+            ad_diagnosis_destroy(d);
+        }
+        /* one run on a side of 1 only: no interior node, no term */
+        if (seed == 0) {
+            ad_diagnosis_def def = test_def();
+            ad_diagnosis *d;
+            ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+            const ad_recording *seeds[1] = {base};
+            ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", base, seeds, 1), AD_OK);
+            ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 1), AD_OK);
+            double loo, sd, rho;
+            ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "force_N", &loo, &sd, &rho), AD_OK);
+            ck_assert_msg(loo == 0 && sd == 0, "one-sided bank: no leave-one-out (%g)", loo);
+            ad_diagnosis_destroy(d);
+        }
+        destroy_all(bank, 2);
+        ad_recording_destroy(base);
+        emu_field_free(&f);
+    }
+    ck_assert_msg(fabs(ms_ratio - 1) <= TOL_EMU_MS_REL,
+                  "leave-one-out mean square / its known value %.4f over %d realisations", ms_ratio, EMU_SEEDS);
+    ck_assert_close(rho_mean, EMU_RHO_XI, TOL_EMU_RHO, "the term's lag-1 coefficient");
+    destroy_all(rig, 3);
+}
+END_TEST
+
+/* A null lab at θ = 1.06 whose only misfit is that realisation error (1 N RMS, 3.3 sensor σ), on
+ * EMU_NULL_SEEDS realisations of the field: no mismatch with the term on every one; not so
+ * without it on most (the error read as structure); the same labs with a sensor offset of 5
+ * times their total noise sd explained as the sensor on every one, the offset's interval
+ * covering it. The term at the re-tuned strength against the lab's known error (linear
+ * interpolation of the field): within a factor 2 on each, within TOL_EMU_LAW_REL on average
+ * (the leave-one-out and the lab are different mixtures of the field's two time processes,
+ * so one realisation scatters). */
+START_TEST(test_emulator_noise_null_and_offset)
+{
+    double th[2];
+    ad_recording *rig[3];
+    emu_rig(th, rig);
+    const double theta = 1.06, hp = th[1] - 1;
+    int flagged_without = 0;
+    double law_mean = 0;
+    for (int seed = 1; seed <= EMU_NULL_SEEDS; seed++) {
+        emu_field f;
+        emu_field_make(&f, rig[0], 1.0, EMU_RHO_SMOOTH, (unsigned long)seed);
+        /* κ for an error of EMU_LAB_ERR_N RMS at the lab's θ */
+        f.kappa = EMU_LAB_ERR_N / emu_lin_error(&f, theta - 1, hp);
+        gen noise = gen_noisy();
+        ad_recording *base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
+        ad_recording *bank[2] = {emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0),
+                                 emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0)};
+        double known = 0, threshold = NAN; /* the lab's error against linear interpolation at s, RMS */
+        for (int k = 0; k < 3; k++) {
+            ad_diagnosis_def def = test_def();
+            def.emulator_noise = k != 1;
+            if (k > 0)
+                def.threshold = threshold; /* the null's bootstrap, as a proof calibrates it once */
+            ad_diagnosis *d;
+            ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+            const ad_recording *seeds[1] = {base};
+            const double offset = k == 2 ? 5 * hypot(noise.noise_F, known) : 0;
+            ad_recording *rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, offset);
+            ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+            ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+            ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+            ad_diagnosis_summary s;
+            ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+            double loo, sd, rho;
+            ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "force_N", &loo, &sd, &rho), AD_OK);
+            if (k == 0) {
+                known = emu_lin_error(&f, s.strength_scale - 1, hp);
+                threshold = s.threshold;
+                ck_assert_msg(known > 2.5 * noise.noise_F, "seed %d: the realisation error, %g N, is to dominate the noise",
+                              seed, known);
+                ck_assert_msg(sd > 0.5 * known && sd < 2 * known,
+                              "seed %d: term at s = %.4f: %.4g N, the lab's known error %.4g N (leave-one-out %.4g N)",
+                              seed, s.strength_scale, sd, known, loo);
+                law_mean += sd / known / EMU_NULL_SEEDS;
+                ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "seed %d: null with the term: verdict %s (%s)", seed,
+                              ad_verdict_name(s.verdict), s.message);
+            } else if (k == 1) {
+                ck_assert_msg(sd == 0, "emulator_noise 0: no term");
+                flagged_without += s.verdict != AD_VERDICT_NO_MISMATCH;
+            } else {
+                ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR,
+                              "seed %d: offset %.3g N: verdict %s, effect %s (%s)", seed, offset,
+                              ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+                ck_assert_msg(s.ci_lo[0] <= offset && offset <= s.ci_hi[0], "seed %d: offset %.4g N, CI [%.4g, %.4g], truth %.4g",
+                              seed, s.params[0], s.ci_lo[0], s.ci_hi[0], offset);
+                ck_assert_msg(fabs(s.params[0] - offset) <= TOL_EMU_OFFSET_REL * offset, "seed %d: offset %.4g N for %.4g N",
+                              seed, s.params[0], offset);
+            }
+            ad_recording_destroy(rec);
+            ad_diagnosis_destroy(d);
+        }
+        destroy_all(bank, 2);
+        ad_recording_destroy(base);
+        emu_field_free(&f);
+    }
+    ck_assert_msg(flagged_without >= EMU_NULL_SEEDS - 1, "without the term %d of %d nulls flagged", flagged_without,
+                  EMU_NULL_SEEDS);
+    ck_assert_msg(fabs(law_mean - 1) <= TOL_EMU_LAW_REL, "term / the lab's known error: %.3f on average", law_mean);
+    destroy_all(rig, 3);
+}
+END_TEST
+
 /* ---- two conditions: a joint fit and the leave-one-condition-out check; the report ---- */
 START_TEST(test_two_conditions_report)
 {
@@ -1169,6 +1451,8 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_strength_bank_null);
+    tcase_add_test(fit, test_emulator_noise_estimate);
+    tcase_add_test(fit, test_emulator_noise_null_and_offset);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
     TCase *bad = tcase_create("bad_input");

@@ -275,7 +275,7 @@ ad_status dg_emulator_loo(const dg_emulator *e, int j, dg_trace *err)
                        "emulator and an interior node (1..%d)", emu_name(e->effect), j, e->k - 2);
     const int k = e->k - 1;
     double *p = malloc((size_t)k * sizeof *p), *y = malloc((size_t)k * sizeof *y);
-    gsl_interp *it = gsl_interp_alloc(k >= 3 ? gsl_interp_steffen : gsl_interp_linear, (size_t)k);
+    gsl_interp *it = gsl_interp_alloc(k >= 3 ? gsl_interp_steffen : gsl_interp_linear, (size_t)k); /* as the fit's */
     ad_status st = p && y && it ? AD_OK : ad_fail(NULL, AD_ERR_NOMEM, "emulator: out of memory");
     for (int q = 0, m = 0; st == AD_OK && q < e->k; q++)
         if (q != j)
