@@ -340,8 +340,10 @@ typedef struct ad_mismatch {
 size_t ad_diagnosis_map_count(const ad_diagnosis *d);
 ad_status ad_diagnosis_map_get(const ad_diagnosis *d, size_t index, ad_mismatch *out);
 
-/* Noise model of one channel of a condition: sigma (total, N or m), rho, and the seed
- * scatter included in sigma. AD_ERR_INVALID if the channel is not used. */
+/* Noise model of one channel of a condition: sigma (N or m) and rho of its AR(1) term (the
+ * sensor's noise and the seeds' scatter, which is included in sigma, and given apart as
+ * seed_sigma); the emulator's term, where there is one, is apart (ad_diagnosis_emulator_noise).
+ * AD_ERR_INVALID if the channel is not used. */
 ad_status ad_diagnosis_noise(const ad_diagnosis *d, int condition, const char *channel,
                              double *sigma, double *rho, double *seed_sigma);
 /* The second term of that noise model, the strength emulator's realisation error (a condition

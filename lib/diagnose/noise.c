@@ -236,6 +236,8 @@ void dg_emu_noise_at(dg_cond *c, double s)
 {
     if (!c->emu_on)
         return;
+    if (!isfinite(s))
+        s = 1.0; /* a failed fit: the node */
     const double *p;
     const int k = dg_emulator_nodes(c->emu_s, &p);
     int q = 0;
