@@ -236,8 +236,8 @@ fuzz-seeds: deps $(STATIC)
 # materials 2 s, shapes 4 s, record 2 s, study 4 s, recording 11 s, probe 73 s, checkpoint
 # 104 s, bond 106 s, physics 484 s, diagnose 31 min, validate's "surface" case 58 s; journal:
 # one uninitialised read (a refusal message quoted past its line; fixed, with a test); bed
-# 1660 s (evening, at nice 19 beside other jobs). Not yet run through: calib, scenario,
-# validate's "rig" case, journal since its fix, diagnose since the emulator noise term.
+# 1660 s and diagnose (with the emulator noise term) 1544 s (evening, beside other jobs).
+# Not yet run through: calib, scenario, validate's "rig" case, journal since its fix.
 VALGRIND ?= valgrind
 VALGRIND_FLAGS ?= --tool=memcheck --leak-check=full --errors-for-leak-kinds=definite,indirect \
     --error-exitcode=1 --num-callers=30 --suppressions=tests/valgrind.supp
