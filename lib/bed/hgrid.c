@@ -109,10 +109,12 @@ static inline uint64_t cell_hash(int64_t ix, int64_t iy, int64_t iz)
 /* The cell of coordinate v at inverse cell size ic, clamped to ±2^60 so that the conversion
  * is defined for any finite coordinate and radius (far-out cells share the end cells: the
  * hash only groups candidates, the distance test decides) and differences of two cells
- * cannot overflow. */
+ * cannot overflow; 0 where 0 × ∞ leaves no cell (a cell size that underflows). */
 static inline int64_t cell_of(double v, double ic)
 {
     const double c = floor(v * ic), lim = 1152921504606846976.0; /* 2^60 */
+    if (c != c) /* 0 × ∞: a radius so small that its inverse cell size overflows */
+        return 0;
     return c < -lim ? -(int64_t)1152921504606846976 : c > lim ? (int64_t)1152921504606846976 : (int64_t)c;
 }
 
