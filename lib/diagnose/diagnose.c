@@ -332,6 +332,24 @@ ad_status ad_diagnosis_add_condition(ad_diagnosis *d, const char *name, const ad
     return AD_OK;
 }
 
+/* The traces of a bank's k runs, each holding every channel condition c uses (what and api
+ * name the runs in a message). *out is the array (freed by the caller, also on failure). */
+static ad_status bank_traces(const dg_cond *c, const ad_recording *const *runs, int k, const char *what,
+                             const char *api, dg_trace **out)
+{
+    dg_trace *tr = calloc((size_t)k, sizeof *tr);
+    *out = tr;
+    ad_status st = tr ? AD_OK : ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
+    for (int i = 0; st == AD_OK && i < k; i++) {
+        st = dg_trace_from_recording(runs[i], what, &tr[i]);
+        for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++)
+            if (c->has[ch] && !tr[i].ch[ch])
+                st = ad_fail(NULL, AD_ERR_INVALID, "%s: runs[%d] lacks column %s, which condition %s uses", api, i,
+                             dg_channel_names[ch], c->name);
+    }
+    return st;
+}
+
 ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, const ad_recording *const *runs,
                                 const double *values, int k)
 {
@@ -365,16 +383,8 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, cons
                            "ad_diagnosis_add_bank: values[%d] = %g %s; %s.%s must be in [%g, %g]", i,
                            values[i], p->unit, ad_effect_name(effect), p->name, lo, hi);
     }
-    dg_trace *tr = calloc((size_t)k, sizeof *tr);
-    ad_status st = tr ? AD_OK : ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
-    for (int i = 0; st == AD_OK && i < k; i++) {
-        st = dg_trace_from_recording(runs[i], "a bank run", &tr[i]);
-        for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++)
-            if (c->has[ch] && !tr[i].ch[ch])
-                st = ad_fail(NULL, AD_ERR_INVALID,
-                             "ad_diagnosis_add_bank: runs[%d] lacks column %s, which condition %s uses",
-                             i, dg_channel_names[ch], c->name);
-    }
+    dg_trace *tr;
+    ad_status st = bank_traces(c, runs, k, "a bank run", "ad_diagnosis_add_bank", &tr);
     if (st == AD_OK)
         st = dg_emulator_create(effect, &c->base, p->null_value, tr, values, k, d->def.onset_fraction, 0,
                                 &c->emu[effect]);
@@ -411,16 +421,8 @@ ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const a
                            "ad_diagnosis_add_strength_bank: factors[%d] = %g; must be in [0.5, 2] and not 1 "
                            "(the baseline stands for 1)", i, factors[i]);
     }
-    dg_trace *tr = calloc((size_t)k, sizeof *tr);
-    ad_status st = tr ? AD_OK : ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
-    for (int i = 0; st == AD_OK && i < k; i++) {
-        st = dg_trace_from_recording(runs[i], "a strength bank run", &tr[i]);
-        for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++)
-            if (c->has[ch] && !tr[i].ch[ch])
-                st = ad_fail(NULL, AD_ERR_INVALID,
-                             "ad_diagnosis_add_strength_bank: runs[%d] lacks column %s, which condition %s uses",
-                             i, dg_channel_names[ch], c->name);
-    }
+    dg_trace *tr;
+    ad_status st = bank_traces(c, runs, k, "a strength bank run", "ad_diagnosis_add_strength_bank", &tr);
     dg_emulator *e = NULL;
     if (st == AD_OK)
         st = dg_emulator_create(DG_EMU_STRENGTH, &c->base, 1.0, tr, factors, k, d->def.onset_fraction, 1, &e);
