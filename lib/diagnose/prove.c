@@ -386,6 +386,20 @@ static ad_status write_key(const char *key, const char *l1, const char *l2)
     return AD_OK;
 }
 
+/* After a bank was made (status st): keeps its strength runs and the key that names its
+ * settings in bdir; on any failure frees the bank. Returns the first failure. */
+static ad_status keep_strength_and_key(ad_status st, ad_rig_bank *bank, const char *bdir, const char *key,
+                                       const char *l1, const char *l2)
+{
+    if (st == AD_OK)
+        st = write_strength(bank, bdir);
+    if (st == AD_OK)
+        st = write_key(key, l1, l2);
+    if (st != AD_OK)
+        ad_rig_bank_free(bank);
+    return st;
+}
+
 /* The model's bank, kept in dir/bank/ with a key (the model def's hash and the bank's
    settings; the strength bank's settings on a second line): a proof started again with the
    same arguments reads it back instead of running it again (nothing of value lost with a
@@ -443,13 +457,7 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
         if (st == AD_OK && !strength_ok) {
             say(d, "proof: the model's bank read back from bank/; its strength bank is run again");
             st = ad_rig_strength_bank_make(&d->diagnose, model, bank);
-            if (st == AD_OK)
-                st = write_strength(bank, bdir);
-            if (st == AD_OK)
-                st = write_key(key, want, want2);
-            if (st != AD_OK)
-                ad_rig_bank_free(bank);
-            return st;
+            return keep_strength_and_key(st, bank, bdir, key, want, want2);
         }
         if (st == AD_OK) {
             say(d, "proof: the model's bank read back from bank/ (same model and settings)");
@@ -471,13 +479,7 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
             snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
             st = ad_recording_write(bank->run[e][k], path);
         }
-    if (st == AD_OK)
-        st = write_strength(bank, bdir);
-    if (st == AD_OK)
-        st = write_key(key, want, want2);
-    if (st != AD_OK)
-        ad_rig_bank_free(bank);
-    return st;
+    return keep_strength_and_key(st, bank, bdir, key, want, want2);
 }
 
 ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *soil, const char *dir,
