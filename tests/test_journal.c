@@ -737,7 +737,7 @@ END_TEST
 
 /* the proof's log: labs started, and whether the bank was read back */
 typedef struct proof_log {
-    int labs, bank_read;
+    int labs, bank_read, pilot_read;
 } proof_log;
 
 static void proof_logged(const char *line, void *user)
@@ -745,6 +745,7 @@ static void proof_logged(const char *line, void *user)
     proof_log *l = user;
     l->labs += strncmp(line, "proof: lab ", 11) == 0;
     l->bank_read += strstr(line, "bank read back") != NULL;
+    l->pilot_read += strstr(line, "pilot cast read back") != NULL;
 }
 
 /* A tiny, short rig (coarse 12 mm grains, 5 ms of settling, a pull of at most 30 ms at 0.2 m/s; the
@@ -854,13 +855,29 @@ START_TEST(killed_proof_resumes_bit_identical)
     snprintf(ref_dir, sizeof ref_dir, "%s/ref", dir);
     snprintf(run_dir, sizeof run_dir, "%s/run", dir);
     ad_rig_def rig;
-    proof_log log = {0, 0};
+    proof_log log = {0, 0, 0};
     const ad_rig_proof_def d = tiny_proof(&rig, &log);
     /* the uninterrupted proof */
     ad_rig_proof_report ref, res;
     ck_assert_msg(ad_rig_prove(&d, NULL, ref_dir, &ref) == AD_OK, "%s", ad_last_error());
     ck_assert_int_eq(log.labs, d.cases);
     ck_assert_int_eq(log.bank_read, 0);
+    ck_assert_int_eq(log.pilot_read, 0);
+    /* the floors' pilot cast: a lab without effects, of a cast no case has (lab_seed0 - 1),
+       its bonds exp(strength_prior_sd) = exp(0.05) stronger than the model's */
+    snprintf(a, sizeof a, "%s/bank/pilot_cast.csv", ref_dir);
+    ad_recording *pc = NULL;
+    ad_read_error re;
+    ck_assert_msg(ad_recording_read(a, &pc, &re) == AD_OK, "%s", ad_last_error());
+    long seed = 0;
+    ck_assert_int_eq(ad_recording_meta_int(pc, "packing_seed", &seed), AD_OK);
+    ck_assert_int_eq(seed, (long)d.lab_seed0 - 1);
+    const char *key = ad_recording_meta(pc, "pilot_key");
+    ck_assert_ptr_nonnull(key);
+    double f = 0;
+    ck_assert_int_eq(sscanf(strstr(key, "strength ") + 9, "%lf", &f), 1);
+    ck_assert_msg(fabs(f - exp(d.diagnose.diagnosis.strength_prior_sd)) < 1e-12, "pilot strength x %.17g", f);
+    ad_recording_destroy(pc);
     /* a child runs the same proof; it is killed once two labs are written */
     fflush(NULL);
     const pid_t child = fork();
@@ -880,9 +897,10 @@ START_TEST(killed_proof_resumes_bit_identical)
     const int kept = count_cases(run_dir);
     ck_assert_msg(kept >= 2 && kept < d.cases, "killed while its labs ran: %d of %d case files", kept, d.cases);
     /* started again with the same arguments: the bank read back, only the missing labs run */
-    log = (proof_log){0, 0};
+    log = (proof_log){0, 0, 0};
     ck_assert_msg(ad_rig_prove(&d, NULL, run_dir, &res) == AD_OK, "%s", ad_last_error());
     ck_assert_int_eq(log.bank_read, 1);
+    ck_assert_int_eq(log.pilot_read, 1);
     ck_assert_int_eq(log.labs, d.cases - kept);
     /* the same result as the uninterrupted proof: the report (but its wall time), the
        answers, every case file and every case's diagnosis */
@@ -907,7 +925,7 @@ START_TEST(killed_proof_resumes_bit_identical)
         assert_same_file(a, b, 0);
     }
     /* a third start runs no lab */
-    log = (proof_log){0, 0};
+    log = (proof_log){0, 0, 0};
     ck_assert_int_eq(ad_rig_prove(&d, NULL, run_dir, &res), AD_OK);
     ck_assert_int_eq(log.labs, 0);
     ck_assert_str_eq(res.answers_hash, ref.answers_hash);

@@ -482,6 +482,61 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
     return keep_strength_and_key(st, bank, bdir, key, want, want2);
 }
 
+void pv_pilot_cast_def(const ad_rig_proof_def *d, const ad_rig_def *model, ad_rig_def *out)
+{
+    const double theta_sd = isfinite(d->theta_sd) ? d->theta_sd : d->diagnose.diagnosis.strength_prior_sd;
+    const unsigned long m0 = d->diagnose.first_seed, m1 = m0 + (unsigned long)d->diagnose.seeds;
+    unsigned long seed = d->lab_seed0 - 1;
+    if (d->lab_seed0 < 1 || (seed >= m0 && seed < m1))
+        seed = d->lab_seed0 + (unsigned long)d->cases;
+    *out = *model;
+    out->bed.seed = d->lab_casts_from_model ? m0 : seed;
+    out->soil.bond.critical_normal_stress_Pa *= exp(theta_sd);
+    out->soil.bond.critical_shear_stress_Pa *= exp(theta_sd);
+}
+
+/* The floors' pilot cast (prove_floor.c), kept beside the bank as bank/pilot_cast.csv under
+   its own key (the model's hash, the cast's seed and strength factor): run once, read back
+   by a proof started again and by the shares of the labs. */
+static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *model, unsigned long long h,
+                                 const char *dir, int kept_only, ad_recording **out)
+{
+    ad_rig_def pc;
+    pv_pilot_cast_def(d, model, &pc);
+    char path[1300], want[200];
+    snprintf(path, sizeof path, "%s/bank/pilot_cast.csv", dir);
+    snprintf(want, sizeof want, "model %016llx seed %lu strength %.17g", h, pc.bed.seed,
+             pc.soil.bond.critical_normal_stress_Pa / model->soil.bond.critical_normal_stress_Pa);
+    *out = NULL;
+    ad_read_error re;
+    if (readable(path) && ad_recording_read(path, out, &re) == AD_OK) {
+        const char *have = ad_recording_meta(*out, "pilot_key");
+        if (have && !strcmp(have, want)) {
+            say(d, "proof: the floors' pilot cast read back from bank/pilot_cast.csv");
+            return AD_OK;
+        }
+        ad_recording_destroy(*out);
+        *out = NULL;
+    }
+    if (kept_only)
+        return ad_fail(NULL, AD_ERR_STATE, "proof: a share of the labs needs the floors' pilot cast kept in '%s' "
+                       "(run the proof with stop_after_bank first)", path);
+    char line[200];
+    snprintf(line, sizeof line, "proof: the floors' pilot cast (packing seed %lu, bond strength x %.4g, no effect)",
+             pc.bed.seed, pc.soil.bond.critical_normal_stress_Pa / model->soil.bond.critical_normal_stress_Pa);
+    say(d, line);
+    pc.threads = d->diagnose.threads;
+    AD_TRY(ad_rig_simulate(&pc, "libanchordem rig simulation (the proof's floor pilot)", out, NULL));
+    ad_status st = ad_recording_set_meta(*out, "pilot_key", want);
+    if (st == AD_OK)
+        st = ad_recording_write(*out, path);
+    if (st != AD_OK) {
+        ad_recording_destroy(*out);
+        *out = NULL;
+    }
+    return st;
+}
+
 ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *soil, const char *dir,
                        ad_rig_proof_report *rep)
 {
@@ -560,7 +615,12 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         ad_rig_bank_free(&bank);
         return st;
     }
-    st = pv_floors(d, &model, &bank, &nz, rep->floor, &rep->floor_threshold);
+    ad_recording *pilot_cast = NULL;
+    if (st == AD_OK)
+        st = pilot_cast_kept(d, &model, h, dir, sharing, &pilot_cast);
+    if (st == AD_OK)
+        st = pv_floors(d, &model, &bank, pilot_cast, &nz, rep->floor, &rep->floor_threshold);
+    ad_recording_destroy(pilot_cast);
     double peak = 0, tpk = 0;
     for (size_t i = 0; i < nz.n; i++)
         if (nz.mean[0][i] > peak)

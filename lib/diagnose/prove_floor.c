@@ -168,16 +168,25 @@ int pv_plant_sign(int effect, int k)
 }
 
 /* ---- the floors: what the selection can detect (a pilot) ----
- * The pilot recording of an effect at distance delta from its null value is the model's first
- * cast with the effect and read through the proof's sensor (one fixed noise realisation, so
- * that the search is deterministic): the sensor effects through the sensor model, the other
- * T effects through the catalogue's transform, the R effects through an emulator over the
- * bank (the floors only choose the strengths; no case is made this way). It is diagnosed as
- * a case would be (ad_rig_diagnose, the same model, bank and strength bank), with that effect
- * the only candidate, the proof's threshold from a bootstrap on the null pilot, and no
- * final run. The floor is the smallest distance at which that candidate is accepted: its ΔBIC
- * over the re-tuned null beyond the threshold, its interval excluding the null value, in
- * bounds, and a feature moved by feature_sigma beyond the re-tuned baseline. */
+ * The pilot recording of an effect at distance delta from its null value is the pilot cast
+ * (below) with the effect and read through the proof's sensor (one fixed noise realisation,
+ * so that the search is deterministic): the sensor effects through the sensor model, the
+ * other T effects through the catalogue's transform, the R effects through an emulator over
+ * the bank plus the pilot cast's difference from the model's first cast (the floors only
+ * choose the strengths; no case is made this way). It is diagnosed as a case would be
+ * (ad_rig_diagnose, the same model, bank and strength bank), with that effect the only
+ * candidate, the proof's threshold from a bootstrap on the null pilot, and no final run. The
+ * floor is the smallest distance at which that candidate is accepted: its ΔBIC over the
+ * re-tuned null beyond the threshold, its interval excluding the null value, in bounds, and a
+ * feature moved by feature_sigma beyond the re-tuned baseline.
+ *
+ * The pilot cast is a DEM run of a lab without effects as the cases' labs are made: bond
+ * strength × exp(θ_sd) (one standard deviation of the labs' strength factor) and the cast a
+ * case would have (the model's first seed with lab_casts_from_model, else a seed no case
+ * uses). A floor measured on the model's own run at the calibrated strength (the node of the
+ * strength emulator: no realisation error at all) is the floor of a world without the
+ * realisation error every case carries; the cases planted at "2x" such a floor were below
+ * what the selection can see through it (session 7's proof: 0 of 8 single effects named). */
 
 /* a trace as a recording with base's metadata */
 static ad_status trace_recording(const dg_trace *tr, const ad_recording *base, ad_recording **out)
@@ -214,10 +223,31 @@ typedef struct pilot {
     const ad_rig_proof_def *d;
     const ad_rig_def *model;
     const ad_rig_bank *bank;
-    const ad_recording *cast; /* the model's first cast */
+    const ad_recording *cast; /* the model's first cast (the R effects' emulators) */
+    const ad_recording *real; /* the pilot cast: a lab without effects (above) */
     dg_emulator *emu[AD_EFFECT_COUNT];
     double threshold;
 } pilot;
+
+/* tr += real − cast on tr's times, channel by channel (the R effects' pilot: the emulated
+ * effect on the model's first cast, carried over to the pilot cast) */
+static ad_status add_realisation(dg_trace *tr, const ad_recording *cast, const ad_recording *real)
+{
+    const double *tc = ad_recording_column_named(cast, "time_s"), *tr_t = ad_recording_column_named(real, "time_s");
+    const size_t nc = ad_recording_row_count(cast), nr = ad_recording_row_count(real);
+    if (!tc || !tr_t || nc < 2 || nr < 2)
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: the pilot cast or the model's cast has no time_s column");
+    for (int c = 0; c < DG_NCH; c++) {
+        const double *yc = ad_recording_column_named(cast, dg_channel_names[c]);
+        const double *yr = ad_recording_column_named(real, dg_channel_names[c]);
+        if (!tr->ch[c] || !yc || !yr)
+            continue;
+        size_t jc = 0, jr = 0;
+        for (size_t i = 0; i < tr->n; i++)
+            tr->ch[c][i] += dg_interp_at(tr_t, yr, nr, tr->t[i], &jr) - dg_interp_at(tc, yc, nc, tr->t[i], &jc);
+    }
+    return AD_OK;
+}
 
 /* The pilot recording of effect e at parameter values val (NULL: the null pilot). */
 static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_recording **out)
@@ -225,14 +255,16 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
     ad_sensor_def sn = pl->d->sensor;
     sn.seed = 7777;
     ad_recording *sim = NULL;
-    const ad_recording *src = pl->cast;
+    const ad_recording *src = pl->real;
     if (e >= 0 && ad_effect_kind_of(e) == AD_EFFECT_RERUN) {
         dg_trace tr;
         int has[DG_NCH] = {1, 1, 1, 1};
         AD_TRY(dg_trace_alloc(&tr, DG_EMU_MAX_POINTS, has));
         ad_status st = dg_emulator_eval(pl->emu[e], val[0], &tr);
         if (st == AD_OK)
-            st = trace_recording(&tr, pl->cast, &sim);
+            st = add_realisation(&tr, pl->cast, pl->real);
+        if (st == AD_OK)
+            st = trace_recording(&tr, pl->real, &sim);
         dg_trace_free(&tr);
         AD_TRY(st);
         src = sim;
@@ -241,20 +273,12 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
         AD_TRY(ad_rig_set_effect(&r, &sn, e, val));
     } else if (e >= 0) {
         ad_diag_rig rig = pl->d->diagnose.diagnosis.rig;
-        AD_TRY(ad_effect_apply(e, val, &rig, pl->cast, &sim));
+        AD_TRY(ad_effect_apply(e, val, &rig, pl->real, &sim));
         src = sim;
     }
     ad_status st = ad_sensor_read(&sn, src, "detection-floor pilot", out);
     ad_recording_destroy(sim);
-    if (st == AD_OK && !pl->d->lab_casts_from_model) {
-        /* a lab with its own cast: compared with the model's mean, as such a case is */
-        char seed[32];
-        snprintf(seed, sizeof seed, "%lu", pl->d->lab_seed0);
-        st = ad_recording_set_meta(*out, "packing_seed", seed);
-        if (st != AD_OK)
-            ad_recording_destroy(*out);
-    }
-    return st;
+    return st; /* the pilot cast's packing_seed: compared as a case with that cast is */
 }
 
 /* Diagnoses a pilot recording with effect e the only candidate (e < 0: all, with the
@@ -324,15 +348,18 @@ static ad_status pilot_emulators(pilot *pl)
     return st;
 }
 
-ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad_rig_bank *bank, const pv_noise *nz,
+ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad_rig_bank *bank,
+                    const ad_recording *pilot_cast, const pv_noise *nz,
                     double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], double *threshold)
 {
+    if (!pilot_cast)
+        return ad_fail(NULL, AD_ERR_NULL, "proof: no pilot cast for the floors");
     refs rf;
     AD_TRY(baseline_refs(nz, &rf));
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
             floor[e][k] = NAN;
-    pilot pl = {.d = d, .model = model, .bank = bank, .cast = bank->baseline[0]};
+    pilot pl = {.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = pilot_cast};
     ad_status st = pilot_emulators(&pl);
     /* the threshold: the bootstrap on the null pilot, every candidate */
     ad_recording *null_rec = NULL;
