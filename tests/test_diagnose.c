@@ -15,6 +15,7 @@
 
 #include "anchordem/diagnose.h"
 #include "anchordem/diagnose_rig.h"
+#include "diagnose/diagnose_internal.h" /* the emulator (internal) */
 #include "suites.h"
 
 #define PI 3.14159265358979323846
@@ -790,6 +791,54 @@ START_TEST(test_emulator_site_strength)
 }
 END_TEST
 
+/* ---- the emulator beyond its bank ----
+ * Runs that rise linearly to a peak F_p at t_p and fall to F_p/2 at their end t_e: at p = 0.5
+ * (t_p 20 ms, t_e 25 ms, 80 N) and at the null 1 (t_p 20 ms, t_e 40 ms, 100 N). At p = 0.25 the
+ * end segment's lines give t_e = 17.5 ms < t_p = 20 ms, a time warp that does not exist: the
+ * warp is held at the end node's (t_e 25 ms) and the values follow their line (the peak
+ * 80 − 0.25 × 40 = 70 N). Inside the bank nothing changes (p = 0.75: t_e 32.5 ms). */
+static void ramp_trace(dg_trace *tr, double fp, double tp, double te)
+{
+    const int has[DG_NCH] = {1, 0, 0, 0};
+    const size_t n = (size_t)lround(te / 1e-4) + 1;
+    ck_assert_int_eq(dg_trace_alloc(tr, n, has), AD_OK);
+    tr->n = n;
+    for (size_t i = 0; i < n; i++) {
+        const double t = 1e-4 * (double)i;
+        tr->t[i] = t;
+        tr->ch[DG_F][i] = t <= tp ? fp * t / tp : fp * (1.0 - 0.5 * (t - tp) / (te - tp));
+    }
+}
+
+#define TOL_EMU_N 1e-6 /* N: the emulated peak against the line through the nodes */
+START_TEST(test_emulator_beyond_its_bank)
+{
+    dg_trace base, run, out;
+    ramp_trace(&base, 100.0, 0.020, 0.040);
+    ramp_trace(&run, 80.0, 0.020, 0.025);
+    const double v[1] = {0.5};
+    dg_emulator *e = NULL;
+    ck_assert_msg(dg_emulator_create(AD_EFFECT_SITE_STRENGTH, &base, 1.0, &run, v, 1, 0.05, 0, &e) == AD_OK, "%s",
+                  ad_last_error());
+    const int has[DG_NCH] = {1, 0, 0, 0};
+    ck_assert_int_eq(dg_trace_alloc(&out, DG_EMU_MAX_POINTS, has), AD_OK);
+    const double p[2] = {0.25, 0.75}, te[2] = {0.025, 0.0325}, fpk[2] = {70.0, 90.0};
+    for (int q = 0; q < 2; q++) {
+        ck_assert_msg(dg_emulator_eval(e, p[q], &out) == AD_OK, "p %g: %s", p[q], ad_last_error());
+        ck_assert_msg(fabs(out.t[out.n - 1] - out.t[0] - te[q]) < 1e-9, "p %g: end %.9g s, want %g s", p[q],
+                      out.t[out.n - 1] - out.t[0], te[q]);
+        double mx = 0;
+        for (size_t i = 0; i < out.n; i++)
+            mx = fmax(mx, out.ch[DG_F][i]);
+        ck_assert_msg(fabs(mx - fpk[q]) < TOL_EMU_N, "p %g: peak %.9g N, want %g N", p[q], mx, fpk[q]);
+    }
+    dg_emulator_destroy(e);
+    dg_trace_free(&out);
+    dg_trace_free(&run);
+    dg_trace_free(&base);
+}
+END_TEST
+
 /* ---- the null re-tuned through a strength bank ----
  * A bonded bed answers a weaker bond by breaking earlier: here the soil law at bond strength
  * θ peaks at θ·fpk after θ·xpk (the same initial stiffness), which no force scale F' = sF
@@ -1450,6 +1499,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_out_of_catalogue);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
+    tcase_add_test(fit, test_emulator_beyond_its_bank);
     tcase_add_test(fit, test_strength_bank_null);
     tcase_add_test(fit, test_emulator_noise_estimate);
     tcase_add_test(fit, test_emulator_noise_null_and_offset);

@@ -231,8 +231,17 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
 
 ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out)
 {
-    const double tpk = node_eval(e, e->interp[DG_NCH * e->m], e->tpk, p);
-    const double tend = node_eval(e, e->interp[DG_NCH * e->m + 1], e->tend, p);
+    double tpk = node_eval(e, e->interp[DG_NCH * e->m], e->tpk, p);
+    double tend = node_eval(e, e->interp[DG_NCH * e->m + 1], e->tend, p);
+    if (!e->plain && (p < e->p[0] || p > e->p[e->k - 1]) && (!(tpk > 0) || !(tend > tpk) || !isfinite(tend))) {
+        /* beyond the bank the lines of the peak time and the duration can cross (a run that
+           fails fast, whose end nears its peak): the time warp is then held at the end node's,
+           and only the values go on along their end segments (a fit may try such a p; the
+           proof of session 8 stopped on one at 0.25, half the bank's lowest site strength) */
+        const int j = p < e->p[0] ? 0 : e->k - 1;
+        tpk = e->tpk[j];
+        tend = e->tend[j];
+    }
     if (!e->plain && (!(tpk > 0) || !(tend > tpk) || !isfinite(tend)))
         return ad_fail(NULL, AD_ERR_NUMERIC, "emulator of %s: peak time %g s, end %g s at %g; the bank "
                        "does not extend that far", emu_name(e->effect), tpk, tend, p);
