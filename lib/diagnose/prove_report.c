@@ -76,11 +76,13 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
                "false positives ≤ 5 %%; out-of-catalogue flagged (unexplained or ambiguous) ≥ 80 %%; median "
                "parameter error ≤ 15 %%.\n\n");
     fprintf(f, "## Detection floors\n\nDistance from the null value (a factor: |ln(p/null)|) at which "
-               "the selection accepts the effect in a pilot: the model's first cast with the effect, read "
-               "through the proof's sensor, diagnosed as a case is with that effect the only candidate "
-               "against the re-tuned null, at the pilot's bootstrap threshold ΔBIC %.3g (accepted: ΔBIC "
-               "beyond it, interval excluding the null, in bounds, a feature moved by %.3g σ). A "
-               "parameter not accepted within its bounds (—) is not planted.\n\n| effect | parameter | "
+               "the selection accepts the effect in a pilot: the pilot cast (a lab without effects, its "
+               "bonds exp(θ_sd) stronger than the model's: the realisation error a case carries) with the "
+               "effect, read through the proof's sensor, diagnosed as a case is with that effect the only "
+               "candidate against the re-tuned null, at the pilot's bootstrap threshold ΔBIC %.3g "
+               "(accepted: ΔBIC beyond it, interval excluding the null, in bounds, a feature moved by "
+               "%.3g σ). A parameter not accepted within its bounds, or accepted already at 1e-4 of them "
+               "(the pilot's realisation error taken for the effect) (—), is not planted.\n\n| effect | parameter | "
                "floor |\n|---|---|---|\n", rep->floor_threshold, d->diagnose.diagnosis.feature_sigma);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < ad_effect_param_count(e); k++) {
