@@ -170,6 +170,8 @@ START_TEST(rig_planar_joint_and_rope_spring_law)
 }
 END_TEST
 
+#define TOL_OVERSHOOT_SUDDEN 1.3 /* peak bed reaction / sudden step load: above this */
+#define TOL_OVERSHOOT_RISEN 1.3  /* ... / step risen over step_rise_s: below this */
 START_TEST(rig_rope_peak_within_the_step_bracket)
 {
     ck_assert_msg(rig_bed && rig_probe && rig_pull_rec, "rig preparation or pull failed: %s", ad_last_error());
@@ -188,6 +190,30 @@ START_TEST(rig_rope_peak_within_the_step_bracket)
                   "rope peak %g N − swing %g N above the failing step %g N", pull.peak_N,
                   pull.inertial_swing_N, c.bracket.failed_N);
     ck_assert_msg(pull.peak_time_s > 0 && pull.displacement_at_peak_m >= 0, "peak time and displacement");
+    /* the failing step (sudden at test scale, step_rise_s 0), risen over 20 ms instead: a
+       mass on an elastic support overshoots a sudden load (to twice it without damping) and
+       the rods start sliding; risen over a few ring periods the same load hardly overshoots,
+       and holds (docs/validation.md §2) */
+    ck_assert_msg(d.step_rise_s == 0.0, "test scale: sudden steps");
+    ad_scenario_def t = ad_rig_scenario(&d);
+    t.stop.stable_after_s = d.hold_after_s;
+    t.stop.stable_hold_s = d.hold_s;
+    t.stop.stable_speed_m_s = 1e-3;
+    t.load.profile = AD_LOAD_STEP;
+    t.load.magnitude_N = c.bracket.failed_N;
+    t.load.rise_s = 0.02;
+    t.stop.max_time_s += t.load.rise_s;
+    ad_scenario_result risen;
+    ck_assert_int_eq(ad_scenario_run(&t, rig_bed, rig_probe, &risen), AD_OK);
+    const double over_sudden = c.failed.peak_anchoring_force_N / c.bracket.failed_N;
+    const double over_risen = risen.peak_anchoring_force_N / c.bracket.failed_N;
+    ck_assert_msg(over_sudden > TOL_OVERSHOOT_SUDDEN && over_risen < TOL_OVERSHOOT_RISEN,
+                  "peak reaction / load %g N: sudden %g (want > %g), risen over %g s %g (want < %g)",
+                  c.bracket.failed_N, over_sudden, TOL_OVERSHOOT_SUDDEN, t.load.rise_s, over_risen,
+                  TOL_OVERSHOOT_RISEN);
+    ck_assert_msg(risen.outcome == AD_OUTCOME_STABLE || risen.outcome == AD_OUTCOME_TIME_LIMIT,
+                  "%g N fails suddenly and holds risen over %g s: %s", c.bracket.failed_N, t.load.rise_s,
+                  ad_outcome_name(risen.outcome));
 }
 END_TEST
 
@@ -354,6 +380,12 @@ START_TEST(rig_misuse)
     bad.bearing_coulomb = -0.1;
     ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
     ck_assert_msg(strstr(ad_last_error(), "bearing_coulomb") != NULL, "message names the parameter");
+    bad = d;
+    bad.step_rise_s = -0.01;
+    ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
+    ck_assert_msg(strstr(ad_last_error(), "step_rise_s") != NULL, "message names the parameter");
+    bad.step_rise_s = d.max_time_s;
+    ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);
     bad = d;
     bad.tilt_deg = 45;
     ck_assert_int_eq(ad_rig_prepare(&bad, &b, &p, NULL), AD_ERR_INVALID);

@@ -47,7 +47,14 @@ typedef struct ad_rig_def {
                                        resolution 10 N (test scale: 40 N) */
     double hold_after_s, hold_s;    /* a step load holds if the probe's speed stays below
                                        1 mm/s for hold_s, hold_after_s after it is applied;
-                                       defaults 0.03 and 0.02 s (test: 0.015 and 0.01 s) */
+                                       defaults 0.03 and 0.02 s (test: 0.015 and 0.01 s);
+                                       the hold is judged once the load is fully on */
+    double step_rise_s;             /* each step of the bracket rises linearly over this
+                                       (0: sudden, the study's "impacting" load); default
+                                       0.02 s, a few of the rig's ring periods (test: 0, as
+                                       fast as its pull): a sudden step overshoots and breaks
+                                       the wall at a third of what a quasi-static pull holds
+                                       (docs/validation.md §2) */
     int threads;                    /* OpenMP threads per trial (0: all) */
 } ad_rig_def;
 

@@ -137,5 +137,10 @@ ad_status ad_rig_bracket(const ad_rig_def *d, const ad_bed *bed, const ad_probe 
     c.trial.stop.stable_after_s = d->hold_after_s;
     c.trial.stop.stable_hold_s = d->hold_s;
     c.trial.stop.stable_speed_m_s = 1e-3;
+    /* a sudden step on this stiff rig overshoots to twice its value and starts the rods
+       sliding: at demo scale, 10 mm, a sudden 40 N fails where the rope's quasi-static pull
+       peaks at 126 N; risen over 20 ms, 60 N holds (0 bonds broken) and 100 N fails */
+    c.trial.load.rise_s = d->step_rise_s;
+    c.trial.stop.max_time_s += d->step_rise_s;
     return ad_critical_force(&c, bed, probe, 0.0, 0.0, out);
 }

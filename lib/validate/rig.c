@@ -94,6 +94,10 @@ ad_status ad_rig_def_init(ad_rig_def *d, ad_scale scale, const ad_material_recor
     d->critical.resolution_N = scale == AD_SCALE_TEST ? 40.0 : 10.0;
     d->hold_after_s = scale == AD_SCALE_TEST ? 0.015 : 0.03;
     d->hold_s = scale == AD_SCALE_TEST ? 0.01 : 0.02;
+    /* demo and paper: steps risen over a few ring periods (a sudden step overshoots and
+       fails at a third of the quasi-static capacity, docs/validation.md §2); test: sudden,
+       as fast as its pull (0.1 m/s, an inertial swing of 47 N: neither is quasi-static) */
+    d->step_rise_s = scale == AD_SCALE_TEST ? 0.0 : 0.02;
     d->critical.ramp_rate_N_s = 5000.0;
     d->critical.max_N = 5000.0;
     return AD_OK;
@@ -142,6 +146,9 @@ static ad_status check_def(const ad_rig_def *d)
                        d->hold_after_s, d->hold_s);
     if (!(d->max_time_s > 0) || !isfinite(d->max_time_s))
         return ad_fail(NULL, AD_ERR_INVALID, "rig: max_time_s = %g; must be > 0", d->max_time_s);
+    if (!(d->step_rise_s >= 0) || !(d->step_rise_s < d->max_time_s))
+        return ad_fail(NULL, AD_ERR_INVALID, "rig: step_rise_s = %g; must be in [0, max_time_s = %g)",
+                       d->step_rise_s, d->max_time_s);
     return AD_OK;
 }
 
