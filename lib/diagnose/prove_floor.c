@@ -225,29 +225,11 @@ typedef struct pilot {
     const ad_rig_bank *bank;
     const ad_recording *cast; /* the model's first cast (the R effects' emulators) */
     const ad_recording *real; /* the pilot cast: a lab without effects (above) */
+    dg_trace cast_tr, real_tr; /* the two as traces (the R effects' pilot: emulated effect
+                                  + pilot cast − model's cast) */
     dg_emulator *emu[AD_EFFECT_COUNT];
     double threshold;
 } pilot;
-
-/* tr += real − cast on tr's times, channel by channel (the R effects' pilot: the emulated
- * effect on the model's first cast, carried over to the pilot cast) */
-static ad_status add_realisation(dg_trace *tr, const ad_recording *cast, const ad_recording *real)
-{
-    const double *tc = ad_recording_column_named(cast, "time_s"), *tr_t = ad_recording_column_named(real, "time_s");
-    const size_t nc = ad_recording_row_count(cast), nr = ad_recording_row_count(real);
-    if (!tc || !tr_t || nc < 2 || nr < 2)
-        return ad_fail(NULL, AD_ERR_INVALID, "proof: the pilot cast or the model's cast has no time_s column");
-    for (int c = 0; c < DG_NCH; c++) {
-        const double *yc = ad_recording_column_named(cast, dg_channel_names[c]);
-        const double *yr = ad_recording_column_named(real, dg_channel_names[c]);
-        if (!tr->ch[c] || !yc || !yr)
-            continue;
-        size_t jc = 0, jr = 0;
-        for (size_t i = 0; i < tr->n; i++)
-            tr->ch[c][i] += dg_interp_at(tr_t, yr, nr, tr->t[i], &jr) - dg_interp_at(tc, yc, nc, tr->t[i], &jc);
-    }
-    return AD_OK;
-}
 
 /* The pilot recording of effect e at parameter values val (NULL: the null pilot). */
 static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_recording **out)
@@ -257,15 +239,18 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
     ad_recording *sim = NULL;
     const ad_recording *src = pl->real;
     if (e >= 0 && ad_effect_kind_of(e) == AD_EFFECT_RERUN) {
-        dg_trace tr;
+        dg_trace tr, sum;
         int has[DG_NCH] = {1, 1, 1, 1};
         AD_TRY(dg_trace_alloc(&tr, DG_EMU_MAX_POINTS, has));
-        ad_status st = dg_emulator_eval(pl->emu[e], val[0], &tr);
+        ad_status st = dg_trace_alloc(&sum, DG_EMU_MAX_POINTS, has);
         if (st == AD_OK)
-            st = add_realisation(&tr, pl->cast, pl->real);
+            st = dg_emulator_eval(pl->emu[e], val[0], &tr);
         if (st == AD_OK)
-            st = trace_recording(&tr, pl->real, &sim);
+            st = dg_emulator_combine(&tr, &pl->real_tr, &pl->cast_tr, &sum);
+        if (st == AD_OK)
+            st = trace_recording(&sum, pl->real, &sim);
         dg_trace_free(&tr);
+        dg_trace_free(&sum);
         AD_TRY(st);
         src = sim;
     } else if (e == AD_EFFECT_SENSOR || e == AD_EFFECT_DELAY) {
@@ -360,7 +345,11 @@ ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
             floor[e][k] = NAN;
     pilot pl = {.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = pilot_cast};
-    ad_status st = pilot_emulators(&pl);
+    ad_status st = dg_trace_from_recording(pl.cast, "the model's cast", &pl.cast_tr);
+    if (st == AD_OK)
+        st = dg_trace_from_recording(pl.real, "the pilot cast", &pl.real_tr);
+    if (st == AD_OK)
+        st = pilot_emulators(&pl);
     /* the threshold: the bootstrap on the null pilot, every candidate */
     ad_recording *null_rec = NULL;
     if (st == AD_OK)
@@ -462,5 +451,7 @@ ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad
     }
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         dg_emulator_destroy(pl.emu[e]);
+    dg_trace_free(&pl.cast_tr);
+    dg_trace_free(&pl.real_tr);
     return st;
 }
