@@ -482,7 +482,9 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
     return keep_strength_and_key(st, bank, bdir, key, want, want2);
 }
 
-void pv_pilot_cast_def(const ad_rig_proof_def *d, const ad_rig_def *model, ad_rig_def *out)
+/* The pilot cast's rig: the model as a lab without effects, bond strength × exp(θ_sd), the
+   model's first seed (lab_casts_from_model) or else lab_seed0 − 1, a seed no case uses. */
+static void pilot_cast_def(const ad_rig_proof_def *d, const ad_rig_def *model, ad_rig_def *out)
 {
     const double theta_sd = isfinite(d->theta_sd) ? d->theta_sd : d->diagnose.diagnosis.strength_prior_sd;
     const unsigned long m0 = d->diagnose.first_seed, m1 = m0 + (unsigned long)d->diagnose.seeds;
@@ -502,7 +504,7 @@ static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *mo
                                  const char *dir, int kept_only, ad_recording **out)
 {
     ad_rig_def pc;
-    pv_pilot_cast_def(d, model, &pc);
+    pilot_cast_def(d, model, &pc);
     char path[1300], want[200];
     snprintf(path, sizeof path, "%s/bank/pilot_cast.csv", dir);
     snprintf(want, sizeof want, "model %016llx seed %lu strength %.17g", h, pc.bed.seed,

@@ -20,13 +20,11 @@ void pv_noise_free(pv_noise *n);
 
 /* Floors of every effect parameter (ad_rig_proof_report.floor): the smallest distance from
  * the null value at which a pilot diagnosis accepts the effect (prove_floor.c), on the pilot
- * cast (pv_pilot_cast_def); *threshold: the pilot's bootstrap threshold. */
+ * cast (prove.c: pilot_cast_kept); *threshold: the pilot's bootstrap threshold. */
 ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const ad_rig_bank *bank,
                     const ad_recording *pilot_cast, const pv_noise *noise,
                     double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], double *threshold);
-/* The pilot cast's rig: the model as a lab without effects, bond strength × exp(θ_sd), the
- * model's first seed (lab_casts_from_model) or else lab_seed0 − 1, a seed no case uses. */
-void pv_pilot_cast_def(const ad_rig_proof_def *def, const ad_rig_def *model, ad_rig_def *out);
+
 
 /* Parameter k of effect e at distance delta from its null value (a factor: exp(±delta) ×
  * null), sign +1 or −1. */
