@@ -236,8 +236,12 @@ fuzz-seeds: deps $(STATIC)
 # materials 2 s, shapes 4 s, record 2 s, study 4 s, recording 11 s, probe 73 s, checkpoint
 # 104 s, bond 106 s, physics 484 s, diagnose 31 min, validate's "surface" case 58 s; journal:
 # one uninitialised read (a refusal message quoted past its line; fixed, with a test); bed
-# 1660 s and diagnose (with the emulator noise term) 1544 s (evening, beside other jobs).
-# Not yet run through: calib, scenario, validate's "rig" case, journal since its fix.
+# 1660 s and diagnose (with the emulator noise term) 1544 s (evening, beside other jobs);
+# scenario 6286 s (niced); 2026-12-14 (niced, beside other jobs): calib's ucs case 4328 s,
+# its repose case 1692 s, validate's rig case 6082 s, diagnose's recovery case (with the
+# emulator-beyond-its-bank test) 1265 s; journal: 0 errors, 0 leaks, but its kill-and-resume
+# test ran out of its 200 s wait for the child's labs under valgrind (wait raised to an hour;
+# the suite not yet rerun under valgrind with it).
 VALGRIND ?= valgrind
 VALGRIND_FLAGS ?= --tool=memcheck --leak-check=full --errors-for-leak-kinds=definite,indirect \
     --error-exitcode=1 --num-callers=30 --suppressions=tests/valgrind.supp

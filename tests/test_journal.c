@@ -887,8 +887,11 @@ START_TEST(killed_proof_resumes_bit_identical)
         ad_rig_prove(&d, NULL, run_dir, &r);
         _exit(4); /* not reached in time */
     }
+    /* polled every millisecond until two labs are written, for up to an hour: under
+       valgrind (make check-valgrind) the child runs some 40x slower, and the 200 s this wait
+       allowed before ran out before its first lab (0 of 4 case files, session 8) */
     const struct timespec tick = {0, 1000000L};
-    for (int waited = 0; count_cases(run_dir) < 2 && waited < 200000; waited++)
+    for (long waited = 0; count_cases(run_dir) < 2 && waited < 3600000L; waited++)
         nanosleep(&tick, NULL);
     kill(child, SIGKILL);
     int status;
