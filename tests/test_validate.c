@@ -195,14 +195,9 @@ START_TEST(rig_rope_peak_within_the_step_bracket)
        the rods start sliding; risen over a few ring periods the same load hardly overshoots,
        and holds (docs/validation.md §2) */
     ck_assert_msg(d.step_rise_s == 0.0, "test scale: sudden steps");
-    ad_scenario_def t = ad_rig_scenario(&d);
-    t.stop.stable_after_s = d.hold_after_s;
-    t.stop.stable_hold_s = d.hold_s;
-    t.stop.stable_speed_m_s = 1e-3;
-    t.load.profile = AD_LOAD_STEP;
-    t.load.magnitude_N = c.bracket.failed_N;
-    t.load.rise_s = 0.02;
-    t.stop.max_time_s += t.load.rise_s;
+    ad_rig_def dr = d;
+    dr.step_rise_s = 0.02;
+    const ad_scenario_def t = ad_rig_step_scenario(&dr, c.bracket.failed_N);
     ad_scenario_result risen;
     ck_assert_int_eq(ad_scenario_run(&t, rig_bed, rig_probe, &risen), AD_OK);
     const double over_sudden = c.failed.peak_anchoring_force_N / c.bracket.failed_N;

@@ -80,6 +80,11 @@ ad_status ad_rig_prepare(const ad_rig_def *def, ad_bed **bed, ad_probe **probe,
 /* The trial template of a rig test: platform gravity on the probe only, the wall without
  * gravity, the anchors-out and displacement stop rules of a pull-out. */
 ad_scenario_def ad_rig_scenario(const ad_rig_def *def);
+/* One step of the bracket (ad_rig_bracket's trial): ad_rig_scenario with a step load of
+ * magnitude_N along +z risen over step_rise_s, held to the hold rule (probe speed below
+ * 1 mm/s for hold_s, hold_after_s after the load is fully on), max_time_s lengthened by the
+ * rise. */
+ad_scenario_def ad_rig_step_scenario(const ad_rig_def *def, double magnitude_N);
 
 /* ---- failure surface (the paper's Fig 8), from the broken-bond log ---- */
 typedef struct ad_failure_surface {

@@ -505,10 +505,10 @@ static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *mo
 {
     ad_rig_def pc;
     pilot_cast_def(d, model, &pc);
+    const double f = pc.soil.bond.critical_normal_stress_Pa / model->soil.bond.critical_normal_stress_Pa;
     char path[1300], want[200];
     snprintf(path, sizeof path, "%s/bank/pilot_cast.csv", dir);
-    snprintf(want, sizeof want, "model %016llx seed %lu strength %.17g", h, pc.bed.seed,
-             pc.soil.bond.critical_normal_stress_Pa / model->soil.bond.critical_normal_stress_Pa);
+    snprintf(want, sizeof want, "model %016llx seed %lu strength %.17g", h, pc.bed.seed, f);
     *out = NULL;
     ad_read_error re;
     if (readable(path) && ad_recording_read(path, out, &re) == AD_OK) {
@@ -525,7 +525,7 @@ static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *mo
                        "(run the proof with stop_after_bank first)", path);
     char line[200];
     snprintf(line, sizeof line, "proof: the floors' pilot cast (packing seed %lu, bond strength x %.4g, no effect)",
-             pc.bed.seed, pc.soil.bond.critical_normal_stress_Pa / model->soil.bond.critical_normal_stress_Pa);
+             pc.bed.seed, f);
     say(d, line);
     pc.threads = d->diagnose.threads;
     AD_TRY(ad_rig_simulate(&pc, "libanchordem rig simulation (the proof's floor pilot)", out, NULL));

@@ -131,16 +131,26 @@ ad_status ad_rig_bracket(const ad_rig_def *d, const ad_bed *bed, const ad_probe 
     if (!d || !bed || !probe || !out)
         return ad_fail(NULL, AD_ERR_NULL, "ad_rig_bracket: NULL argument");
     ad_critical_def c = d->critical;
-    c.trial = ad_rig_scenario(d);
+    c.trial = ad_rig_step_scenario(d, 0.0); /* the search sets the magnitude */
+    return ad_critical_force(&c, bed, probe, 0.0, 0.0, out);
+}
+
+ad_scenario_def ad_rig_step_scenario(const ad_rig_def *d, double magnitude_N)
+{
+    ad_scenario_def s = ad_rig_scenario(d);
+    s.load.profile = AD_LOAD_STEP;
+    s.load.magnitude_N = magnitude_N;
+    s.load.horizontal_deg = 0.0;
+    s.load.vertical_deg = 0.0;
     /* the rig is stiff (the 1 kg body on its drill connections rings at ~15 ms, about
        critically damped): a held load is judged over milliseconds, not the study's 0.1 s */
-    c.trial.stop.stable_after_s = d->hold_after_s;
-    c.trial.stop.stable_hold_s = d->hold_s;
-    c.trial.stop.stable_speed_m_s = 1e-3;
+    s.stop.stable_after_s = d->hold_after_s;
+    s.stop.stable_hold_s = d->hold_s;
+    s.stop.stable_speed_m_s = 1e-3;
     /* a sudden step on this stiff rig overshoots to twice its value and starts the rods
        sliding: at demo scale, 10 mm, a sudden 40 N fails where the rope's quasi-static pull
        peaks at 126 N; risen over 20 ms, 60 N holds (0 bonds broken) and 100 N fails */
-    c.trial.load.rise_s = d->step_rise_s;
-    c.trial.stop.max_time_s += d->step_rise_s;
-    return ad_critical_force(&c, bed, probe, 0.0, 0.0, out);
+    s.load.rise_s = d->step_rise_s;
+    s.stop.max_time_s += d->step_rise_s;
+    return s;
 }
