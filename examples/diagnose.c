@@ -11,6 +11,9 @@
  *       null re-tunes the calibrated strength (0: by a force scale); default 2
  *     --first-seed S: the model's packing seeds are S, S + 1, ... (default 1); a recording
  *       whose packing_seed is one of them is compared with that cast alone
+ *     --noise-scale K: the strength emulator's noise term × K (default 1; (0, 100]);
+ *       --no-anchor-pooling: each anchor channel its own term (default: the two share one)
+ *     --no-noise-calibration (--prove): the term's scale not calibrated on the pilot cast
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
  *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
  *
@@ -68,10 +71,11 @@ static void usage(void)
 {
     fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
                     "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
-                    "                [--strength-runs K] [--first-seed S]\n"
+                    "                [--strength-runs K] [--first-seed S] [--noise-scale K] [--no-anchor-pooling]\n"
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
-                    "                [--bank-runs K] [--strength-runs K]\n");
+                    "                [--bank-runs K] [--strength-runs K] [--noise-scale K] [--no-anchor-pooling]\n"
+                    "                [--no-noise-calibration]\n");
 }
 
 static int diagnose_main(int argc, char **argv)
@@ -83,6 +87,8 @@ static int diagnose_main(int argc, char **argv)
     double theta_sd = -1;
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1, first_seed = 0;
+    double noise_scale = 1.0;
+    int noise_calibration = 1, anchor_pooling = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -114,6 +120,12 @@ static int diagnose_main(int argc, char **argv)
             bank_runs = atoi(argv[++i]);
         else if (!strcmp(a, "--strength-runs") && v)
             strength_runs = atoi(argv[++i]);
+        else if (!strcmp(a, "--noise-scale") && v)
+            noise_scale = atof(argv[++i]);
+        else if (!strcmp(a, "--no-noise-calibration"))
+            noise_calibration = 0;
+        else if (!strcmp(a, "--no-anchor-pooling"))
+            anchor_pooling = 0;
         else if (!strcmp(a, "--effects") && v)
             effects = argv[++i];
         else if (!strcmp(a, "--bootstrap") && v)
@@ -151,6 +163,8 @@ static int diagnose_main(int argc, char **argv)
         dd.bank_runs = bank_runs;
     if (strength_runs >= 0)
         dd.strength_runs = strength_runs;
+    dd.diagnosis.emulator_noise_scale = noise_scale; /* checked by the library */
+    dd.diagnosis.emulator_noise_pool_anchors = anchor_pooling;
     if (effects) {
         /* a comma-separated list of catalogue names */
         dd.diagnosis.effects = 0;
@@ -176,6 +190,7 @@ static int diagnose_main(int argc, char **argv)
         pd.cases = cases;
         pd.seed = seed;
         pd.lab_casts_from_model = lab_casts_from_model;
+        pd.calibrate_emulator_noise = noise_calibration;
         if (theta_sd >= 0)
             pd.theta_sd = theta_sd;
         ad_rig_proof_report rep;

@@ -942,6 +942,7 @@ END_TEST
                                   is 0.94 of it at ω = 8) */
 typedef struct emu_field {
     double kappa, omega;
+    double kappa_a1; /* the field on anchor 1 as well, × this (0: the force only) */
     size_t n;
     double *xi1, *xi2, *w;
 } emu_field;
@@ -949,6 +950,7 @@ typedef struct emu_field {
 static void emu_field_make(emu_field *f, const ad_recording *b, double kappa, double rho, unsigned long seed)
 {
     f->kappa = kappa;
+    f->kappa_a1 = 0.0;
     f->omega = EMU_OMEGA;
     f->n = ad_recording_row_count(b);
     f->xi1 = malloc(f->n * sizeof(double));
@@ -1007,7 +1009,9 @@ static ad_recording *emu_member(const ad_recording *b, const ad_recording *r1, c
         double row[5] = {yb[0][i]};
         for (int c = 1; c < 5; c++)
             row[c] = yb[c][i] + u * (y2[c][i] - y1[c][i]) / (th2 - th1);
-        row[1] += f->kappa * f->w[i] * (f->xi1[i] * cos(f->omega * u) + f->xi2[i] * sin(f->omega * u)) + offset_N;
+        const double field = f->w[i] * (f->xi1[i] * cos(f->omega * u) + f->xi2[i] * sin(f->omega * u));
+        row[1] += f->kappa * field + offset_N;
+        row[3] += f->kappa_a1 * field;
         for (int c = 0; noise && c < 4; c++) {
             e[c] = i == 0 ? gsl_ran_gaussian(rng, sd[c])
                           : noise->rho * e[c] + gsl_ran_gaussian(rng, sd[c] * sqrt(1 - noise->rho * noise->rho));
@@ -1192,6 +1196,130 @@ START_TEST(test_emulator_noise_null_and_offset)
 }
 END_TEST
 
+/* The term's calibration on a held-out run and the anchors' pooling. (a) A null lab at
+ * θ = 1.06 with a realisation error of EMU_LAB_ERR_N (as above): what its null leaves beyond
+ * the sensor (ad_diagnosis_null_excess) is most of that error (TOL_EMU_EXCESS_LO..HI), and
+ * without the field next to nothing (TOL_EMU_EXCESS_NOISE); with
+ * emulator_noise_scale = 2 the term at the re-tuned strength is twice as large (the strength
+ * moves little: TOL_EMU_SCALE_REL) and the null stays no mismatch. (b) The field on anchor 1
+ * alone: each anchor its own term gives anchor 2 none (it is exactly linear in θ); pooled,
+ * both carry the mean of the two squared leave-one-outs (to rounding) and one ρ_e. */
+#define TOL_EMU_EXCESS_LO 0.5  /* the excess against the lab's known error: below it, as the
+                                  re-tuned strength soaks up part of the error and the emulator
+                                  is Steffen's interpolant, not the straight line the known
+                                  error is measured against (0.46–0.77 over seeds 1–4) */
+#define TOL_EMU_EXCESS_HI 1.1
+#define TOL_EMU_EXCESS_NOISE 0.35 /* without a field: excess / the sensor's σ (the residual is
+                                  the noise alone; without σ subtracted it would be 1) */
+#define TOL_EMU_SCALE_REL 0.1
+START_TEST(test_emulator_noise_scale_and_pooling)
+{
+    double th[2];
+    ad_recording *rig[3];
+    emu_rig(th, rig);
+    const double theta = 1.06, hp = th[1] - 1;
+    emu_field f;
+    emu_field_make(&f, rig[0], 1.0, EMU_RHO_SMOOTH, 1);
+    f.kappa = EMU_LAB_ERR_N / emu_lin_error(&f, theta - 1, hp);
+    gen noise = gen_noisy();
+    ad_recording *base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
+    ad_recording *bank[2] = {emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0),
+                             emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0)};
+    ad_recording *rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, 0);
+    double term[2] = {0, 0}, threshold = NAN;
+    for (int k = 0; k < 2; k++) {
+        ad_diagnosis_def def = test_def();
+        def.emulator_noise_scale = k ? 2.0 : 1.0;
+        def.threshold = threshold;
+        ad_diagnosis *d;
+        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+        const ad_recording *seeds[1] = {base};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+        double x, t;
+        ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "force_N", &x, &t), AD_ERR_STATE); /* before the run */
+        ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+        ad_diagnosis_summary s;
+        ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+        threshold = s.threshold;
+        ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "force_N", &x, &t), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "nonesuch", &x, &t), AD_ERR_INVALID);
+        ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "force_N", NULL, &t), AD_ERR_NULL);
+        ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "force_N", &x, &t), AD_OK);
+        double loo, sd, rho;
+        ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "force_N", &loo, &sd, &rho), AD_OK);
+        ck_assert_msg(fabs(t - sd) <= 1e-12 * sd, "term %.6g N, the emulator noise's sd %.6g N", t, sd);
+        term[k] = t;
+        if (k == 0) {
+            const double known = emu_lin_error(&f, s.strength_scale - 1, hp);
+            ck_assert_msg(x >= TOL_EMU_EXCESS_LO * known && x <= TOL_EMU_EXCESS_HI * known,
+                          "null excess %.4g N, the lab's known error at s = %.4f %.4g N", x, s.strength_scale, known);
+        }
+        ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "scale %g: null verdict %s (%s)", def.emulator_noise_scale,
+                      ad_verdict_name(s.verdict), s.message);
+        ad_diagnosis_destroy(d);
+    }
+    ck_assert_msg(fabs(term[1] / term[0] / 2 - 1) <= TOL_EMU_SCALE_REL, "scale 2: term %.4g N against %.4g N", term[1],
+                  term[0]);
+    destroy_all(bank, 2);
+    ad_recording_destroy(base);
+    ad_recording_destroy(rec);
+    /* no field: the null leaves the sensor's noise alone, and the excess is (nearly) nothing */
+    {
+        const double kappa = f.kappa;
+        f.kappa = 0.0;
+        base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
+        bank[0] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0);
+        bank[1] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0);
+        rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, 0);
+        ad_diagnosis_def def = test_def();
+        def.threshold = threshold;
+        ad_diagnosis *d;
+        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+        const ad_recording *seeds[1] = {base};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+        ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+        double x, t;
+        ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "force_N", &x, &t), AD_OK);
+        ck_assert_msg(x <= TOL_EMU_EXCESS_NOISE * noise.noise_F, "no field: excess %.4g N for a sensor σ of %.3g N", x,
+                      noise.noise_F);
+        ad_diagnosis_destroy(d);
+        destroy_all(bank, 2);
+        ad_recording_destroy(base);
+        ad_recording_destroy(rec);
+        f.kappa = kappa;
+    }
+    /* (b) the field on anchor 1 too */
+    f.kappa_a1 = 2.0 * f.kappa;
+    base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
+    bank[0] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0);
+    bank[1] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0);
+    double l[2][2], r[2][2];
+    for (int pool = 0; pool < 2; pool++) {
+        ad_diagnosis_def def = test_def();
+        def.emulator_noise_pool_anchors = pool;
+        ad_diagnosis *d;
+        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+        const ad_recording *seeds[1] = {base};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", base, seeds, 1), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+        double sd;
+        ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "anchor1_force_N", &l[pool][0], &sd, &r[pool][0]), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "anchor2_force_N", &l[pool][1], &sd, &r[pool][1]), AD_OK);
+        ad_diagnosis_destroy(d);
+    }
+    ck_assert_msg(l[0][0] > 0.1 && l[0][1] <= 1e-9, "own terms: anchor 1 %.4g N, anchor 2 %.4g N", l[0][0], l[0][1]);
+    const double pooled = sqrt(0.5 * (l[0][0] * l[0][0] + l[0][1] * l[0][1]));
+    ck_assert_msg(fabs(l[1][0] - pooled) <= 1e-12 * pooled && l[1][0] == l[1][1] && r[1][0] == r[1][1],
+                  "pooled: %.17g and %.17g N (want %.17g), ρ %g and %g", l[1][0], l[1][1], pooled, r[1][0], r[1][1]);
+    destroy_all(bank, 2);
+    ad_recording_destroy(base);
+    emu_field_free(&f);
+    destroy_all(rig, 3);
+}
+END_TEST
+
 /* ---- two conditions: a joint fit and the leave-one-condition-out check; the report ---- */
 START_TEST(test_two_conditions_report)
 {
@@ -1284,6 +1412,16 @@ START_TEST(test_bad_input)
     def.strength_prior_sd = 0.7;
     ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_last_error(), "strength_prior_sd = 0.7; must be in (0, 0.5]"));
+    def = test_def();
+    def.emulator_noise_scale = 0;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "emulator_noise_scale = 0; must be in (0, 100]"));
+    def.emulator_noise_scale = NAN;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
+    def = test_def();
+    def.emulator_noise_pool_anchors = 2;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "emulator_noise_pool_anchors = 2; must be 0 or 1"));
     def = test_def();
     def.bound_lo[AD_EFFECT_ROPE][0] = 2.0;
     def.bound_hi[AD_EFFECT_ROPE][0] = 3.0; /* excludes the null value 1 */
@@ -1503,6 +1641,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_strength_bank_null);
     tcase_add_test(fit, test_emulator_noise_estimate);
     tcase_add_test(fit, test_emulator_noise_null_and_offset);
+    tcase_add_test(fit, test_emulator_noise_scale_and_pooling);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
     TCase *bad = tcase_create("bad_input");

@@ -194,6 +194,14 @@ typedef struct ad_diagnosis_def {
     int emulator_noise;         /* 1: the strength emulator's realisation error, measured by a
                                    leave-one-out of the strength bank, is a term of the noise
                                    model (docs/diagnosis.md §2); 0: not; default 1 */
+    double emulator_noise_scale; /* the term's amplitude × this: a calibration of the
+                                   leave-one-out's size on a held-out strength run (a DEM lab
+                                   without effects: ad_diagnosis_null_excess); default 1; in
+                                   (0, 100] */
+    int emulator_noise_pool_anchors; /* 1: the two anchor channels share one term (the mean of
+                                   their leave-one-out squared errors and ρ_e): on a symmetric
+                                   rig which anchor lets go first is itself a realisation;
+                                   0: each its own; default 1 */
     double bound_lo[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS]; /* absolute bounds replacing the
                                    catalogue's; NaN (the default) keeps the catalogue's */
     double bound_hi[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
@@ -354,6 +362,16 @@ ad_status ad_diagnosis_noise(const ad_diagnosis *d, int condition, const char *c
  * term. AD_ERR_INVALID if the channel is not used. */
 ad_status ad_diagnosis_emulator_noise(const ad_diagnosis *d, int condition, const char *channel,
                                       double *loo_rms, double *sd, double *rho);
+/* What the null leaves beyond the sensor's noise on one channel of a condition (after
+ * ad_diagnosis_run): excess_rms = sqrt(max(0, mean_i r_i² − σ²)), r the residual of the
+ * re-tuned null, σ the channel's first noise term (ad_diagnosis_noise); term_rms the
+ * emulator term's RMS at the re-tuned strength (the sd of ad_diagnosis_emulator_noise). On a
+ * held-out DEM lab without effects the excess is the emulator's realisation error itself,
+ * so excess_rms / term_rms measures def.emulator_noise_scale (pool the channels as
+ * sqrt(Σ excess² / Σ term²)). AD_ERR_STATE before the run, AD_ERR_INVALID (an unused
+ * channel), AD_ERR_NULL. */
+ad_status ad_diagnosis_null_excess(const ad_diagnosis *d, int condition, const char *channel,
+                                   double *excess_rms, double *term_rms);
 /* Force RMS of one phase of a condition before (rec − baseline) and after the final model;
  * NaN for an empty phase. */
 ad_status ad_diagnosis_phase_rms(const ad_diagnosis *d, int condition, int phase,

@@ -148,6 +148,13 @@ typedef struct ad_rig_proof_def {
        diagnoses. Defaults 0: the whole proof. */
     int stop_after_bank;
     int lab_share_index, lab_share_count;
+    /* 1 (default): before the floors, the strength emulator's noise term is calibrated on the
+       pilot cast, a held-out DEM lab without effects: diagnosed as a null, what its residual
+       leaves beyond the sensor's noise against the term at its re-tuned strength
+       (ad_diagnosis_null_excess, pooled over the force channels) sets
+       diagnose.diagnosis.emulator_noise_scale for the floors and every case (raised only:
+       never below the def's); 0: the def's scale as given */
+    int calibrate_emulator_noise;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);
 
@@ -161,6 +168,11 @@ typedef struct ad_rig_proof_report {
        NaN when it is not accepted within its bounds (not planted then) */
     double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
     double floor_threshold;          /* the pilot's bootstrap threshold (ΔBIC) */
+    double emulator_noise_scale;     /* the scale the floors and the cases were diagnosed with */
+    double pilot_excess_N, pilot_term_N; /* the pilot cast's null residual beyond the sensor
+                                        and the term at its re-tuned strength, pooled RMS over
+                                        the force channels, before the calibration (0 without
+                                        a term) */
     int pair_cases, pair_one_named;  /* two-effect mixtures, and those explained by one of
                                         the two */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */

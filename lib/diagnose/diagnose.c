@@ -30,6 +30,8 @@ ad_diagnosis_def ad_diagnosis_def_default(void)
     d.onset_fraction = 0.05;
     d.second_effect = 1;
     d.emulator_noise = 1;
+    d.emulator_noise_scale = 1.0;
+    d.emulator_noise_pool_anchors = 1;
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
             d.bound_lo[e][k] = d.bound_hi[e][k] = NAN;
@@ -74,6 +76,10 @@ static ad_status check_def(const ad_diagnosis_def *d)
         d->second_effect);
     REQ(d->emulator_noise == 0 || d->emulator_noise == 1, "diagnosis: emulator_noise = %d; must be 0 or 1",
         d->emulator_noise);
+    REQ(d->emulator_noise_scale > 0 && d->emulator_noise_scale <= 100,
+        "diagnosis: emulator_noise_scale = %g; must be in (0, 100]", d->emulator_noise_scale);
+    REQ(d->emulator_noise_pool_anchors == 0 || d->emulator_noise_pool_anchors == 1,
+        "diagnosis: emulator_noise_pool_anchors = %d; must be 0 or 1", d->emulator_noise_pool_anchors);
     REQ((d->effects & ~AD_EFFECT_ALL) == 0, "diagnosis: effects = 0x%x; only bits 0..%d exist",
         d->effects, AD_EFFECT_COUNT - 1);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
@@ -445,7 +451,7 @@ ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const a
     }
     c->emu_s = e;
     /* the emulator's realisation error, from the bank's leave-one-out (noise.c) */
-    if (d->def.emulator_noise && (st = dg_emu_noise_setup(c)) != AD_OK) {
+    if (d->def.emulator_noise && (st = dg_emu_noise_setup(c, d->def.emulator_noise_scale, d->def.emulator_noise_pool_anchors)) != AD_OK) {
         c->emu_on = 0;
         return ad_fail_keep(&d->err, st);
     }
@@ -538,6 +544,29 @@ ad_status ad_diagnosis_emulator_noise(const ad_diagnosis *d, int condition, cons
     *loo_rms = c->emu_loo_rms[ch];
     *sd = sqrt(ss / (double)c->n);
     *rho = c->emu_rho[ch];
+    return AD_OK;
+}
+
+ad_status ad_diagnosis_null_excess(const ad_diagnosis *d, int condition, const char *channel,
+                                   double *excess_rms, double *term_rms)
+{
+    AD_TRY(need_run(d, "ad_diagnosis_null_excess", excess_rms));
+    if (!term_rms)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_null_excess: term_rms is NULL");
+    const int ch = channel_index(channel);
+    if (condition < 0 || condition >= d->n_cond || ch < 0 || !d->cond[condition].has[ch])
+        return ad_fail(NULL, AD_ERR_INVALID,
+                       "ad_diagnosis_null_excess: condition %d (0..%d), channel %s: not a used channel",
+                       condition, d->n_cond - 1, channel ? channel : "(null)");
+    const dg_cond *c = &d->cond[condition];
+    double rr = 0, aa = 0;
+    for (size_t i = 0; i < c->n; i++) {
+        const double r = c->y[ch][i] - c->null_g[ch][i], a = c->emu_on ? c->emu_a[ch][i] : 0.0;
+        rr += r * r / (double)c->n;
+        aa += a * a / (double)c->n;
+    }
+    *excess_rms = sqrt(fmax(0.0, rr - c->sigma[ch] * c->sigma[ch]));
+    *term_rms = sqrt(aa);
     return AD_OK;
 }
 

@@ -163,7 +163,7 @@ typedef struct dg_cond {
        kf_*: the gains of the Kalman whitening filter of the two components (dg_noise_prepare) */
     int emu_on;
     double *emu_c[DG_NCH], *emu_a[DG_NCH];
-    double emu_rho[DG_NCH], emu_loo_rms[DG_NCH], emu_s_at;
+    double emu_rho[DG_NCH], emu_loo_rms[DG_NCH], emu_s_at, emu_scale;
     double *kf_ku[DG_NCH], *kf_kz[DG_NCH], *kf_is[DG_NCH];
     dg_phases phases;
     dg_emulator *emu[AD_EFFECT_COUNT];
@@ -181,8 +181,9 @@ typedef struct dg_cond {
 /* ---- the noise model of a condition's channel: AR(1) (σ, ρ) plus, when emu_on, the
  * emulator's realisation error a_i z_i, z a unit AR(1) of coefficient emu_rho (noise.c) ---- */
 /* The leave-one-out of c's strength bank (c->emu_s) onto the grid: emu_c, emu_rho,
- * emu_loo_rms; emu_on = 1 when the bank has an interior node (a run on each side of it). */
-ad_status dg_emu_noise_setup(dg_cond *c);
+ * emu_loo_rms; emu_on = 1 when the bank has an interior node (a run on each side of it). The
+ * amplitude × scale; pool_anchors: the two anchor channels share their mean. */
+ad_status dg_emu_noise_setup(dg_cond *c, double scale, int pool_anchors);
 /* The term at strength s (emu_a) and the whitening filter; nothing when !emu_on. */
 void dg_emu_noise_at(dg_cond *c, double s);
 /* The Kalman gains of the two-component model after a change of σ, ρ or emu_a. */

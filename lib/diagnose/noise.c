@@ -145,7 +145,9 @@ void dg_whiten(const double *r, size_t n, double sigma, double rho, double *e)
  * length; a lab breaks a little earlier or later than the node), and the term is a unit AR(1)
  * scaled by a_i, of coefficient ρ_e = the mean over j of the lag-1 autocorrelation of e_j
  * (in [0, 0.99]): smooth and correlated, not white. At a node (s = 1: the lab is the model's
- * twin) it vanishes. Why this law and not a Brownian one (variance ∝ distance from the node):
+ * twin) it vanishes. The amplitude may be scaled (def.emulator_noise_scale) by its ratio to
+ * the error a held-out run shows (ad_diagnosis_null_excess), and the two anchor channels may
+ * share one term (def.emulator_noise_pool_anchors). Why this law and not a Brownian one (variance ∝ distance from the node):
  * in the DEM proof a null lab at θ = 0.990 left 0.16 N beyond the sensor's noise and one at
  * θ = 1.067 several newtons, a growth much faster than the square root of the distance. */
 #define EMU_RHO_MAX 0.99
@@ -162,9 +164,10 @@ static void box_mean(double *y, size_t n, size_t w, double *cum)
     }
 }
 
-ad_status dg_emu_noise_setup(dg_cond *c)
+ad_status dg_emu_noise_setup(dg_cond *c, double scale, int pool_anchors)
 {
     c->emu_on = 0;
+    c->emu_scale = scale;
     if (!c->emu_s)
         return AD_OK;
     const double *p;
@@ -211,6 +214,16 @@ ad_status dg_emu_noise_setup(dg_cond *c)
             rho[ch] += share * (isfinite(r) ? r : 0.0);
         }
     }
+    /* the anchors exchangeable: which of the two lets go first, and when, is itself a
+       realisation, so one leave-one-out seeing the event on anchor 1 and not on anchor 2
+       says as much about anchor 2 (the proof's null at θ = 0.941: −26 N on anchor 2, whose
+       own leave-one-out was 2.2 N against anchor 1's 32 N) */
+    if (st == AD_OK && pool_anchors && c->has[DG_A1] && c->has[DG_A2]) {
+        for (size_t i = 0; i < n; i++)
+            c->emu_c[DG_A1][i] = c->emu_c[DG_A2][i] = 0.5 * (c->emu_c[DG_A1][i] + c->emu_c[DG_A2][i]);
+        ms[DG_A1] = ms[DG_A2] = 0.5 * (ms[DG_A1] + ms[DG_A2]);
+        rho[DG_A1] = rho[DG_A2] = 0.5 * (rho[DG_A1] + rho[DG_A2]);
+    }
     for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++) {
         if (!c->has[ch])
             continue;
@@ -243,7 +256,7 @@ void dg_emu_noise_at(dg_cond *c, double s)
     int q = 0;
     while (q < k - 2 && s > p[q + 1])
         q++;
-    const double beta = fabs((s - p[q]) * (s - p[q + 1]));
+    const double beta = c->emu_scale * fabs((s - p[q]) * (s - p[q + 1]));
     for (int ch = 0; ch < DG_NCH; ch++)
         if (c->has[ch])
             for (size_t i = 0; i < c->n; i++)

@@ -37,6 +37,7 @@ ad_rig_proof_def ad_rig_proof_def_default(void)
     d.sensor.noise_ar1 = 0.3;
     d.sensor.anchor_channels = 1;
     d.lab_seed0 = 1000;
+    d.calibrate_emulator_noise = 1;
     return d;
 }
 
@@ -561,6 +562,9 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
     if (!(d->strength_lo > 0 && d->strength_hi >= d->strength_lo))
         return ad_fail(NULL, AD_ERR_INVALID, "proof: strength_lo = %g, strength_hi = %g; need 0 < lo <= hi",
                        d->strength_lo, d->strength_hi);
+    if (d->calibrate_emulator_noise != 0 && d->calibrate_emulator_noise != 1)
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: calibrate_emulator_noise = %d; must be 0 or 1",
+                       d->calibrate_emulator_noise);
     const int sharing = d->lab_share_count > 1;
     if (d->lab_share_count < 0 || d->lab_share_index < 0 ||
         (sharing ? d->lab_share_index >= d->lab_share_count : d->lab_share_index != 0) ||
@@ -621,8 +625,11 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
     if (st == AD_OK)
         st = pilot_cast_kept(d, &model, h, dir, sharing, &pilot_cast);
     if (st == AD_OK)
-        st = pv_floors(d, &model, &bank, pilot_cast, &nz, rep->floor, &rep->floor_threshold);
+        st = pv_floors(d, &model, &bank, pilot_cast, &nz, rep);
     ad_recording_destroy(pilot_cast);
+    /* every case is diagnosed with the noise term the pilot calibrated */
+    if (st == AD_OK)
+        dl.diagnose.diagnosis.emulator_noise_scale = rep->emulator_noise_scale;
     double peak = 0, tpk = 0;
     for (size_t i = 0; i < nz.n; i++)
         if (nz.mean[0][i] > peak)

@@ -267,8 +267,11 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
 }
 
 /* Diagnoses a pilot recording with effect e the only candidate (e < 0: all, with the
- * bootstrap); *accepted: e's candidate accepted; *threshold: the threshold used. */
-static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec, int *accepted, double *threshold)
+ * bootstrap); *accepted: e's candidate accepted; *threshold: the threshold used; excess and
+ * term (may be NULL): the null's residual beyond the sensor and the emulator term at its
+ * strength, pooled RMS over the force channels (ad_diagnosis_null_excess). */
+static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec, int *accepted, double *threshold,
+                                double *excess, double *term)
 {
     ad_rig_diagnosis_def dd = pl->d->diagnose;
     dd.final_run = 0;
@@ -287,6 +290,21 @@ static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec,
     *accepted = 0;
     if (threshold)
         *threshold = s.threshold;
+    if (excess && term) {
+        static const char *const force_ch[3] = {"force_N", "anchor1_force_N", "anchor2_force_N"};
+        double xx = 0, tt = 0;
+        for (int c = 0; c < 3 && st == AD_OK; c++) {
+            double x, t, sg, rh, ss;
+            /* a channel the recording lacks is not used */
+            if (ad_diagnosis_noise(g, 0, force_ch[c], &sg, &rh, &ss) != AD_OK)
+                continue;
+            st = ad_diagnosis_null_excess(g, 0, force_ch[c], &x, &t);
+            xx += x * x;
+            tt += t * t;
+        }
+        *excess = sqrt(xx);
+        *term = sqrt(tt);
+    }
     for (int k = 0; st == AD_OK && e >= 0 && k < ad_diagnosis_candidate_count(g); k++) {
         ad_candidate c;
         st = ad_diagnosis_candidate_get(g, k, &c);
@@ -301,7 +319,7 @@ static ad_status pilot_accepts(const pilot *pl, int e, const double *val, int *a
 {
     ad_recording *rec;
     AD_TRY(pilot_recording(pl, e, val, &rec));
-    const ad_status st = pilot_diagnose(pl, e, rec, accepted, NULL);
+    const ad_status st = pilot_diagnose(pl, e, rec, accepted, NULL, NULL, NULL);
     ad_recording_destroy(rec);
     return st;
 }
@@ -333,10 +351,12 @@ static ad_status pilot_emulators(pilot *pl)
     return st;
 }
 
-ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad_rig_bank *bank,
-                    const ad_recording *pilot_cast, const pv_noise *nz,
-                    double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS], double *threshold)
+ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const ad_rig_bank *bank,
+                    const ad_recording *pilot_cast, const pv_noise *nz, ad_rig_proof_report *rep)
 {
+    double (*floor)[AD_EFFECT_MAX_PARAMS] = rep->floor;
+    ad_rig_proof_def dc = *def; /* the pilot's def: its noise term's scale calibrated below */
+    const ad_rig_proof_def *d = &dc;
     if (!pilot_cast)
         return ad_fail(NULL, AD_ERR_NULL, "proof: no pilot cast for the floors");
     refs rf;
@@ -350,17 +370,38 @@ ad_status pv_floors(const ad_rig_proof_def *d, const ad_rig_def *model, const ad
         st = dg_trace_from_recording(pl.real, "the pilot cast", &pl.real_tr);
     if (st == AD_OK)
         st = pilot_emulators(&pl);
-    /* the threshold: the bootstrap on the null pilot, every candidate */
     ad_recording *null_rec = NULL;
     if (st == AD_OK)
         st = pilot_recording(&pl, AD_EFFECT_NONE, NULL, &null_rec);
     int dummy;
+    rep->emulator_noise_scale = d->diagnose.diagnosis.emulator_noise_scale;
+    rep->pilot_excess_N = rep->pilot_term_N = 0;
+    /* the threshold: the def's, or the bootstrap of the null pilot's diagnosis */
     if (st == AD_OK)
-        st = isnan(d->diagnose.diagnosis.threshold)
-                 ? pilot_diagnose(&pl, AD_EFFECT_NONE, null_rec, &dummy, &pl.threshold)
-                 : (pl.threshold = d->diagnose.diagnosis.threshold, AD_OK);
+        st = pilot_diagnose(&pl, AD_EFFECT_NONE, null_rec, &dummy, &pl.threshold, &rep->pilot_excess_N,
+                            &rep->pilot_term_N);
+    /* the noise term's size, measured on the pilot cast: a held-out DEM lab without effects,
+       whose null residual beyond the sensor's noise is the emulator's realisation error
+       itself. Raised only: the re-tuned strength has already soaked up part of that error,
+       so the measured excess is a lower bound, and one realisation scatters about the term
+       (0.6–1.4 of the known error on the synthetic banks, docs/diagnosis.md §13) */
+    if (st == AD_OK && d->calibrate_emulator_noise && d->diagnose.diagnosis.emulator_noise &&
+        rep->pilot_term_N > 0 && rep->pilot_excess_N > rep->pilot_term_N) {
+        const double k = fmin(100.0, d->diagnose.diagnosis.emulator_noise_scale * rep->pilot_excess_N / rep->pilot_term_N);
+        dc.diagnose.diagnosis.emulator_noise_scale = k;
+        rep->emulator_noise_scale = k;
+        if (isnan(d->diagnose.diagnosis.threshold))
+            st = pilot_diagnose(&pl, AD_EFFECT_NONE, null_rec, &dummy, &pl.threshold, NULL, NULL);
+    }
+    if (st == AD_OK && d->diagnose.log) {
+        char line[240];
+        snprintf(line, sizeof line, "proof: the pilot cast's null leaves %.4g N beyond the sensor against an emulator "
+                 "term of %.4g N: its scale %.4g; pilot threshold ΔBIC %.4g", rep->pilot_excess_N, rep->pilot_term_N,
+                 rep->emulator_noise_scale, pl.threshold);
+        d->diagnose.log(line, d->diagnose.user);
+    }
     ad_recording_destroy(null_rec);
-    *threshold = pl.threshold;
+    rep->floor_threshold = pl.threshold;
     for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
         if (!(d->diagnose.diagnosis.effects & (1u << e)))
             continue;

@@ -25,6 +25,7 @@ void ad_rig_proof_print(const ad_rig_proof_report *r, FILE *f)
     fprintf(f, "median_param_error_pct: %.1f\n", s->median_param_error_pct);
     fprintf(f, "ci_coverage_pct: %.1f\n", s->ci_coverage_pct);
     fprintf(f, "pair_one_named: %d of %d\n", r->pair_one_named, r->pair_cases);
+    fprintf(f, "emulator_noise_scale: %.4g\n", r->emulator_noise_scale);
     fprintf(f, "rms_before_median_N: %.4g\n", r->rms_before_median_N);
     fprintf(f, "rms_after_median_N: %.4g\n", r->rms_after_median_N);
     fprintf(f, "proof_seconds: %.0f\n", r->seconds);
@@ -95,6 +96,12 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
             else
                 fprintf(f, "| %s | %s | — |\n", ad_effect_name(e), p.name);
         }
+    fprintf(f, "\nThe strength emulator's noise term (docs/diagnosis.md §2) was %s: the pilot cast's null "
+               "residual leaves %.4g N beyond the sensor's noise (pooled RMS over the force channels) against a "
+               "term of %.4g N at its re-tuned strength; the floors and every case were diagnosed with the "
+               "term's scale %.4g.\n",
+            d->calibrate_emulator_noise ? "calibrated on the pilot cast (raised only)" : "not calibrated",
+            rep->pilot_excess_N, rep->pilot_term_N, rep->emulator_noise_scale);
     /* confusion matrix: truth rows, verdict columns */
     fprintf(f, "\n## Confusion matrix\n\nRows: the truth (pairs are listed separately below); columns: "
                "the verdict (an effect name: explained as that effect).\n\n| truth \\ verdict | no_mismatch |");
