@@ -8,12 +8,13 @@
  *            [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]
  *            [--strength-runs K] [--first-seed S]
  *     --strength-runs K: K DEM runs per seed at perturbed bond strengths, through which the
- *       null re-tunes the calibrated strength (0: by a force scale); default 2
+ *       null re-tunes the calibrated strength (0: by a force scale); default 4
  *     --first-seed S: the model's packing seeds are S, S + 1, ... (default 1); a recording
  *       whose packing_seed is one of them is compared with that cast alone
  *     --noise-scale K: the strength emulator's noise term × K (default 1; (0, 100]);
  *       --no-anchor-pooling: each anchor channel its own term (default: the two share one)
- *     --no-noise-calibration (--prove): the term's scale not calibrated on the pilot cast
+ *     --noise-calibration (--prove): the term's scale calibrated on the pilot cast (default
+ *       off; --no-noise-calibration)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
  *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
  *
@@ -75,7 +76,7 @@ static void usage(void)
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
                     "                [--bank-runs K] [--strength-runs K] [--noise-scale K] [--no-anchor-pooling]\n"
-                    "                [--no-noise-calibration]\n");
+                    "                [--noise-calibration | --no-noise-calibration]\n");
 }
 
 static int diagnose_main(int argc, char **argv)
@@ -88,7 +89,7 @@ static int diagnose_main(int argc, char **argv)
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1, first_seed = 0;
     double noise_scale = 1.0;
-    int noise_calibration = 1, anchor_pooling = 1;
+    int noise_calibration = 0, anchor_pooling = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -122,6 +123,8 @@ static int diagnose_main(int argc, char **argv)
             strength_runs = atoi(argv[++i]);
         else if (!strcmp(a, "--noise-scale") && v)
             noise_scale = atof(argv[++i]);
+        else if (!strcmp(a, "--noise-calibration"))
+            noise_calibration = 1;
         else if (!strcmp(a, "--no-noise-calibration"))
             noise_calibration = 0;
         else if (!strcmp(a, "--no-anchor-pooling"))

@@ -776,6 +776,7 @@ static ad_rig_proof_def tiny_proof(ad_rig_def *rig, proof_log *log)
     d.diagnose.threads = 1; /* the labs one after the other: the kill finds some done */
     d.diagnose.diagnosis.effects = (1u << AD_EFFECT_SENSOR) | (1u << AD_EFFECT_ROPE);
     d.diagnose.diagnosis.bootstrap_sets = 10;
+    d.calibrate_emulator_noise = 1; /* the noise term's scale from the pilot cast, resumed alike */
     d.diagnose.log = proof_logged;
     d.diagnose.user = log;
     return d;
@@ -863,6 +864,12 @@ START_TEST(killed_proof_resumes_bit_identical)
     ck_assert_int_eq(log.labs, d.cases);
     ck_assert_int_eq(log.bank_read, 0);
     ck_assert_int_eq(log.pilot_read, 0);
+    /* the term's scale: the pilot's excess over the term where that is above 1, else 1 */
+    ck_assert_msg(ref.pilot_term_N > 0, "the tiny rig's strength bank gives an emulator term");
+    const double want = ref.pilot_excess_N > ref.pilot_term_N ? ref.pilot_excess_N / ref.pilot_term_N : 1.0;
+    ck_assert_msg(fabs(ref.emulator_noise_scale - fmin(100.0, want)) <= 1e-12 * want,
+                  "scale %.17g for excess %.6g N over term %.6g N", ref.emulator_noise_scale, ref.pilot_excess_N,
+                  ref.pilot_term_N);
     /* the floors' pilot cast: a lab without effects, of a cast no case has (lab_seed0 - 1),
        its bonds exp(strength_prior_sd) = exp(0.05) stronger than the model's */
     snprintf(a, sizeof a, "%s/bank/pilot_cast.csv", ref_dir);
@@ -909,6 +916,7 @@ START_TEST(killed_proof_resumes_bit_identical)
        answers, every case file and every case's diagnosis */
     ck_assert_str_eq(res.answers_hash, ref.answers_hash);
     ck_assert_int_eq(memcmp(res.floor, ref.floor, sizeof ref.floor), 0);
+    ck_assert_msg(same_bits(res.emulator_noise_scale, ref.emulator_noise_scale), "the resumed proof's term scale");
     ck_assert_msg(same_bits(res.rms_before_median_N, ref.rms_before_median_N) &&
                       same_bits(res.rms_after_median_N, ref.rms_after_median_N),
                   "median RMS %.17g, %.17g vs %.17g, %.17g", res.rms_before_median_N, res.rms_after_median_N,

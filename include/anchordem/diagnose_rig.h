@@ -51,7 +51,10 @@ typedef struct ad_rig_diagnosis_def {
     int strength_runs;           /* DEM runs per packing seed at perturbed bond strengths (the
                                     null re-tunes the calibrated strength through them,
                                     ad_diagnosis_add_strength_bank), 0..8; 0: the null
-                                    re-tunes by a force scale; default 2 */
+                                    re-tunes by a force scale; default 4: factors exp(±1.25 sd)
+                                    and exp(±2.5 sd), sd = strength_prior_sd (2: the outer pair
+                                    alone; nodes that far apart left the emulator's realisation
+                                    error large between them, docs/diagnosis.md §13) */
     int final_run;               /* 1 (default): a real DEM run at the fitted values of the
                                     chosen effect, and the fit re-scored on it */
     int threads;                 /* OpenMP threads per DEM run (0: all) */
@@ -148,12 +151,16 @@ typedef struct ad_rig_proof_def {
        diagnoses. Defaults 0: the whole proof. */
     int stop_after_bank;
     int lab_share_index, lab_share_count;
-    /* 1 (default): before the floors, the strength emulator's noise term is calibrated on the
+    /* 1: before the floors, the strength emulator's noise term is calibrated on the
        pilot cast, a held-out DEM lab without effects: diagnosed as a null, what its residual
        leaves beyond the sensor's noise against the term at its re-tuned strength
        (ad_diagnosis_null_excess, pooled over the force channels) sets
        diagnose.diagnosis.emulator_noise_scale for the floors and every case (raised only:
-       never below the def's); 0: the def's scale as given */
+       never below the def's); 0 (default): the def's scale as given. Off by default: on the
+       test-scale rig the pilot cast's excess was 3.2 times the term on the force (14.9 N),
+       and the scale it gave made the nulls' whitened residuals structured (2 of 4 nulls
+       unexplained against 1 of 4); one held-out run is one realisation of a chaotic error
+       (docs/diagnosis.md §13) */
     int calibrate_emulator_noise;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);

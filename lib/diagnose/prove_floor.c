@@ -301,6 +301,12 @@ static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec,
             st = ad_diagnosis_null_excess(g, 0, force_ch[c], &x, &t);
             xx += x * x;
             tt += t * t;
+            if (st == AD_OK && pl->d->diagnose.log) {
+                char line[200];
+                snprintf(line, sizeof line, "proof: pilot null, %s: %.4g N beyond the sensor (σ %.4g N), emulator "
+                         "term %.4g N", force_ch[c], x, sg, t);
+                pl->d->diagnose.log(line, pl->d->diagnose.user);
+            }
         }
         *excess = sqrt(xx);
         *term = sqrt(tt);
