@@ -240,8 +240,9 @@ fuzz-seeds: deps $(STATIC)
 # scenario 6286 s (niced); 2026-12-14 (niced, beside other jobs): calib's ucs case 4328 s,
 # its repose case 1692 s, validate's rig case 6082 s, diagnose's recovery case (with the
 # emulator-beyond-its-bank test) 1265 s; journal: 0 errors, 0 leaks, but its kill-and-resume
-# test ran out of its 200 s wait for the child's labs under valgrind (wait raised to an hour;
-# the suite not yet rerun under valgrind with it).
+# test ran out of its 200 s wait for the child's labs under valgrind (wait raised to an hour);
+# 2026-12-23 (niced, beside a proof run): journal 8 of 8 checks, 0 errors, 0 bytes definitely
+# or indirectly lost, 35 min: each suite has passed under valgrind once, on its day's code.
 VALGRIND ?= valgrind
 VALGRIND_FLAGS ?= --tool=memcheck --leak-check=full --errors-for-leak-kinds=definite,indirect \
     --error-exitcode=1 --num-callers=30 --suppressions=tests/valgrind.supp

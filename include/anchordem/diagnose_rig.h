@@ -175,6 +175,12 @@ typedef struct ad_rig_proof_report {
        NaN when it is not accepted within its bounds (not planted then) */
     double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
     double floor_threshold;          /* the pilot's bootstrap threshold (ΔBIC) */
+    /* the largest distance from the null value a parameter is planted at (the floors' search
+       span: 0.8 of the catalogue's bound, an R effect's bank end): a case's strength is drawn
+       in [strength_lo, strength_hi] × floor but capped there, so that no lab is made with a
+       parameter the catalogue's bounds exclude (a gain of 1.33 against a bound of 1.25 cannot
+       be explained by construction); NaN where there is no floor */
+    double plant_max[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
     double emulator_noise_scale;     /* the scale the floors and the cases were diagnosed with */
     double pilot_excess_N, pilot_term_N; /* the pilot cast's null residual beyond the sensor
                                         and the term at its re-tuned strength, pooled RMS over

@@ -52,7 +52,7 @@ static void null_values(int e, double *v)
 }
 
 /* an effect parameter with a finite floor, drawn uniformly among those of the effect */
-static int pick_param(const gsl_rng *r, int e, double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS])
+static int pick_param(const gsl_rng *r, int e, const double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS])
 {
     int ok[AD_EFFECT_MAX_PARAMS], n = 0;
     for (int k = 0; k < ad_effect_param_count(e); k++)
@@ -61,21 +61,28 @@ static int pick_param(const gsl_rng *r, int e, double floor[AD_EFFECT_COUNT][AD_
     return n ? ok[gsl_rng_uniform_int(r, (unsigned long)n)] : -1;
 }
 
-static void plant(const gsl_rng *r, const ad_rig_proof_def *d, double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS],
-                  int e, int k, double ratio, pv_case *c, int slot)
+static void plant(const gsl_rng *r, const ad_rig_proof_def *d, const ad_rig_proof_report *rep, int e, int k,
+                  double ratio, pv_case *c, int slot)
 {
+    const double (*floor)[AD_EFFECT_MAX_PARAMS] = rep->floor;
     c->effect[slot] = e;
     c->param[slot] = k;
     null_values(e, c->value[slot]);
     if (ratio <= 0) /* drawn log-uniformly */
         ratio = exp(log(d->strength_lo) + gsl_rng_uniform(r) * (log(d->strength_hi) - log(d->strength_lo)));
+    /* within the catalogue's bounds (rep->plant_max): the draw is kept, so the case stream is
+       the same, and only its strength is capped */
+    const double cap = rep->plant_max[e][k] / floor[e][k];
+    if (isfinite(cap) && ratio > cap)
+        ratio = cap;
     c->strength[slot] = ratio;
     c->value[slot][k] = pv_param_at(e, k, ratio * floor[e][k], pv_plant_sign(e, k));
 }
 
-static ad_status make_cases(const ad_rig_proof_def *d, double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS],
-                            double peak_N, double peak_time_s, pv_case *cs)
+static ad_status make_cases(const ad_rig_proof_def *d, const ad_rig_proof_report *rep, double peak_N,
+                            double peak_time_s, pv_case *cs)
 {
+    const double (*floor)[AD_EFFECT_MAX_PARAMS] = rep->floor;
     gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
     if (!r)
         return ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for the case generator");
@@ -114,12 +121,12 @@ static ad_status make_cases(const ad_rig_proof_def *d, double floor[AD_EFFECT_CO
             const int a = (int)gsl_rng_uniform_int(r, (unsigned long)n_pl);
             int b = (int)gsl_rng_uniform_int(r, (unsigned long)(n_pl - 1));
             b += b >= a;
-            plant(r, d, floor, plantable[a], pick_param(r, plantable[a], floor), 2.0, c, 0);
-            plant(r, d, floor, plantable[b], pick_param(r, plantable[b], floor), 2.0, c, 1);
+            plant(r, d, rep, plantable[a], pick_param(r, plantable[a], floor), 2.0, c, 0);
+            plant(r, d, rep, plantable[b], pick_param(r, plantable[b], floor), 2.0, c, 1);
         } else {
             c->kind = PV_SINGLE;
             const int e = plantable[(i - n_null - n_out - n_pair) % n_pl];
-            plant(r, d, floor, e, pick_param(r, e, floor), 0.0, c, 0);
+            plant(r, d, rep, e, pick_param(r, e, floor), 0.0, c, 0);
         }
     }
     /* shuffled, so that the case number tells nothing */
@@ -641,7 +648,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
     if (st == AD_OK && (!cs || !sum || !fin))
         st = ad_fail(NULL, AD_ERR_NOMEM, "proof: no memory for %d cases", d->cases);
     if (st == AD_OK)
-        st = make_cases(d, rep->floor, peak, tpk, cs);
+        st = make_cases(d, rep, peak, tpk, cs);
     /* 0. the truth, before any lab is run: answers.csv. A proof started again with the same
        arguments finds the same answers, and keeps the case files already written. */
     char next[1300];

@@ -369,7 +369,7 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     AD_TRY(baseline_refs(nz, &rf));
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
-            floor[e][k] = NAN;
+            floor[e][k] = rep->plant_max[e][k] = NAN;
     pilot pl = {.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = pilot_cast};
     ad_status st = dg_trace_from_recording(pl.cast, "the model's cast", &pl.cast_tr);
     if (st == AD_OK)
@@ -488,6 +488,7 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
                 }
             }
             floor[e][k] = exp(hi);
+            rep->plant_max[e][k] = dmax;
             if (d->diagnose.log) {
                 char line[160];
                 snprintf(line, sizeof line, "proof: floor of %s.%s: %.4g%s (pilot threshold ΔBIC %.3g)",

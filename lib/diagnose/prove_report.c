@@ -83,18 +83,20 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
                "candidate against the re-tuned null, at the pilot's bootstrap threshold ΔBIC %.3g "
                "(accepted: ΔBIC beyond it, interval excluding the null, in bounds, a feature moved by "
                "%.3g σ). A parameter not accepted within its bounds, or accepted already at 1e-4 of them "
-               "(the pilot's realisation error taken for the effect) (—), is not planted.\n\n| effect | parameter | "
-               "floor |\n|---|---|---|\n", rep->floor_threshold, d->diagnose.diagnosis.feature_sigma);
+               "(the pilot's realisation error taken for the effect) (—), is not planted. A case's strength is "
+               "capped at the largest distance planted, 0.8 of the catalogue's bound (an R effect: its bank's "
+               "end), given as a multiple of the floor.\n\n| effect | parameter | floor | planted at most |\n"
+               "|---|---|---|---|\n", rep->floor_threshold, d->diagnose.diagnosis.feature_sigma);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < ad_effect_param_count(e); k++) {
             ad_effect_param p;
             if (ad_effect_param_info(e, k, &p) != AD_OK)
                 continue;
             if (isfinite(rep->floor[e][k]))
-                fprintf(f, "| %s | %s | %.4g%s |\n", ad_effect_name(e), p.name, rep->floor[e][k],
-                        p.log_scale ? " (log)" : "");
+                fprintf(f, "| %s | %s | %.4g%s | %.3g× |\n", ad_effect_name(e), p.name, rep->floor[e][k],
+                        p.log_scale ? " (log)" : "", rep->plant_max[e][k] / rep->floor[e][k]);
             else
-                fprintf(f, "| %s | %s | — |\n", ad_effect_name(e), p.name);
+                fprintf(f, "| %s | %s | — | — |\n", ad_effect_name(e), p.name);
         }
     fprintf(f, "\nThe strength emulator's noise term (docs/diagnosis.md §2) was %s: the pilot cast's null "
                "residual leaves %.4g N beyond the sensor's noise (pooled RMS over the force channels) against a "
