@@ -782,6 +782,47 @@ static ad_rig_proof_def tiny_proof(ad_rig_def *rig, proof_log *log)
     return d;
 }
 
+/* Every planted parameter in answers.csv within the report's plant_max (the catalogue's bounds):
+ * returns the number of planted parameters checked. */
+static int planted_within_cap(const char *dir, const ad_rig_proof_report *rep)
+{
+    char path[200], line[1024];
+    snprintf(path, sizeof path, "%s/answers.csv", dir);
+    FILE *f = fopen(path, "r");
+    ck_assert_ptr_nonnull(f);
+    int checked = 0;
+    while (fgets(line, sizeof line, f)) {
+        if (line[0] == '#' || !strncmp(line, "case,", 5))
+            continue;
+        char *fld[20] = {0};
+        int nf = 0;
+        for (char *t = strtok(line, ",\n"); t && nf < 20; t = strtok(NULL, ",\n"))
+            fld[nf++] = t;
+        ck_assert_int_ge(nf, 12);
+        for (int slot = 0; slot < 2; slot++) {
+            const char *name = fld[2 + 5 * slot];
+            int e = -1;
+            for (int q = 0; q < AD_EFFECT_COUNT; q++)
+                if (!strcmp(name, ad_effect_name(q)))
+                    e = q;
+            if (e < 0)
+                continue; /* none */
+            const int k = atoi(fld[3 + 5 * slot]);
+            const double v = atof(fld[4 + 5 * slot + k]);
+            ad_effect_param p;
+            ck_assert_int_eq(ad_effect_param_info(e, k, &p), AD_OK);
+            const double dist = p.log_scale ? fabs(log(v / p.null_value)) : fabs(v - p.null_value);
+            ck_assert_msg(isfinite(rep->floor[e][k]) && rep->plant_max[e][k] >= rep->floor[e][k],
+                          "%s.%s planted with floor %g, cap %g", name, p.name, rep->floor[e][k], rep->plant_max[e][k]);
+            ck_assert_msg(dist <= rep->plant_max[e][k] * (1 + 1e-9), "%s.%s planted at %.6g from its null value, cap %.6g",
+                          name, p.name, dist, rep->plant_max[e][k]);
+            checked++;
+        }
+    }
+    fclose(f);
+    return checked;
+}
+
 /* case files written (complete: ad_recording_write renames them into place) */
 static int count_cases(const char *dir)
 {
@@ -864,6 +905,11 @@ START_TEST(killed_proof_resumes_bit_identical)
     ck_assert_int_eq(log.labs, d.cases);
     ck_assert_int_eq(log.bank_read, 0);
     ck_assert_int_eq(log.pilot_read, 0);
+    /* no parameter planted beyond its cap, the catalogue's bound; the gain's cap 0.8 ln 1.25 (log1p: `log` is the proof log here) */
+    ck_assert_int_ge(planted_within_cap(ref_dir, &ref), 1);
+    if (isfinite(ref.floor[AD_EFFECT_SENSOR][1]))
+        ck_assert_msg(fabs(ref.plant_max[AD_EFFECT_SENSOR][1] - 0.8 * log1p(0.25)) < 1e-12, "gain cap %.17g",
+                      ref.plant_max[AD_EFFECT_SENSOR][1]);
     /* the term's scale: the pilot's excess over the term where that is above 1, else 1 */
     ck_assert_msg(ref.pilot_term_N > 0, "the tiny rig's strength bank gives an emulator term");
     const double want = ref.pilot_excess_N > ref.pilot_term_N ? ref.pilot_excess_N / ref.pilot_term_N : 1.0;
