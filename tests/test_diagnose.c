@@ -1196,6 +1196,27 @@ START_TEST(test_emulator_noise_null_and_offset)
 }
 END_TEST
 
+/* The baseline at 1 and the strength bank at th[0], th[1] of field f (no sensor noise). */
+static void emu_bank(ad_recording *const rig[3], const double th[2], const emu_field *f, ad_recording **base,
+                     ad_recording *bank[2])
+{
+    *base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, f, NULL, 0);
+    bank[0] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], f, NULL, 0);
+    bank[1] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], f, NULL, 0);
+}
+
+/* A diagnosis of rec against base with that strength bank (not run). */
+static ad_diagnosis *emu_diagnosis(const ad_diagnosis_def *def, const ad_recording *rec, const ad_recording *base,
+                                   ad_recording *const bank[2], const double th[2])
+{
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(def, &d), AD_OK);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+    return d;
+}
+
 /* The term's calibration on a held-out run and the anchors' pooling. (a) A null lab at
  * θ = 1.06 with a realisation error of EMU_LAB_ERR_N (as above): what its null leaves beyond
  * the sensor (ad_diagnosis_null_excess) is most of that error (TOL_EMU_EXCESS_LO..HI), and
@@ -1222,20 +1243,15 @@ START_TEST(test_emulator_noise_scale_and_pooling)
     emu_field_make(&f, rig[0], 1.0, EMU_RHO_SMOOTH, 1);
     f.kappa = EMU_LAB_ERR_N / emu_lin_error(&f, theta - 1, hp);
     gen noise = gen_noisy();
-    ad_recording *base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
-    ad_recording *bank[2] = {emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0),
-                             emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0)};
+    ad_recording *base, *bank[2];
+    emu_bank(rig, th, &f, &base, bank);
     ad_recording *rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, 0);
     double term[2] = {0, 0}, threshold = NAN;
     for (int k = 0; k < 2; k++) {
         ad_diagnosis_def def = test_def();
         def.emulator_noise_scale = k ? 2.0 : 1.0;
         def.threshold = threshold;
-        ad_diagnosis *d;
-        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
-        const ad_recording *seeds[1] = {base};
-        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
-        ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+        ad_diagnosis *d = emu_diagnosis(&def, rec, base, bank, th);
         double x, t;
         ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "force_N", &x, &t), AD_ERR_STATE); /* before the run */
         ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
@@ -1268,17 +1284,11 @@ START_TEST(test_emulator_noise_scale_and_pooling)
     {
         const double kappa = f.kappa;
         f.kappa = 0.0;
-        base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
-        bank[0] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0);
-        bank[1] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0);
+        emu_bank(rig, th, &f, &base, bank);
         rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, 0);
         ad_diagnosis_def def = test_def();
         def.threshold = threshold;
-        ad_diagnosis *d;
-        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
-        const ad_recording *seeds[1] = {base};
-        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
-        ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+        ad_diagnosis *d = emu_diagnosis(&def, rec, base, bank, th);
         ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
         double x, t;
         ck_assert_int_eq(ad_diagnosis_null_excess(d, 0, "force_N", &x, &t), AD_OK);
@@ -1292,18 +1302,12 @@ START_TEST(test_emulator_noise_scale_and_pooling)
     }
     /* (b) the field on anchor 1 too */
     f.kappa_a1 = 2.0 * f.kappa;
-    base = emu_member(rig[0], rig[1], rig[2], th[0], th[1], 1.0, &f, NULL, 0);
-    bank[0] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[0], &f, NULL, 0);
-    bank[1] = emu_member(rig[0], rig[1], rig[2], th[0], th[1], th[1], &f, NULL, 0);
+    emu_bank(rig, th, &f, &base, bank);
     double l[2][2], r[2][2];
     for (int pool = 0; pool < 2; pool++) {
         ad_diagnosis_def def = test_def();
         def.emulator_noise_pool_anchors = pool;
-        ad_diagnosis *d;
-        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
-        const ad_recording *seeds[1] = {base};
-        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", base, seeds, 1), AD_OK);
-        ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, th, 2), AD_OK);
+        ad_diagnosis *d = emu_diagnosis(&def, base, base, bank, th);
         double sd;
         ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "anchor1_force_N", &l[pool][0], &sd, &r[pool][0]), AD_OK);
         ck_assert_int_eq(ad_diagnosis_emulator_noise(d, 0, "anchor2_force_N", &l[pool][1], &sd, &r[pool][1]), AD_OK);

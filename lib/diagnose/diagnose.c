@@ -508,16 +508,34 @@ static int channel_index(const char *name)
     return -1;
 }
 
+/* The index of a channel the condition uses, into *ch; else AD_ERR_INVALID naming what. */
+static ad_status used_channel(const ad_diagnosis *d, int condition, const char *channel, const char *what, int *ch)
+{
+    *ch = channel_index(channel);
+    if (condition < 0 || condition >= d->n_cond || *ch < 0 || !d->cond[condition].has[*ch])
+        return ad_fail(NULL, AD_ERR_INVALID, "%s: condition %d (0..%d), channel %s: not a used channel", what,
+                       condition, d->n_cond - 1, channel ? channel : "(null)");
+    return AD_OK;
+}
+
+/* RMS over the grid of the emulator term's sd at the strength it was last set at. */
+static double emu_term_rms(const dg_cond *c, int ch)
+{
+    if (!c->emu_on)
+        return 0.0;
+    double ss = 0;
+    for (size_t i = 0; i < c->n; i++)
+        ss += c->emu_a[ch][i] * c->emu_a[ch][i];
+    return sqrt(ss / (double)c->n);
+}
+
 ad_status ad_diagnosis_noise(const ad_diagnosis *d, int condition, const char *channel, double *sigma,
                              double *rho, double *seed_sigma)
 {
     if (!d || !sigma || !rho || !seed_sigma)
         return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_noise: NULL argument");
-    const int ch = channel_index(channel);
-    if (condition < 0 || condition >= d->n_cond || ch < 0 || !d->cond[condition].has[ch])
-        return ad_fail(NULL, AD_ERR_INVALID,
-                       "ad_diagnosis_noise: condition %d (0..%d), channel %s: not a used channel", condition,
-                       d->n_cond - 1, channel ? channel : "(null)");
+    int ch;
+    AD_TRY(used_channel(d, condition, channel, "ad_diagnosis_noise", &ch));
     *sigma = d->cond[condition].sigma[ch];
     *rho = d->cond[condition].rho[ch];
     *seed_sigma = d->cond[condition].seed_sigma[ch];
@@ -529,20 +547,14 @@ ad_status ad_diagnosis_emulator_noise(const ad_diagnosis *d, int condition, cons
 {
     if (!d || !loo_rms || !sd || !rho)
         return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_emulator_noise: NULL argument");
-    const int ch = channel_index(channel);
-    if (condition < 0 || condition >= d->n_cond || ch < 0 || !d->cond[condition].has[ch])
-        return ad_fail(NULL, AD_ERR_INVALID,
-                       "ad_diagnosis_emulator_noise: condition %d (0..%d), channel %s: not a used channel",
-                       condition, d->n_cond - 1, channel ? channel : "(null)");
+    int ch;
+    AD_TRY(used_channel(d, condition, channel, "ad_diagnosis_emulator_noise", &ch));
     const dg_cond *c = &d->cond[condition];
     *loo_rms = *sd = *rho = 0.0;
     if (!c->emu_on)
         return AD_OK;
-    double ss = 0;
-    for (size_t i = 0; i < c->n; i++)
-        ss += c->emu_a[ch][i] * c->emu_a[ch][i];
     *loo_rms = c->emu_loo_rms[ch];
-    *sd = sqrt(ss / (double)c->n);
+    *sd = emu_term_rms(c, ch);
     *rho = c->emu_rho[ch];
     return AD_OK;
 }
@@ -553,20 +565,16 @@ ad_status ad_diagnosis_null_excess(const ad_diagnosis *d, int condition, const c
     AD_TRY(need_run(d, "ad_diagnosis_null_excess", excess_rms));
     if (!term_rms)
         return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_null_excess: term_rms is NULL");
-    const int ch = channel_index(channel);
-    if (condition < 0 || condition >= d->n_cond || ch < 0 || !d->cond[condition].has[ch])
-        return ad_fail(NULL, AD_ERR_INVALID,
-                       "ad_diagnosis_null_excess: condition %d (0..%d), channel %s: not a used channel",
-                       condition, d->n_cond - 1, channel ? channel : "(null)");
+    int ch;
+    AD_TRY(used_channel(d, condition, channel, "ad_diagnosis_null_excess", &ch));
     const dg_cond *c = &d->cond[condition];
-    double rr = 0, aa = 0;
+    double rr = 0;
     for (size_t i = 0; i < c->n; i++) {
-        const double r = c->y[ch][i] - c->null_g[ch][i], a = c->emu_on ? c->emu_a[ch][i] : 0.0;
+        const double r = c->y[ch][i] - c->null_g[ch][i];
         rr += r * r / (double)c->n;
-        aa += a * a / (double)c->n;
     }
     *excess_rms = sqrt(fmax(0.0, rr - c->sigma[ch] * c->sigma[ch]));
-    *term_rms = sqrt(aa);
+    *term_rms = emu_term_rms(c, ch);
     return AD_OK;
 }
 
