@@ -451,7 +451,8 @@ ad_status ad_diagnosis_add_strength_bank(ad_diagnosis *d, int condition, const a
     }
     c->emu_s = e;
     /* the emulator's realisation error, from the bank's leave-one-out (noise.c) */
-    if (d->def.emulator_noise && (st = dg_emu_noise_setup(c, d->def.emulator_noise_scale, d->def.emulator_noise_pool_anchors)) != AD_OK) {
+    if (d->def.emulator_noise &&
+        (st = dg_emu_noise_setup(c, d->def.emulator_noise_scale, d->def.emulator_noise_pool_anchors)) != AD_OK) {
         c->emu_on = 0;
         return ad_fail_keep(&d->err, st);
     }

@@ -147,9 +147,10 @@ void dg_whiten(const double *r, size_t n, double sigma, double rho, double *e)
  * (in [0, 0.99]): smooth and correlated, not white. At a node (s = 1: the lab is the model's
  * twin) it vanishes. The amplitude may be scaled (def.emulator_noise_scale) by its ratio to
  * the error a held-out run shows (ad_diagnosis_null_excess), and the two anchor channels may
- * share one term (def.emulator_noise_pool_anchors). Why this law and not a Brownian one (variance ∝ distance from the node):
- * in the DEM proof a null lab at θ = 0.990 left 0.16 N beyond the sensor's noise and one at
- * θ = 1.067 several newtons, a growth much faster than the square root of the distance. */
+ * share one term (def.emulator_noise_pool_anchors). Why this law and not a Brownian one
+ * (variance ∝ distance from the node): in the DEM proof a null lab at θ = 0.990 left 0.16 N
+ * beyond the sensor's noise and one at θ = 1.067 several newtons, a growth much faster than
+ * the square root of the distance. */
 #define EMU_RHO_MAX 0.99
 
 /* In-place box mean of y[0..n) over i ± w (clamped at the ends); cum has n + 1 places. */

@@ -393,7 +393,8 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
        (0.6–1.4 of the known error on the synthetic banks, docs/diagnosis.md §13) */
     if (st == AD_OK && d->calibrate_emulator_noise && d->diagnose.diagnosis.emulator_noise &&
         rep->pilot_term_N > 0 && rep->pilot_excess_N > rep->pilot_term_N) {
-        const double k = fmin(100.0, d->diagnose.diagnosis.emulator_noise_scale * rep->pilot_excess_N / rep->pilot_term_N);
+        const double ratio = rep->pilot_excess_N / rep->pilot_term_N;
+        const double k = fmin(100.0, d->diagnose.diagnosis.emulator_noise_scale * ratio);
         dc.diagnose.diagnosis.emulator_noise_scale = k;
         rep->emulator_noise_scale = k;
         if (isnan(d->diagnose.diagnosis.threshold))
