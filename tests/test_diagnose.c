@@ -1324,6 +1324,51 @@ START_TEST(test_emulator_noise_scale_and_pooling)
 }
 END_TEST
 
+/* The structure test's second reading (docs/diagnosis.md §6). The null lab at θ = 1.06 of the
+ * test above, diagnosed with the emulator's term ten times too large (emulator_noise_scale =
+ * 10): whitening its residual (a realisation error of EMU_LAB_ERR_N) with that term
+ * over-differences it, and Ljung–Box on the innovations reads the filter's own correlation as
+ * structure. The second reading, the term's amplitude the residual supports (maximum
+ * likelihood in [0, 1]), clears it: the verdict is no mismatch, and the amplitude, scale ×
+ * κ, is that of the term at scale 1 within TOL_KAPPA_FACTOR (the term is 0.58–1.35 of the
+ * lab's known error, above). */
+#define TOL_KAPPA_FACTOR 3.0
+START_TEST(test_structure_second_reading)
+{
+    double th[2];
+    ad_recording *rig[3];
+    emu_rig(th, rig);
+    const double theta = 1.06, hp = th[1] - 1, scale = 10.0;
+    emu_field f;
+    emu_field_make(&f, rig[0], 1.0, EMU_RHO_SMOOTH, 1);
+    f.kappa = EMU_LAB_ERR_N / emu_lin_error(&f, theta - 1, hp);
+    gen noise = gen_noisy();
+    ad_recording *base, *bank[2];
+    emu_bank(rig, th, &f, &base, bank);
+    ad_recording *rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, 0);
+    ad_diagnosis_def def = test_def();
+    def.emulator_noise_scale = scale;
+    ad_diagnosis *d = emu_diagnosis(&def, rec, base, bank, th);
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ad_diagnosis_summary s;
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(isfinite(s.residual_term_kappa), "the term as estimated (x %g) found no structure: the second "
+                  "reading was not needed (verdict %s: %s)", scale, ad_verdict_name(s.verdict), s.message);
+    ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "term x %g: verdict %s (%s)", scale, ad_verdict_name(s.verdict),
+                  s.message);
+    const double k1 = s.residual_term_kappa * scale;
+    ck_assert_msg(k1 >= 1.0 / TOL_KAPPA_FACTOR && k1 <= TOL_KAPPA_FACTOR,
+                  "the residual supports %.3g of the term at scale %g, %.3g of the term at scale 1",
+                  s.residual_term_kappa, scale, k1);
+    ad_diagnosis_destroy(d);
+    destroy_all(bank, 2);
+    ad_recording_destroy(base);
+    ad_recording_destroy(rec);
+    emu_field_free(&f);
+    destroy_all(rig, 3);
+}
+END_TEST
+
 /* ---- two conditions: a joint fit and the leave-one-condition-out check; the report ---- */
 START_TEST(test_two_conditions_report)
 {
@@ -1646,6 +1691,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_emulator_noise_estimate);
     tcase_add_test(fit, test_emulator_noise_null_and_offset);
     tcase_add_test(fit, test_emulator_noise_scale_and_pooling);
+    tcase_add_test(fit, test_structure_second_reading);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
     TCase *bad = tcase_create("bad_input");

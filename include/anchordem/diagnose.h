@@ -299,6 +299,13 @@ typedef struct ad_diagnosis_summary {
                                     realisation's smooth difference from the seeds' mean) */
     double max_segment_sigma;    /* largest |mean| / σ of its PELT segments */
     int residual_structured;     /* ljung_box_p < def or max_segment_sigma > def */
+    double residual_term_kappa;  /* with the emulator's term, where the term as estimated finds
+                                    structure: the residual is read a second time with the
+                                    term at the final model's strength and the amplitude the
+                                    residual supports (maximum likelihood, a fraction in
+                                    [0, 1]); structured only if both readings say so. The
+                                    fraction where the second reading cleared it (the largest
+                                    over such conditions), else NaN */
     int loco_conditions;         /* conditions held out (0: fewer than 2 conditions or none
                                     chosen) */
     double loco_rms_null_N;      /* held-out force RMS: re-tuned baseline fitted without it */

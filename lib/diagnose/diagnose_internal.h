@@ -275,9 +275,14 @@ ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int
 ad_status dg_ranges(ad_diagnosis *d);
 /* The mismatch map and the structure of a residual. */
 ad_status dg_map_build(ad_diagnosis *d);
-/* Structure of the force residual of model curves g (per condition): Ljung–Box p (min over
- * conditions, Bonferroni-corrected) and the largest PELT segment |mean|/σ. */
-ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, double *seg_sigma);
+/* Structure of the force residual of model curves g (per condition) fitted at strength s:
+ * Ljung–Box p (min over conditions, Bonferroni-corrected) and the largest PELT segment
+ * |mean|/σ. With the emulator's term, a condition found structured is read again with the
+ * term at s and its amplitude profiled in [0, 1], and is structured only if that reading
+ * agrees (*term_kappa: the largest such fraction that cleared a condition, else NaN; may be
+ * NULL). The conditions' noise model is left as it was. */
+ad_status dg_structure(ad_diagnosis *d, double s, double *const *g, double *lb_p, double *seg_sigma,
+                       double *term_kappa);
 /* Model curves of a fit on every condition into their null_g (final = 0) or final_g (1). */
 ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */

@@ -6,6 +6,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_min.h>
+
 #include "diagnose/diagnose_internal.h"
 
 #define MAP_MAX_CP 256
@@ -194,37 +197,139 @@ static ad_status seg_track(void *u, size_t a, size_t b, double mean, double z, d
     return AD_OK;
 }
 
-ad_status dg_structure(const ad_diagnosis *d, double *const *g, double *lb_p, double *seg_sigma)
+/* −2 ln L of the force residual r of condition c under its noise model with the emulator's
+ * term as it stands (the Kalman innovations' Σ ν²/S + ln S, up to a constant). */
+static double force_nll(const dg_cond *c, const double *r)
 {
-    double pmin = 1.0, smax = 0.0;
+    dg_whitener w;
+    dg_whitener_init(c, DG_F, &w);
+    double q = 0;
+    for (size_t k = 0; k < c->n; k++) {
+        const double e = dg_whitener_step(&w, k, r[k]);
+        q += e * e - 2.0 * log(w.is[k]);
+    }
+    return q;
+}
+
+typedef struct term_profile {
+    dg_cond *c;
+    const double *r;
+    double scale0, s;
+} term_profile;
+
+static double profile_nll(double kappa, void *u)
+{
+    term_profile *p = u;
+    p->c->emu_scale = p->scale0 * kappa;
+    dg_emu_noise_at(p->c, p->s);
+    return force_nll(p->c, p->r);
+}
+
+/* The amplitude of the emulator's term that the residual r supports best, as a fraction κ in
+ * [0, 1] of the term at strength s (maximum likelihood: a grid of 9 points, then Brent's
+ * method, gsl_min_fminimizer_brent, about an interior minimum); the noise model is left at
+ * (s, κ). The term is an estimate from the bank's leave-one-out (docs/diagnosis.md §2), sized
+ * at the null fit's strength: where the final model's residual is far smaller, whitening it
+ * with the full term over-differences it and Ljung–Box reads the filter's own correlation as
+ * structure (session 9: a null with a residual of 0.20 N at σ 0.23 N flagged at p 0.005). The
+ * term is never raised beyond its estimate. */
+static double term_profile_fit(dg_cond *c, const double *r, double s)
+{
+    term_profile p = {c, r, c->emu_scale, s};
+    enum { NGRID = 9 };
+    double kg[NGRID], fg[NGRID];
+    int jb = 0;
+    for (int j = 0; j < NGRID; j++) {
+        kg[j] = (double)j / (NGRID - 1);
+        fg[j] = profile_nll(kg[j], &p);
+        if (fg[j] < fg[jb])
+            jb = j;
+    }
+    double kappa = kg[jb];
+    if (jb > 0 && jb < NGRID - 1 && fg[jb] < fg[jb - 1] && fg[jb] < fg[jb + 1]) {
+        gsl_function fn = {profile_nll, &p};
+        gsl_min_fminimizer *m = gsl_min_fminimizer_alloc(gsl_min_fminimizer_brent);
+        if (m && gsl_min_fminimizer_set_with_values(m, &fn, kg[jb], fg[jb], kg[jb - 1], fg[jb - 1], kg[jb + 1],
+                                                    fg[jb + 1]) == GSL_SUCCESS) {
+            for (int it = 0; it < 30; it++) {
+                if (gsl_min_fminimizer_iterate(m) != GSL_SUCCESS)
+                    break;
+                if (gsl_min_test_interval(gsl_min_fminimizer_x_lower(m), gsl_min_fminimizer_x_upper(m), 1e-3, 0.0) ==
+                    GSL_SUCCESS)
+                    break;
+            }
+            kappa = gsl_min_fminimizer_x_minimum(m);
+        }
+        gsl_min_fminimizer_free(m);
+    }
+    c->emu_scale = p.scale0 * kappa;
+    dg_emu_noise_at(c, s);
+    c->emu_scale = p.scale0; /* the amplitude stays in emu_a until the caller restores it */
+    return kappa;
+}
+
+/* Ljung–Box p and the largest PELT segment of the force residual r of condition c under its
+ * noise model as it stands; e: a buffer of c->n. */
+static ad_status structure_of(const dg_cond *c, const double *r, double *e, double *lb_p, double *seg_sigma)
+{
+    dg_whitener w;
+    dg_whitener_init(c, DG_F, &w);
+    for (size_t k = 0; k < c->n; k++)
+        e[k] = dg_whitener_step(&w, k, r[k]);
+    const int h = c->n / 10 < 20 ? (int)(c->n / 10) : 20;
+    double q;
+    *lb_p = 1.0;
+    /* with >= 2 seeds the residual holds the realisation's smooth, correlated difference
+     * from the seeds' mean, which Ljung–Box would always flag: there only segments beyond
+     * segment_sigma of the total σ (noise + seed scatter) count as structure */
+    if (c->n_seeds < 2)
+        AD_TRY(ad_ljung_box(e, c->n, h, &q, lb_p));
+    seg_max sm = {0.0};
+    AD_TRY(segments(c, DG_F, r, e, seg_track, &sm)); /* e is no longer needed: the buffer */
+    *seg_sigma = sm.max;
+    return AD_OK;
+}
+
+ad_status dg_structure(ad_diagnosis *d, double s, double *const *g, double *lb_p, double *seg_sigma,
+                       double *term_kappa)
+{
+    double pmin = 1.0, smax = 0.0, kmax = NAN;
     for (int i = 0; i < d->n_cond; i++) {
-        const dg_cond *c = &d->cond[i];
+        dg_cond *c = &d->cond[i];
         double *r = malloc(2 * c->n * sizeof *r);
         if (!r)
             return ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory");
         double *e = r + c->n;
-        dg_whitener w;
-        dg_whitener_init(c, DG_F, &w);
-        for (size_t k = 0; k < c->n; k++) {
+        for (size_t k = 0; k < c->n; k++)
             r[k] = c->y[DG_F][k] - g[i][k];
-            e[k] = dg_whitener_step(&w, k, r[k]);
+        double p, seg;
+        const double pcut = d->def.ljung_box_p / d->n_cond; /* Bonferroni, as below */
+        ad_status st = structure_of(c, r, e, &p, &seg);
+        /* with the emulator's term, a second reading: the term at the final model's own
+           strength, its amplitude the residual's maximum likelihood (above); the residual is
+           structured only if both readings find structure (the term is an estimate, and
+           whitening a small residual with too large a term over-differences it) */
+        if (st == AD_OK && c->emu_on && (p < pcut || seg > d->def.segment_sigma)) {
+            const double s_was = c->emu_s_at;
+            const double kappa = term_profile_fit(c, r, s);
+            double p2, seg2;
+            st = structure_of(c, r, e, &p2, &seg2);
+            dg_emu_noise_at(c, s_was); /* the noise model every fit is judged by */
+            if (st == AD_OK && !(p2 < pcut || seg2 > d->def.segment_sigma)) {
+                p = p2;
+                seg = seg2;
+                kmax = isnan(kmax) || kappa > kmax ? kappa : kmax;
+            }
         }
-        const int h = c->n / 10 < 20 ? (int)(c->n / 10) : 20;
-        double q, p = 1.0;
-        /* with >= 2 seeds the residual holds the realisation's smooth, correlated difference
-         * from the seeds' mean, which Ljung–Box would always flag: there only segments beyond
-         * segment_sigma of the total σ (noise + seed scatter) count as structure */
-        ad_status st = c->n_seeds >= 2 ? AD_OK : ad_ljung_box(e, c->n, h, &q, &p);
-        seg_max sm = {0.0};
-        if (st == AD_OK)
-            st = segments(c, DG_F, r, e, seg_track, &sm); /* e is no longer needed: the buffer */
         free(r);
         AD_TRY(st);
         pmin = p < pmin ? p : pmin;
-        smax = sm.max > smax ? sm.max : smax;
+        smax = seg > smax ? seg : smax;
     }
     /* Bonferroni over the conditions */
     *lb_p = fmin(1.0, pmin * d->n_cond);
     *seg_sigma = smax;
+    if (term_kappa)
+        *term_kappa = kmax;
     return AD_OK;
 }

@@ -165,7 +165,7 @@ static ad_status final_of(ad_diagnosis *d, int k, ad_diagnosis_summary *s)
     for (int i = 0; i < d->n_cond; i++)
         gf[i] = d->cond[i].final_g[DG_F];
     AD_TRY(dg_fit_curves(d, &d->fits[k], 1));
-    AD_TRY(dg_structure(d, gf, &s->ljung_box_p, &s->max_segment_sigma));
+    AD_TRY(dg_structure(d, d->fits[k].s, gf, &s->ljung_box_p, &s->max_segment_sigma, &s->residual_term_kappa));
     s->residual_structured = s->ljung_box_p < d->def.ljung_box_p || s->max_segment_sigma > d->def.segment_sigma;
     s->rms_after_N = force_rms(d, 2);
     return AD_OK;
@@ -277,34 +277,45 @@ ad_status dg_select(ad_diagnosis *d)
                      s->threshold, s->ljung_box_p, s->max_segment_sigma);
             return AD_OK;
         }
-        /* structured, nothing accepted: does a candidate account for it all the same (not
-         * identifiable, or moving no feature beyond the re-tuned baseline's reach)? */
+        /* structured, nothing accepted: does a candidate account for it all the same? Not
+         * identifiable with these channels: it ties with a re-tuning, and the verdict is
+         * ambiguous (mismatch.md C6: a confound is said, not resolved by a pick). Identifiable
+         * but moving no feature beyond the re-tuned baseline's reach, or its interval covering
+         * the null: unexplained (mismatch.md B6: ambiguous is a tie among candidates that
+         * pass; until 2026-12-23 this case was ambiguous too, docs/diagnosis.md §13), the
+         * candidate named with the measurement that would tell it from a re-tuning. */
         const double lb = s->ljung_box_p, seg = s->max_segment_sigma;
         int plaus = -1;
         for (int k = 1; k < d->n_cand; k++)
             if (d->cand[k].delta_bic > s->threshold && d->cand[k].in_bounds &&
                 (plaus < 0 || d->cand[k].delta_bic > d->cand[plaus].delta_bic))
                 plaus = k;
+        char why[200] = "";
         if (plaus > 0) {
             AD_TRY(final_of(d, plaus, s));
-            if (!s->residual_structured) {
+            const ad_candidate *pc = &d->cand[plaus];
+            if (!s->residual_structured && !pc->identifiable) {
                 s->verdict = AD_VERDICT_AMBIGUOUS;
                 list_ties(d, plaus, s);
                 snprintf(s->message, sizeof s->message,
-                         "%s accounts for the structured residual (ΔBIC %.3g > %.3g) but %s",
-                         ad_effect_name(d->cand[plaus].effect), d->cand[plaus].delta_bic, s->threshold,
-                         !d->cand[plaus].identifiable ? "is not identifiable with these channels"
-                         : !d->cand[plaus].ci_excludes_null ? "its interval covers the null value"
-                         : "moves no feature beyond the re-tuned baseline's by the required sigma");
+                         "%s accounts for the structured residual (ΔBIC %.3g > %.3g) but is not identifiable "
+                         "with these channels", ad_effect_name(pc->effect), pc->delta_bic, s->threshold);
                 return AD_OK;
             }
+            if (!s->residual_structured) {
+                snprintf(why, sizeof why, "; %s would account for it (ΔBIC %.3g) but %s", ad_effect_name(pc->effect),
+                         pc->delta_bic, !pc->ci_excludes_null ? "its interval covers the null value"
+                         : "moves no feature beyond the re-tuned baseline's by the required sigma");
+                snprintf(s->advice, sizeof s->advice, "to tell %s from a re-tuning: %s", ad_effect_name(pc->effect),
+                         ad_effect_discriminator(pc->effect));
+            }
         }
-        AD_TRY(final_of(d, 0, s));
+        AD_TRY(final_of(d, 0, s)); /* the curves after are the re-tuned baseline's */
         s->verdict = AD_VERDICT_UNEXPLAINED;
         snprintf(s->message, sizeof s->message,
                  "no candidate passes (threshold ΔBIC %.3g) but the residual is structured "
-                 "(Ljung-Box p %.3g, PELT segment %.3g sigma): physics outside the catalogue",
-                 s->threshold, lb, seg);
+                 "(Ljung-Box p %.3g, PELT segment %.3g sigma)%s",
+                 s->threshold, lb, seg, why[0] ? why : ": physics outside the catalogue");
         return AD_OK;
     }
     AD_TRY(final_of(d, best, s));

@@ -74,6 +74,10 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                "p %.3g, largest PELT segment %.3g σ (%s).\n\n",
             s->rms_before_N, s->rms_null_N, s->rms_after_N, s->ljung_box_p, s->max_segment_sigma,
             s->residual_structured ? "structured" : "unstructured");
+    if (isfinite(s->residual_term_kappa))
+        fprintf(f, "The term as estimated finds structure; read again with %.3g of the emulator's term at the "
+                   "final model's strength (the amplitude the residual supports, maximum likelihood in [0, 1]) "
+                   "it finds none.\n\n", s->residual_term_kappa);
     fprintf(f, "## Noise model\n\nσ and ρ of the noise from second differences of the residual (with the "
                "seeds' scatter); the emulator's realisation error (a second, smooth term: the RMS of the "
                "strength bank's leave-one-out error, and the term's RMS and ρ at the re-tuned strength; "
