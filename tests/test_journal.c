@@ -745,7 +745,7 @@ static void proof_logged(const char *line, void *user)
     proof_log *l = user;
     l->labs += strncmp(line, "proof: lab ", 11) == 0;
     l->bank_read += strstr(line, "bank read back") != NULL;
-    l->pilot_read += strstr(line, "pilot cast read back") != NULL;
+    l->pilot_read += strstr(line, "read back from bank/pilot_cast") != NULL;
 }
 
 /* A tiny, short rig (coarse 12 mm grains, 5 ms of settling, a pull of at most 30 ms at 0.2 m/s; the
@@ -916,21 +916,62 @@ START_TEST(killed_proof_resumes_bit_identical)
     ck_assert_msg(fabs(ref.emulator_noise_scale - fmin(100.0, want)) <= 1e-12 * want,
                   "scale %.17g for excess %.6g N over term %.6g N", ref.emulator_noise_scale, ref.pilot_excess_N,
                   ref.pilot_term_N);
-    /* the floors' pilot cast: a lab without effects, of a cast no case has (lab_seed0 - 1),
-       its bonds exp(strength_prior_sd) = exp(0.05) stronger than the model's */
-    snprintf(a, sizeof a, "%s/bank/pilot_cast.csv", ref_dir);
-    ad_recording *pc = NULL;
-    ad_read_error re;
-    ck_assert_msg(ad_recording_read(a, &pc, &re) == AD_OK, "%s", ad_last_error());
-    long seed = 0;
-    ck_assert_int_eq(ad_recording_meta_int(pc, "packing_seed", &seed), AD_OK);
-    ck_assert_int_eq(seed, (long)d.lab_seed0 - 1);
-    const char *key = ad_recording_meta(pc, "pilot_key");
-    ck_assert_ptr_nonnull(key);
-    double f = 0;
-    ck_assert_int_eq(sscanf(strstr(key, "strength ") + 9, "%lf", &f), 1);
-    ck_assert_msg(fabs(f - exp(d.diagnose.diagnosis.strength_prior_sd)) < 1e-12, "pilot strength x %.17g", f);
-    ad_recording_destroy(pc);
+    /* the floors' pilot casts: labs without effects, of casts no case has (lab_seed0 - 1 - j),
+       their bonds exp(±strength_prior_sd) = exp(±0.05) off the model's (+ for even j) */
+    ck_assert_int_eq(ref.floor_pilots, d.floor_pilots);
+    for (int j = 0; j < d.floor_pilots; j++) {
+        char name[40];
+        if (j)
+            snprintf(name, sizeof name, "pilot_cast_%d.csv", j);
+        else
+            snprintf(name, sizeof name, "pilot_cast.csv");
+        snprintf(a, sizeof a, "%s/bank/%s", ref_dir, name);
+        ad_recording *pc = NULL;
+        ad_read_error re;
+        ck_assert_msg(ad_recording_read(a, &pc, &re) == AD_OK, "%s", ad_last_error());
+        long seed = 0;
+        ck_assert_int_eq(ad_recording_meta_int(pc, "packing_seed", &seed), AD_OK);
+        ck_assert_int_eq(seed, (long)d.lab_seed0 - 1 - j);
+        ck_assert_int_eq((long)ref.pilot_seed[j], seed);
+        const char *key = ad_recording_meta(pc, "pilot_key");
+        ck_assert_ptr_nonnull(key);
+        double f = 0;
+        ck_assert_int_eq(sscanf(strstr(key, "strength ") + 9, "%lf", &f), 1);
+        const double want_f = exp((j % 2 ? -1 : 1) * d.diagnose.diagnosis.strength_prior_sd);
+        ck_assert_msg(fabs(f - want_f) < 1e-12 && fabs(ref.pilot_strength[j] - want_f) < 1e-12,
+                      "pilot %d strength x %.17g (report %.17g), want %.17g", j, f, ref.pilot_strength[j], want_f);
+        ad_recording_destroy(pc);
+    }
+    /* each floor the median of the pilots' own (those whose null is not taken for the effect,
+       at least half of them; the upper median), and the threshold the pilots' median */
+    for (int e = 0; e < AD_EFFECT_COUNT; e++)
+        for (int k = 0; k < ad_effect_param_count(e); k++) {
+            double v[AD_RIG_PROOF_MAX_PILOTS];
+            int m = 0;
+            for (int j = 0; j < ref.floor_pilots; j++)
+                if (!isnan(ref.floor_pilot[j][e][k]))
+                    v[m++] = ref.floor_pilot[j][e][k];
+            for (int i = 1; i < m; i++) /* insertion sort: a handful of values */
+                for (int q = i; q > 0 && v[q - 1] > v[q]; q--) {
+                    const double t = v[q];
+                    v[q] = v[q - 1];
+                    v[q - 1] = t;
+                }
+            const double want = m > 0 && 2 * m >= ref.floor_pilots && isfinite(v[m / 2]) ? v[m / 2] : NAN;
+            ck_assert_msg(same_bits(ref.floor[e][k], want) || (isnan(want) && isnan(ref.floor[e][k])),
+                          "%s.%d: floor %.17g, the pilots' median %.17g", ad_effect_name(e), k, ref.floor[e][k], want);
+        }
+    /* a floor_pilots out of range is refused with a message, before anything is run */
+    {
+        ad_rig_proof_def bad = d;
+        bad.floor_pilots = 0;
+        ad_rig_proof_report r;
+        ck_assert_int_eq(ad_rig_prove(&bad, NULL, ref_dir, &r), AD_ERR_INVALID);
+        ck_assert_ptr_nonnull(strstr(ad_last_error(), "floor_pilots = 0; must be in 1..8"));
+        bad.floor_pilots = AD_RIG_PROOF_MAX_PILOTS + 1;
+        ck_assert_int_eq(ad_rig_prove(&bad, NULL, ref_dir, &r), AD_ERR_INVALID);
+        ck_assert_ptr_nonnull(strstr(ad_last_error(), "floor_pilots = 9; must be in 1..8"));
+    }
     /* a child runs the same proof; it is killed once two labs are written */
     fflush(NULL);
     const pid_t child = fork();
@@ -956,7 +997,7 @@ START_TEST(killed_proof_resumes_bit_identical)
     log = (proof_log){0, 0, 0};
     ck_assert_msg(ad_rig_prove(&d, NULL, run_dir, &res) == AD_OK, "%s", ad_last_error());
     ck_assert_int_eq(log.bank_read, 1);
-    ck_assert_int_eq(log.pilot_read, 1);
+    ck_assert_int_eq(log.pilot_read, d.floor_pilots);
     ck_assert_int_eq(log.labs, d.cases - kept);
     /* the same result as the uninterrupted proof: the report (but its wall time), the
        answers, every case file and every case's diagnosis */

@@ -112,6 +112,7 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *def, const ad_rig_def *rig
                           ad_diagnosis **out, ad_rescore *final);
 
 /* ---- the proof: planted, concealed effects ---- */
+#define AD_RIG_PROOF_MAX_PILOTS 8
 typedef struct ad_rig_proof_def {
     ad_rig_diagnosis_def diagnose; /* the model side and the statistics */
     ad_scale scale;                /* default test */
@@ -162,6 +163,13 @@ typedef struct ad_rig_proof_def {
        unexplained against 1 of 4); one held-out run is one realisation of a chaotic error
        (docs/diagnosis.md §13) */
     int calibrate_emulator_noise;
+    /* pilot casts the floors are measured on, 1..AD_RIG_PROOF_MAX_PILOTS (default 3): pilot j
+       is a DEM lab without effects on the model's seed j mod seeds (lab_casts_from_model;
+       else a seed no case uses), its bonds exp(+θ_sd) stronger for even j and exp(−θ_sd)
+       for odd j. A parameter's floor is the median over the pilots (docs/diagnosis.md §12.2);
+       with 1, the single pilot of the proofs before 2026-12-23. The emulator noise's
+       calibration uses pilot 0. */
+    int floor_pilots;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);
 
@@ -169,12 +177,22 @@ typedef struct ad_rig_proof_report {
     ad_score_result score;
     /* detection floor of each effect parameter: the smallest distance from its null value
        (on a log scale for a factor: |ln(p / null)|) at which the selection accepts it in a
-       pilot (the model's first cast with the effect, read through the proof's sensor, diagnosed
-       as a case is with that effect the only candidate and floor_threshold as the threshold:
-       ΔBIC over the re-tuned null beyond it, interval excluding the null, a feature moved);
-       NaN when it is not accepted within its bounds (not planted then) */
+       pilot (a pilot cast with the effect, read through the proof's sensor, diagnosed as a
+       case is with that effect the only candidate at that pilot's bootstrap threshold:
+       ΔBIC over the re-tuned null beyond it, interval excluding the null, a feature moved),
+       the median over the pilots (below); NaN when there is none (not planted then) */
     double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
-    double floor_threshold;          /* the pilot's bootstrap threshold (ΔBIC) */
+    /* each pilot's own: the distance, INFINITY when not accepted within the bounds, NaN when
+       the pilot's null is already taken for the effect (accepted at 1e-4 of the bound) or an
+       R effect's floor is not resolved by its bank. floor is the median of the pilots that
+       are not NaN (the upper median of an even count; INFINITY counts as the largest), given
+       that they are at least half of the pilots and the median is finite */
+    double floor_pilot[AD_RIG_PROOF_MAX_PILOTS][AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
+    int floor_pilots;                /* pilots measured */
+    double pilot_strength[AD_RIG_PROOF_MAX_PILOTS]; /* each pilot cast's bond factor */
+    unsigned long pilot_seed[AD_RIG_PROOF_MAX_PILOTS]; /* and packing seed */
+    double pilot_threshold[AD_RIG_PROOF_MAX_PILOTS]; /* each pilot's bootstrap threshold */
+    double floor_threshold;          /* their median (ΔBIC) */
     /* the largest distance from the null value a parameter is planted at (the floors' search
        span: 0.8 of the catalogue's bound, an R effect's bank end): a case's strength is drawn
        in [strength_lo, strength_hi] × floor but capped there, so that no lab is made with a

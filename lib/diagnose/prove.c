@@ -38,6 +38,7 @@ ad_rig_proof_def ad_rig_proof_def_default(void)
     d.sensor.anchor_channels = 1;
     d.lab_seed0 = 1000;
     d.calibrate_emulator_noise = 0; /* one pilot is one chaotic realisation: docs/diagnosis.md §13 */
+    d.floor_pilots = 3;
     return d;
 }
 
@@ -490,39 +491,51 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
     return keep_strength_and_key(st, bank, bdir, key, want, want2);
 }
 
-/* The pilot cast's rig: the model as a lab without effects, bond strength × exp(θ_sd), the
-   model's first seed (lab_casts_from_model) or else lab_seed0 − 1, a seed no case uses. */
-static void pilot_cast_def(const ad_rig_proof_def *d, const ad_rig_def *model, ad_rig_def *out)
+/* Pilot cast j's rig (j = 0 .. floor_pilots − 1): the model as a lab without effects, bond
+   strength × exp(±θ_sd) (+ for even j, − for odd: the labs' factor is drawn on both sides),
+   the model's seed first_seed + (j mod seeds) (lab_casts_from_model), else lab_seed0 − 1 − j,
+   seeds no case uses (lab_seed0 + cases + j where those would be a model's or below 1).
+   Pilot 0 is the single pilot of the proofs before 2026-12-23. */
+static void pilot_cast_def(const ad_rig_proof_def *d, const ad_rig_def *model, int j, ad_rig_def *out)
 {
     const double theta_sd = isfinite(d->theta_sd) ? d->theta_sd : d->diagnose.diagnosis.strength_prior_sd;
     const unsigned long m0 = d->diagnose.first_seed, m1 = m0 + (unsigned long)d->diagnose.seeds;
-    unsigned long seed = d->lab_seed0 - 1;
-    if (d->lab_seed0 < 1 || (seed >= m0 && seed < m1))
-        seed = d->lab_seed0 + (unsigned long)d->cases;
+    const unsigned long uj = (unsigned long)j;
+    unsigned long seed = d->lab_seed0 - 1 - uj;
+    if (d->lab_seed0 < 1 + uj || seed < 1 || (seed >= m0 && seed < m1))
+        seed = d->lab_seed0 + (unsigned long)d->cases + uj;
+    const double f = exp(j % 2 ? -theta_sd : theta_sd);
     *out = *model;
-    out->bed.seed = d->lab_casts_from_model ? m0 : seed;
-    out->soil.bond.critical_normal_stress_Pa *= exp(theta_sd);
-    out->soil.bond.critical_shear_stress_Pa *= exp(theta_sd);
+    out->bed.seed = d->lab_casts_from_model ? m0 + uj % (unsigned long)d->diagnose.seeds : seed;
+    out->soil.bond.critical_normal_stress_Pa *= f;
+    out->soil.bond.critical_shear_stress_Pa *= f;
 }
 
-/* The floors' pilot cast (prove_floor.c), kept beside the bank as bank/pilot_cast.csv under
-   its own key (the model's hash, the cast's seed and strength factor): run once, read back
-   by a proof started again and by the shares of the labs. */
+/* The floors' pilot cast j (prove_floor.c), kept beside the bank as bank/pilot_cast.csv
+   (j = 0) or bank/pilot_cast_<j>.csv under its own key (the model's hash, the cast's seed and
+   strength factor): run once, read back by a proof started again and by the shares of the
+   labs. */
 static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *model, unsigned long long h,
-                                 const char *dir, int kept_only, ad_recording **out)
+                                 const char *dir, int kept_only, int j, ad_recording **out)
 {
     ad_rig_def pc;
-    pilot_cast_def(d, model, &pc);
+    pilot_cast_def(d, model, j, &pc);
     const double f = pc.soil.bond.critical_normal_stress_Pa / model->soil.bond.critical_normal_stress_Pa;
-    char path[1300], want[200];
-    snprintf(path, sizeof path, "%s/bank/pilot_cast.csv", dir);
+    char path[1300], want[200], name[40];
+    if (j == 0)
+        snprintf(name, sizeof name, "pilot_cast.csv");
+    else
+        snprintf(name, sizeof name, "pilot_cast_%d.csv", j);
+    snprintf(path, sizeof path, "%s/bank/%s", dir, name);
     snprintf(want, sizeof want, "model %016llx seed %lu strength %.17g", h, pc.bed.seed, f);
     *out = NULL;
     ad_read_error re;
     if (readable(path) && ad_recording_read(path, out, &re) == AD_OK) {
         const char *have = ad_recording_meta(*out, "pilot_key");
         if (have && !strcmp(have, want)) {
-            say(d, "proof: the floors' pilot cast read back from bank/pilot_cast.csv");
+            char line[200];
+            snprintf(line, sizeof line, "proof: the floors' pilot cast %d read back from bank/%s", j, name);
+            say(d, line);
             return AD_OK;
         }
         ad_recording_destroy(*out);
@@ -532,8 +545,8 @@ static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *mo
         return ad_fail(NULL, AD_ERR_STATE, "proof: a share of the labs needs the floors' pilot cast kept in '%s' "
                        "(run the proof with stop_after_bank first)", path);
     char line[200];
-    snprintf(line, sizeof line, "proof: the floors' pilot cast (packing seed %lu, bond strength x %.4g, no effect)",
-             pc.bed.seed, f);
+    snprintf(line, sizeof line, "proof: the floors' pilot cast %d (packing seed %lu, bond strength x %.4g, no effect)",
+             j, pc.bed.seed, f);
     say(d, line);
     pc.threads = d->diagnose.threads;
     AD_TRY(ad_rig_simulate(&pc, "libanchordem rig simulation (the proof's floor pilot)", out, NULL));
@@ -572,6 +585,9 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
     if (d->calibrate_emulator_noise != 0 && d->calibrate_emulator_noise != 1)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: calibrate_emulator_noise = %d; must be 0 or 1",
                        d->calibrate_emulator_noise);
+    if (d->floor_pilots < 1 || d->floor_pilots > AD_RIG_PROOF_MAX_PILOTS)
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: floor_pilots = %d; must be in 1..%d", d->floor_pilots,
+                       AD_RIG_PROOF_MAX_PILOTS);
     const int sharing = d->lab_share_count > 1;
     if (d->lab_share_count < 0 || d->lab_share_index < 0 ||
         (sharing ? d->lab_share_index >= d->lab_share_count : d->lab_share_index != 0) ||
@@ -628,12 +644,18 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         ad_rig_bank_free(&bank);
         return st;
     }
-    ad_recording *pilot_cast = NULL;
+    ad_recording *pilot_cast[AD_RIG_PROOF_MAX_PILOTS] = {NULL};
+    for (int j = 0; j < d->floor_pilots && st == AD_OK; j++) {
+        ad_rig_def pc;
+        pilot_cast_def(d, &model, j, &pc);
+        rep->pilot_seed[j] = pc.bed.seed;
+        rep->pilot_strength[j] = pc.soil.bond.critical_normal_stress_Pa / model.soil.bond.critical_normal_stress_Pa;
+        st = pilot_cast_kept(d, &model, h, dir, sharing, j, &pilot_cast[j]);
+    }
     if (st == AD_OK)
-        st = pilot_cast_kept(d, &model, h, dir, sharing, &pilot_cast);
-    if (st == AD_OK)
-        st = pv_floors(d, &model, &bank, pilot_cast, &nz, rep);
-    ad_recording_destroy(pilot_cast);
+        st = pv_floors(d, &model, &bank, (const ad_recording *const *)pilot_cast, d->floor_pilots, &nz, rep);
+    for (int j = 0; j < d->floor_pilots; j++)
+        ad_recording_destroy(pilot_cast[j]);
     /* every case is diagnosed with the noise term the pilot calibrated */
     if (st == AD_OK)
         dl.diagnose.diagnosis.emulator_noise_scale = rep->emulator_noise_scale;

@@ -8,6 +8,8 @@
 
 #include <stdio.h>
 
+#include <gsl/gsl_sort.h>
+
 #include "common/error.h"
 #include "diagnose/diagnose_internal.h"
 #include "diagnose/prove_internal.h"
@@ -321,6 +323,12 @@ static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec,
     return st;
 }
 
+static void say_line(const ad_rig_proof_def *d, const char *line)
+{
+    if (d->diagnose.log)
+        d->diagnose.log(line, d->diagnose.user);
+}
+
 static ad_status pilot_accepts(const pilot *pl, int e, const double *val, int *accepted)
 {
     ad_recording *rec;
@@ -357,40 +365,135 @@ static ad_status pilot_emulators(pilot *pl)
     return st;
 }
 
+/* Pilot pl's floor of parameter k of effect e (search span dmax on side sg): the distance,
+ * INFINITY when not accepted at dmax, NaN when already accepted at 1e-4 of it (the pilot's
+ * null itself taken for the effect) or an R effect's floor below 0.1 of the bank's run
+ * nearest the null (the emulator's straight line, not a measurement). */
+static ad_status pilot_floor(const pilot *pl, int j, int e, int k, const ad_effect_param *p, double dmax, int sg,
+                             double *out)
+{
+    const ad_rig_proof_def *d = pl->d;
+    const int rerun = ad_effect_kind_of(e) == AD_EFFECT_RERUN;
+    char line[240];
+    double val[AD_EFFECT_MAX_PARAMS];
+    null_params(e, val);
+    val[k] = pv_param_at(e, k, dmax, sg);
+    int acc = 0;
+    AD_TRY(pilot_accepts(pl, e, val, &acc));
+    if (!acc) {
+        *out = INFINITY; /* not detectable within its bounds */
+        snprintf(line, sizeof line, "proof: pilot %d: %s.%s not accepted within its bounds", j, ad_effect_name(e),
+                 p->name);
+        say_line(d, line);
+        return AD_OK;
+    }
+    double lo = log(1e-4 * dmax), hi = log(dmax);
+    val[k] = pv_param_at(e, k, exp(lo), sg);
+    AD_TRY(pilot_accepts(pl, e, val, &acc));
+    if (acc) {
+        *out = NAN;
+        snprintf(line, sizeof line, "proof: pilot %d: %s.%s accepted at 1e-4 of its bound (its null taken for it)", j,
+                 ad_effect_name(e), p->name);
+        say_line(d, line);
+        return AD_OK;
+    }
+    for (int it = 0; it < 10; it++) {
+        const double mid = 0.5 * (lo + hi);
+        val[k] = pv_param_at(e, k, exp(mid), sg);
+        AD_TRY(pilot_accepts(pl, e, val, &acc));
+        if (acc)
+            hi = mid;
+        else
+            lo = mid;
+    }
+    if (rerun) {
+        double nearest = INFINITY;
+        for (int i = 0; i < pl->bank->runs[e]; i++) {
+            const double v = pl->bank->value[e][i];
+            const double di = sg * (p->log_scale ? log(v / p->null_value) : v - p->null_value);
+            if (di > 0)
+                nearest = fmin(nearest, di);
+        }
+        if (exp(hi) < 0.1 * nearest) {
+            *out = NAN;
+            snprintf(line, sizeof line, "proof: pilot %d: %s.%s: floor %.3g below 0.1 of the bank's nearest run (%.3g): "
+                     "not resolved by the bank", j, ad_effect_name(e), p->name, exp(hi), nearest);
+            say_line(d, line);
+            return AD_OK;
+        }
+    }
+    *out = exp(hi);
+    snprintf(line, sizeof line, "proof: pilot %d: floor of %s.%s: %.4g%s (threshold ΔBIC %.3g)", j, ad_effect_name(e),
+             p->name, *out, p->log_scale ? " (log)" : "", pl->threshold);
+    say_line(d, line);
+    return AD_OK;
+}
+
+/* The median of the pilots' floors that are not NaN (INFINITY the largest; the upper median
+ * of an even count), NaN when fewer than half of the pilots have one or it is infinite. */
+static double floor_median(const double *v, int n)
+{
+    double w[AD_RIG_PROOF_MAX_PILOTS];
+    size_t m = 0;
+    for (int j = 0; j < n; j++)
+        if (!isnan(v[j]))
+            w[m++] = v[j];
+    if (m == 0 || 2 * (int)m < n)
+        return NAN;
+    gsl_sort(w, 1, m);
+    const double med = w[m / 2];
+    return isfinite(med) ? med : NAN;
+}
+
 ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const ad_rig_bank *bank,
-                    const ad_recording *pilot_cast, const pv_noise *nz, ad_rig_proof_report *rep)
+                    const ad_recording *const *casts, int npil, const pv_noise *nz, ad_rig_proof_report *rep)
 {
     double (*floor)[AD_EFFECT_MAX_PARAMS] = rep->floor;
-    ad_rig_proof_def dc = *def; /* the pilot's def: its noise term's scale calibrated below */
+    ad_rig_proof_def dc = *def; /* the pilots' def: its noise term's scale calibrated below */
     const ad_rig_proof_def *d = &dc;
-    if (!pilot_cast)
-        return ad_fail(NULL, AD_ERR_NULL, "proof: no pilot cast for the floors");
+    if (npil < 1 || npil > AD_RIG_PROOF_MAX_PILOTS)
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: %d pilot casts; must be in 1..%d", npil, AD_RIG_PROOF_MAX_PILOTS);
+    for (int j = 0; j < npil; j++)
+        if (!casts || !casts[j])
+            return ad_fail(NULL, AD_ERR_NULL, "proof: no pilot cast %d for the floors", j);
     refs rf;
     AD_TRY(baseline_refs(nz, &rf));
+    rep->floor_pilots = npil;
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
-        for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++)
+        for (int k = 0; k < AD_EFFECT_MAX_PARAMS; k++) {
             floor[e][k] = rep->plant_max[e][k] = NAN;
-    pilot pl = {.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = pilot_cast};
-    ad_status st = dg_trace_from_recording(pl.cast, "the model's cast", &pl.cast_tr);
+            for (int j = 0; j < AD_RIG_PROOF_MAX_PILOTS; j++)
+                rep->floor_pilot[j][e][k] = NAN;
+        }
+    /* the pilots share the R effects' emulators (over the bank, on the model's first cast) */
+    pilot pl[AD_RIG_PROOF_MAX_PILOTS];
+    memset(pl, 0, sizeof pl);
+    ad_status st = AD_OK;
+    for (int j = 0; j < npil && st == AD_OK; j++) {
+        pl[j] = (pilot){.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = casts[j]};
+        st = dg_trace_from_recording(pl[j].cast, "the model's cast", &pl[j].cast_tr);
+        if (st == AD_OK)
+            st = dg_trace_from_recording(pl[j].real, "a pilot cast", &pl[j].real_tr);
+    }
     if (st == AD_OK)
-        st = dg_trace_from_recording(pl.real, "the pilot cast", &pl.real_tr);
-    if (st == AD_OK)
-        st = pilot_emulators(&pl);
-    ad_recording *null_rec = NULL;
-    if (st == AD_OK)
-        st = pilot_recording(&pl, AD_EFFECT_NONE, NULL, &null_rec);
+        st = pilot_emulators(&pl[0]);
+    for (int j = 1; j < npil; j++)
+        memcpy(pl[j].emu, pl[0].emu, sizeof pl[0].emu);
+    ad_recording *null_rec[AD_RIG_PROOF_MAX_PILOTS] = {NULL};
+    for (int j = 0; j < npil && st == AD_OK; j++)
+        st = pilot_recording(&pl[j], AD_EFFECT_NONE, NULL, &null_rec[j]);
     int dummy;
     rep->emulator_noise_scale = d->diagnose.diagnosis.emulator_noise_scale;
     rep->pilot_excess_N = rep->pilot_term_N = 0;
-    /* the threshold: the def's, or the bootstrap of the null pilot's diagnosis */
+    /* the thresholds: the def's, or the bootstrap of each null pilot's diagnosis */
     if (st == AD_OK)
-        st = pilot_diagnose(&pl, AD_EFFECT_NONE, null_rec, &dummy, &pl.threshold, &rep->pilot_excess_N,
+        st = pilot_diagnose(&pl[0], AD_EFFECT_NONE, null_rec[0], &dummy, &pl[0].threshold, &rep->pilot_excess_N,
                             &rep->pilot_term_N);
-    /* the noise term's size, measured on the pilot cast: a held-out DEM lab without effects,
-       whose null residual beyond the sensor's noise is the emulator's realisation error
-       itself. Raised only: the re-tuned strength has already soaked up part of that error,
-       so the measured excess is a lower bound, and one realisation scatters about the term
-       (0.6–1.4 of the known error on the synthetic banks, docs/diagnosis.md §13) */
+    /* the noise term's size, measured on pilot 0: a held-out DEM lab without effects, whose
+       null residual beyond the sensor's noise is the emulator's realisation error itself.
+       Raised only: the re-tuned strength has already soaked up part of that error, so the
+       measured excess is a lower bound, and one realisation scatters about the term (0.6–1.4
+       of the known error on the synthetic banks, docs/diagnosis.md §13) */
     if (st == AD_OK && d->calibrate_emulator_noise && d->diagnose.diagnosis.emulator_noise &&
         rep->pilot_term_N > 0 && rep->pilot_excess_N > rep->pilot_term_N) {
         const double ratio = rep->pilot_excess_N / rep->pilot_term_N;
@@ -398,22 +501,31 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
         dc.diagnose.diagnosis.emulator_noise_scale = k;
         rep->emulator_noise_scale = k;
         if (isnan(d->diagnose.diagnosis.threshold))
-            st = pilot_diagnose(&pl, AD_EFFECT_NONE, null_rec, &dummy, &pl.threshold, NULL, NULL);
+            st = pilot_diagnose(&pl[0], AD_EFFECT_NONE, null_rec[0], &dummy, &pl[0].threshold, NULL, NULL);
+    }
+    for (int j = 1; j < npil && st == AD_OK; j++)
+        st = pilot_diagnose(&pl[j], AD_EFFECT_NONE, null_rec[j], &dummy, &pl[j].threshold, NULL, NULL);
+    double thr[AD_RIG_PROOF_MAX_PILOTS];
+    for (int j = 0; j < npil; j++)
+        thr[j] = rep->pilot_threshold[j] = pl[j].threshold;
+    if (st == AD_OK) {
+        gsl_sort(thr, 1, (size_t)npil);
+        rep->floor_threshold = thr[npil / 2];
     }
     if (st == AD_OK && d->diagnose.log) {
-        char line[240];
-        snprintf(line, sizeof line, "proof: the pilot cast's null leaves %.4g N beyond the sensor against an emulator "
-                 "term of %.4g N: its scale %.4g; pilot threshold ΔBIC %.4g", rep->pilot_excess_N, rep->pilot_term_N,
-                 rep->emulator_noise_scale, pl.threshold);
+        char line[320];
+        snprintf(line, sizeof line, "proof: pilot 0's null leaves %.4g N beyond the sensor against an emulator term of "
+                 "%.4g N: its scale %.4g; %d pilot(s), median threshold ΔBIC %.4g", rep->pilot_excess_N,
+                 rep->pilot_term_N, rep->emulator_noise_scale, npil, rep->floor_threshold);
         d->diagnose.log(line, d->diagnose.user);
     }
-    ad_recording_destroy(null_rec);
-    rep->floor_threshold = pl.threshold;
+    for (int j = 0; j < npil; j++)
+        ad_recording_destroy(null_rec[j]);
     for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
         if (!(d->diagnose.diagnosis.effects & (1u << e)))
             continue;
         const int rerun = ad_effect_kind_of(e) == AD_EFFECT_RERUN;
-        if (rerun && !pl.emu[e])
+        if (rerun && !pl[0].emu[e])
             continue;
         if (e == AD_EFFECT_BEARING || e == AD_EFFECT_TILT) {
             double m = d->diagnose.diagnosis.rig.probe_mass_kg;
@@ -430,77 +542,41 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
             if (rerun) {
                 /* within the bank, the side planted on */
                 double lo, hi;
-                dg_emulator_span(pl.emu[e], &lo, &hi);
+                dg_emulator_span(pl[0].emu[e], &lo, &hi);
                 const double end = sg > 0 ? hi : lo;
                 dmax = p.log_scale ? sg * log(end / p.null_value) : sg * (end - p.null_value);
             } else /* inside the bound: an estimate on the bound is pegged, never accepted */
                 dmax = 0.8 * bound_distance(&p, sg, &rf);
             if (st != AD_OK || !(dmax > 0) || !isfinite(dmax))
                 continue;
-            double val[AD_EFFECT_MAX_PARAMS];
-            null_params(e, val);
-            val[k] = pv_param_at(e, k, dmax, sg);
-            int acc = 0;
-            st = pilot_accepts(&pl, e, val, &acc);
-            if (st != AD_OK || !acc)
-                continue; /* not detectable within its bounds: not planted */
-            double lo = log(1e-4 * dmax), hi = log(dmax);
-            /* accepted almost at the null value: the pilot's null itself is taken for the
-               effect, and no floor can be measured (not planted; proof.md says so) */
-            val[k] = pv_param_at(e, k, exp(lo), sg);
-            st = st == AD_OK ? pilot_accepts(&pl, e, val, &acc) : st;
-            if (st != AD_OK || acc) {
-                if (st == AD_OK && d->diagnose.log) {
-                    char line[160];
-                    snprintf(line, sizeof line, "proof: %s.%s accepted at 1e-4 of its bound in the pilot: no floor",
-                             ad_effect_name(e), p.name);
-                    d->diagnose.log(line, d->diagnose.user);
-                }
-                continue;
+            double v[AD_RIG_PROOF_MAX_PILOTS];
+            for (int j = 0; j < npil && st == AD_OK; j++) {
+                st = pilot_floor(&pl[j], j, e, k, &p, dmax, sg, &v[j]);
+                rep->floor_pilot[j][e][k] = v[j];
             }
-            for (int it = 0; it < 10 && st == AD_OK; it++) {
-                const double mid = 0.5 * (lo + hi);
-                val[k] = pv_param_at(e, k, exp(mid), sg);
-                st = pilot_accepts(&pl, e, val, &acc);
-                if (acc)
-                    hi = mid;
-                else
-                    lo = mid;
-            }
-            /* an R effect's floor far below the bank's run nearest the null is the emulator's
-               straight line from the null to that run, not a measurement: not planted */
-            if (rerun) {
-                double nearest = INFINITY;
-                for (int i = 0; i < bank->runs[e]; i++) {
-                    const double v = bank->value[e][i];
-                    const double di = sg * (p.log_scale ? log(v / p.null_value) : v - p.null_value);
-                    if (di > 0)
-                        nearest = fmin(nearest, di);
-                }
-                if (exp(hi) < 0.1 * nearest) {
-                    if (d->diagnose.log) {
-                        char line[200];
-                        snprintf(line, sizeof line, "proof: %s.%s: floor %.3g below 0.1 of the bank's nearest run "
-                                 "(%.3g): not resolved by the bank, not planted", ad_effect_name(e), p.name, exp(hi),
-                                 nearest);
-                        d->diagnose.log(line, d->diagnose.user);
-                    }
-                    continue;
-                }
-            }
-            floor[e][k] = exp(hi);
-            rep->plant_max[e][k] = dmax;
-            if (d->diagnose.log) {
-                char line[160];
-                snprintf(line, sizeof line, "proof: floor of %s.%s: %.4g%s (pilot threshold ΔBIC %.3g)",
-                         ad_effect_name(e), p.name, floor[e][k], p.log_scale ? " (log)" : "", pl.threshold);
-                d->diagnose.log(line, d->diagnose.user);
-            }
+            if (st != AD_OK)
+                break;
+            /* the median over the pilots: one pilot is one realisation of the emulator's
+               error, which varies between casts by an order of magnitude (the three casts'
+               leave-one-outs 18.6, 4.0 and 0.2 N on the test-scale rig) */
+            const double med = floor_median(v, npil);
+            char line[200];
+            if (isfinite(med)) {
+                floor[e][k] = med;
+                rep->plant_max[e][k] = dmax;
+                snprintf(line, sizeof line, "proof: floor of %s.%s: %.4g%s (the median over %d pilot(s))",
+                         ad_effect_name(e), p.name, med, p.log_scale ? " (log)" : "", npil);
+            } else
+                snprintf(line, sizeof line, "proof: %s.%s: no floor over the %d pilot(s): not planted", ad_effect_name(e),
+                         p.name, npil);
+            say_line(d, line);
         }
     }
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
-        dg_emulator_destroy(pl.emu[e]);
-    dg_trace_free(&pl.cast_tr);
-    dg_trace_free(&pl.real_tr);
+        dg_emulator_destroy(pl[0].emu[e]);
+    for (int j = 0; j < npil; j++) {
+        dg_trace_free(&pl[j].cast_tr);
+        dg_trace_free(&pl[j].real_tr);
+    }
     return st;
 }

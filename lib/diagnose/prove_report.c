@@ -77,32 +77,47 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
                "false positives ≤ 5 %%; out-of-catalogue flagged (unexplained or ambiguous) ≥ 80 %%; median "
                "parameter error ≤ 15 %%.\n\n");
     fprintf(f, "## Detection floors\n\nDistance from the null value (a factor: |ln(p/null)|) at which "
-               "the selection accepts the effect in a pilot: the pilot cast (a lab without effects, its "
-               "bonds exp(θ_sd) stronger than the model's: the realisation error a case carries) with the "
-               "effect, read through the proof's sensor, diagnosed as a case is with that effect the only "
-               "candidate against the re-tuned null, at the pilot's bootstrap threshold ΔBIC %.3g "
-               "(accepted: ΔBIC beyond it, interval excluding the null, in bounds, a feature moved by "
-               "%.3g σ). A parameter not accepted within its bounds, or accepted already at 1e-4 of them "
-               "(the pilot's realisation error taken for the effect) (—), is not planted. A case's strength is "
-               "capped at the largest distance planted, 0.8 of the catalogue's bound (an R effect: its bank's "
-               "end), given as a multiple of the floor.\n\n| effect | parameter | floor | planted at most |\n"
-               "|---|---|---|---|\n", rep->floor_threshold, d->diagnose.diagnosis.feature_sigma);
+               "the selection accepts the effect in a pilot: a pilot cast (a DEM lab without effects, its "
+               "bonds exp(±θ_sd) off the model's: the realisation error a case carries) with the effect, read "
+               "through the proof's sensor, diagnosed as a case is with that effect the only candidate "
+               "against the re-tuned null, at that pilot's bootstrap threshold (accepted: ΔBIC beyond it, "
+               "interval excluding the null, in bounds, a feature moved by %.3g σ). The floor is the median "
+               "over the pilots whose null is not already taken for the effect (∞: not accepted within the "
+               "bounds; ×: accepted at 1e-4 of them, or an R effect's floor not resolved by its bank), if they "
+               "are at least half; a parameter without one (—) is not planted. A case's strength is capped at "
+               "the largest distance planted, 0.8 of the catalogue's bound (an R effect: its bank's end), "
+               "given as a multiple of the floor.\n\nPilots:", d->diagnose.diagnosis.feature_sigma);
+    for (int j = 0; j < rep->floor_pilots; j++)
+        fprintf(f, "%s %d: packing seed %lu, bonds × %.4g, threshold ΔBIC %.3g", j ? ";" : "", j, rep->pilot_seed[j],
+                rep->pilot_strength[j], rep->pilot_threshold[j]);
+    fprintf(f, " (median threshold %.3g).\n\n| effect | parameter | floor | planted at most | each pilot |\n"
+               "|---|---|---|---|---|\n", rep->floor_threshold);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         for (int k = 0; k < ad_effect_param_count(e); k++) {
             ad_effect_param p;
             if (ad_effect_param_info(e, k, &p) != AD_OK)
                 continue;
             if (isfinite(rep->floor[e][k]))
-                fprintf(f, "| %s | %s | %.4g%s | %.3g× |\n", ad_effect_name(e), p.name, rep->floor[e][k],
+                fprintf(f, "| %s | %s | %.4g%s | %.3g× |", ad_effect_name(e), p.name, rep->floor[e][k],
                         p.log_scale ? " (log)" : "", rep->plant_max[e][k] / rep->floor[e][k]);
             else
-                fprintf(f, "| %s | %s | — | — |\n", ad_effect_name(e), p.name);
+                fprintf(f, "| %s | %s | — | — |", ad_effect_name(e), p.name);
+            for (int j = 0; j < rep->floor_pilots; j++) {
+                const double v = rep->floor_pilot[j][e][k];
+                if (isnan(v))
+                    fprintf(f, " ×");
+                else if (isinf(v))
+                    fprintf(f, " ∞");
+                else
+                    fprintf(f, " %.3g", v);
+            }
+            fprintf(f, " |\n");
         }
-    fprintf(f, "\nThe strength emulator's noise term (docs/diagnosis.md §2) was %s: the pilot cast's null "
+    fprintf(f, "\nThe strength emulator's noise term (docs/diagnosis.md §2) was %s: pilot 0's null "
                "residual leaves %.4g N beyond the sensor's noise (pooled RMS over the force channels) against a "
                "term of %.4g N at its re-tuned strength; the floors and every case were diagnosed with the "
                "term's scale %.4g.\n",
-            d->calibrate_emulator_noise ? "calibrated on the pilot cast (raised only)" : "not calibrated",
+            d->calibrate_emulator_noise ? "calibrated on pilot 0 (raised only)" : "not calibrated",
             rep->pilot_excess_N, rep->pilot_term_N, rep->emulator_noise_scale);
     /* confusion matrix: truth rows, verdict columns */
     fprintf(f, "\n## Confusion matrix\n\nRows: the truth (pairs are listed separately below); columns: "
