@@ -156,12 +156,18 @@ void dg_feature_sigma(const dg_cond *c, double onset_frac, dg_features *sig)
     const double sxx = m ? s2 - s1 * s1 / m : 0;
     const double infl = sqrt((1 + rho) / (1 - rho)); /* AR(1): fewer independent points */
     sig->k0 = sxx > 0 ? lr_sd(c, DG_F, i10, i50 + 1, infl) / sqrt(sxx) : INFINITY;
-    /* onset: σ over the loading rate between the onset and 50 % of the peak */
+    /* onset: σ over the loading rate between the onset and 50 % of the peak, with the
+       sampling's own share: the crossing is interpolated between two rows (dg_features_of),
+       so it is not quantised to the row spacing dt, but where the curve bends within a row
+       the straight line between them misplaces it by up to a fraction of dt; dt/√12 (the sd
+       of a uniform phase in a row) stands for that. Until 2026-12-23 the σ was at least dt,
+       the crossing's resolution without interpolation: at 5 kHz 0.2 ms, so a delay of 0.31 ms
+       moved the onset by 1.6 σ and failed the feature test where its ΔBIC was 1572 (§13) */
     size_t i0 = 0;
     while (i0 < ip && f[i0] < onset_frac * f[ip])
         i0++;
     const double rate = i50 > i0 ? (f[i50] - f[i0]) / (t[i50] - t[i0]) : 0;
-    sig->onset_s = rate > 0 ? fmax(dt, sd_at(c, DG_F, i0) / rate) : INFINITY;
+    sig->onset_s = rate > 0 ? hypot(sd_at(c, DG_F, i0) / rate, dt / sqrt(12.0)) : INFINITY;
     /* offset: the mean of the readings before contact */
     size_t np = 0;
     for (size_t i = 0; i < i0 && t[i] < 0.5 * (t[0] + t[i0]); i++)

@@ -325,9 +325,23 @@ ad_status dg_select(ad_diagnosis *d)
         AD_TRY(forward_step(d, best, s));
     if (s->n_tied > 1 || !bc->identifiable) {
         s->verdict = AD_VERDICT_AMBIGUOUS;
-        snprintf(s->message, sizeof s->message, "%s fits best (ΔBIC %.3g > %.3g) but %s",
-                 ad_effect_name(bc->effect), bc->delta_bic, s->threshold,
-                 s->n_tied > 1 ? "other candidates fit as well" : "it is not identifiable with these channels");
+        /* a tie that fits better than the chosen one, having failed an acceptance test (the
+           2026-12-23 proof: a sensor offset on a rig with no force before contact moves no
+           feature by 2 σ, and a tilt, which fits far worse, does) */
+        int better = -1;
+        for (int k = 1; k < d->n_cand; k++)
+            if (k != best && ties(d, k, best, s->threshold) && d->cand[k].delta_bic > bc->delta_bic &&
+                (better < 0 || d->cand[k].delta_bic > d->cand[better].delta_bic))
+                better = k;
+        if (better > 0)
+            snprintf(s->message, sizeof s->message,
+                     "%s is the best accepted candidate (ΔBIC %.3g > %.3g) but %s fits better (ΔBIC %.3g) "
+                     "without passing every acceptance test", ad_effect_name(bc->effect), bc->delta_bic,
+                     s->threshold, ad_effect_name(d->cand[better].effect), d->cand[better].delta_bic);
+        else
+            snprintf(s->message, sizeof s->message, "%s fits best (ΔBIC %.3g > %.3g) but %s",
+                     ad_effect_name(bc->effect), bc->delta_bic, s->threshold,
+                     s->n_tied > 1 ? "other candidates fit as well" : "it is not identifiable with these channels");
     } else if (s->residual_structured) {
         s->verdict = AD_VERDICT_UNEXPLAINED;
         s->advice[0] = '\0';
