@@ -744,6 +744,53 @@ START_TEST(test_mismatch_map)
 }
 END_TEST
 
+/* The onset's σ (docs/diagnosis.md §4): the crossing of 5 % of the peak is interpolated
+ * between rows, so its σ is the noise over the loading rate with the sampling's share dt/√12,
+ * not a row (until 2026-12-23 at least dt). Over NSEEDS_ONSET noise realisations of a null
+ * recording the onset's scatter is within that σ (TOL_ONSET_SCATTER: the SD of 24 draws
+ * has a relative sd of some 15 %), the σ is below a row and at least dt/√12, and a delay of
+ * 1.5 rows moves the onset by more than 2 σ (it moved 1.5 σ before). */
+#define NSEEDS_ONSET 24
+#define TOL_ONSET_SCATTER 1.3
+START_TEST(test_onset_sigma)
+{
+    gen gb = gen_default();
+    ad_recording *base = gen_run(&gb);
+    const double dt = gb.t_end / (double)(gb.n - 1);
+    double sum = 0, sum2 = 0, sig = 0;
+    for (int k = 0; k <= NSEEDS_ONSET; k++) {
+        ad_diagnosis_def def = test_def();
+        def.effects = 0; /* the map alone */
+        ad_diagnosis *d;
+        ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+        gen g = gen_noisy();
+        g.seed = 100 + (unsigned long)k;
+        if (k == NSEEDS_ONSET)
+            g.delay = 1.5 * dt;
+        ad_recording *rec = gen_run(&g);
+        const ad_recording *seeds[1] = {base};
+        ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+        ck_assert_int_eq(ad_diagnosis_run(d), AD_OK);
+        ad_mismatch m;
+        ck_assert_ptr_nonnull(map_find(d, 0, "onset_delay_s", &m));
+        if (k < NSEEDS_ONSET) {
+            sum += m.delta;
+            sum2 += m.delta * m.delta;
+            sig += m.sigma / NSEEDS_ONSET;
+        } else
+            ck_assert_msg(m.delta / m.sigma > 2, "a delay of 1.5 rows (%.4g s): onset moved %.4g s, %.3g sigma",
+                          g.delay, m.delta, m.delta / m.sigma);
+        ad_diagnosis_destroy(d);
+        ad_recording_destroy(rec);
+    }
+    const double mean = sum / NSEEDS_ONSET, sd = sqrt(fmax(0.0, sum2 / NSEEDS_ONSET - mean * mean));
+    ck_assert_msg(sd <= TOL_ONSET_SCATTER * sig, "onset scatter %.4g s over %d seeds, its sigma %.4g s", sd,
+                  NSEEDS_ONSET, sig);
+    ck_assert_msg(sig < dt && sig >= dt / sqrt(12.0) * (1 - 1e-12), "onset sigma %.4g s, a row %.4g s", sig, dt);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* ---- an R effect through its emulator ---- */
 START_TEST(test_emulator_site_strength)
 {
@@ -1692,6 +1739,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_emulator_noise_null_and_offset);
     tcase_add_test(fit, test_emulator_noise_scale_and_pooling);
     tcase_add_test(fit, test_structure_second_reading);
+    tcase_add_test(fit, test_onset_sigma);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
     TCase *bad = tcase_create("bad_input");
