@@ -152,16 +152,16 @@ typedef struct ad_rig_proof_def {
        diagnoses. Defaults 0: the whole proof. */
     int stop_after_bank;
     int lab_share_index, lab_share_count;
-    /* 1: before the floors, the strength emulator's noise term is calibrated on the
-       pilot cast, a held-out DEM lab without effects: diagnosed as a null, what its residual
+    /* 1: before the floors, the strength emulator's noise term is calibrated on the pilot
+       casts, held-out DEM labs without effects: each diagnosed as a null, what its residual
        leaves beyond the sensor's noise against the term at its re-tuned strength
-       (ad_diagnosis_null_excess, pooled over the force channels) sets
-       diagnose.diagnosis.emulator_noise_scale for the floors and every case (raised only:
-       never below the def's); 0 (default): the def's scale as given. Off by default: on the
-       test-scale rig the pilot cast's excess was 3.2 times the term on the force (14.9 N),
-       and the scale it gave made the nulls' whitened residuals structured (2 of 4 nulls
-       unexplained against 1 of 4); one held-out run is one realisation of a chaotic error
-       (docs/diagnosis.md §13) */
+       (ad_diagnosis_null_excess, pooled over the force channels); the median of the pilots'
+       ratios sets diagnose.diagnosis.emulator_noise_scale for the floors and every case
+       (raised only: never below the def's); 0 (default): the def's scale as given. Off by
+       default: with one pilot on the test-scale rig the excess was 3.2 times the term on the
+       force (14.9 N), and the scale it gave made the nulls' whitened residuals structured
+       (2 of 4 nulls unexplained against 1 of 4); one held-out run is one realisation of a
+       chaotic error (docs/diagnosis.md §13) */
     int calibrate_emulator_noise;
     /* pilot casts the floors are measured on, 1..AD_RIG_PROOF_MAX_PILOTS (default 3): pilot j
        is a DEM lab without effects on the model's seed j mod seeds (lab_casts_from_model;
@@ -200,10 +200,12 @@ typedef struct ad_rig_proof_report {
        be explained by construction); NaN where there is no floor */
     double plant_max[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
     double emulator_noise_scale;     /* the scale the floors and the cases were diagnosed with */
-    double pilot_excess_N, pilot_term_N; /* the pilot cast's null residual beyond the sensor
-                                        and the term at its re-tuned strength, pooled RMS over
-                                        the force channels, before the calibration (0 without
-                                        a term) */
+    double pilot_excess_N, pilot_term_N; /* the median pilot's (by their ratio) null residual
+                                        beyond the sensor and the emulator's term at its
+                                        re-tuned strength, pooled RMS over the force channels,
+                                        before the calibration (0 without a term) */
+    double pilot_excess_each_N[AD_RIG_PROOF_MAX_PILOTS], pilot_term_each_N[AD_RIG_PROOF_MAX_PILOTS];
+                                     /* each pilot's */
     int pair_cases, pair_one_named;  /* two-effect mixtures, and those explained by one of
                                         the two */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */

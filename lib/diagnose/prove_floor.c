@@ -485,26 +485,43 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     int dummy;
     rep->emulator_noise_scale = d->diagnose.diagnosis.emulator_noise_scale;
     rep->pilot_excess_N = rep->pilot_term_N = 0;
-    /* the thresholds: the def's, or the bootstrap of each null pilot's diagnosis */
-    if (st == AD_OK)
-        st = pilot_diagnose(&pl[0], AD_EFFECT_NONE, null_rec[0], &dummy, &pl[0].threshold, &rep->pilot_excess_N,
-                            &rep->pilot_term_N);
-    /* the noise term's size, measured on pilot 0: a held-out DEM lab without effects, whose
-       null residual beyond the sensor's noise is the emulator's realisation error itself.
-       Raised only: the re-tuned strength has already soaked up part of that error, so the
-       measured excess is a lower bound, and one realisation scatters about the term (0.6–1.4
-       of the known error on the synthetic banks, docs/diagnosis.md §13) */
+    /* the thresholds: the def's, or the bootstrap of each null pilot's diagnosis; and what
+       each null pilot leaves beyond the sensor's noise against the emulator's term */
+    double ratio[AD_RIG_PROOF_MAX_PILOTS];
+    int nr = 0;
+    for (int j = 0; j < npil && st == AD_OK; j++) {
+        st = pilot_diagnose(&pl[j], AD_EFFECT_NONE, null_rec[j], &dummy, &pl[j].threshold, &rep->pilot_excess_each_N[j],
+                            &rep->pilot_term_each_N[j]);
+        if (st == AD_OK && rep->pilot_term_each_N[j] > 0)
+            ratio[nr++] = rep->pilot_excess_each_N[j] / rep->pilot_term_each_N[j];
+    }
+    /* the median pilot's figures (pilot 0's with one) */
+    if (st == AD_OK && nr > 0) {
+        double sorted[AD_RIG_PROOF_MAX_PILOTS];
+        memcpy(sorted, ratio, (size_t)nr * sizeof *sorted);
+        gsl_sort(sorted, 1, (size_t)nr);
+        const double med = sorted[nr / 2];
+        for (int j = 0; j < npil; j++)
+            if (rep->pilot_term_each_N[j] > 0 && rep->pilot_excess_each_N[j] / rep->pilot_term_each_N[j] == med) {
+                rep->pilot_excess_N = rep->pilot_excess_each_N[j];
+                rep->pilot_term_N = rep->pilot_term_each_N[j];
+                break;
+            }
+    }
+    /* the noise term's size, measured on the pilots: held-out DEM labs without effects, whose
+       null residual beyond the sensor's noise is the emulator's realisation error itself; the
+       median of their ratios to the term (one pilot is one realisation of an error that varies
+       between casts by an order of magnitude). Raised only: the re-tuned strength has already
+       soaked up part of that error, so the measured excess is a lower bound (0.46–0.77 of the
+       known error on the synthetic banks, docs/diagnosis.md §13) */
     if (st == AD_OK && d->calibrate_emulator_noise && d->diagnose.diagnosis.emulator_noise &&
         rep->pilot_term_N > 0 && rep->pilot_excess_N > rep->pilot_term_N) {
-        const double ratio = rep->pilot_excess_N / rep->pilot_term_N;
-        const double k = fmin(100.0, d->diagnose.diagnosis.emulator_noise_scale * ratio);
+        const double k = fmin(100.0, d->diagnose.diagnosis.emulator_noise_scale * rep->pilot_excess_N / rep->pilot_term_N);
         dc.diagnose.diagnosis.emulator_noise_scale = k;
         rep->emulator_noise_scale = k;
-        if (isnan(d->diagnose.diagnosis.threshold))
-            st = pilot_diagnose(&pl[0], AD_EFFECT_NONE, null_rec[0], &dummy, &pl[0].threshold, NULL, NULL);
+        for (int j = 0; j < npil && st == AD_OK && isnan(d->diagnose.diagnosis.threshold); j++)
+            st = pilot_diagnose(&pl[j], AD_EFFECT_NONE, null_rec[j], &dummy, &pl[j].threshold, NULL, NULL);
     }
-    for (int j = 1; j < npil && st == AD_OK; j++)
-        st = pilot_diagnose(&pl[j], AD_EFFECT_NONE, null_rec[j], &dummy, &pl[j].threshold, NULL, NULL);
     double thr[AD_RIG_PROOF_MAX_PILOTS];
     for (int j = 0; j < npil; j++)
         thr[j] = rep->pilot_threshold[j] = pl[j].threshold;
@@ -514,8 +531,8 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     }
     if (st == AD_OK && d->diagnose.log) {
         char line[320];
-        snprintf(line, sizeof line, "proof: pilot 0's null leaves %.4g N beyond the sensor against an emulator term of "
-                 "%.4g N: its scale %.4g; %d pilot(s), median threshold ΔBIC %.4g", rep->pilot_excess_N,
+        snprintf(line, sizeof line, "proof: the median pilot's null leaves %.4g N beyond the sensor against an emulator "
+                 "term of %.4g N: the term's scale %.4g; %d pilot(s), median threshold ΔBIC %.4g", rep->pilot_excess_N,
                  rep->pilot_term_N, rep->emulator_noise_scale, npil, rep->floor_threshold);
         d->diagnose.log(line, d->diagnose.user);
     }

@@ -113,12 +113,14 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
             }
             fprintf(f, " |\n");
         }
-    fprintf(f, "\nThe strength emulator's noise term (docs/diagnosis.md §2) was %s: pilot 0's null "
-               "residual leaves %.4g N beyond the sensor's noise (pooled RMS over the force channels) against a "
-               "term of %.4g N at its re-tuned strength; the floors and every case were diagnosed with the "
-               "term's scale %.4g.\n",
-            d->calibrate_emulator_noise ? "calibrated on pilot 0 (raised only)" : "not calibrated",
-            rep->pilot_excess_N, rep->pilot_term_N, rep->emulator_noise_scale);
+    fprintf(f, "\nThe strength emulator's noise term (docs/diagnosis.md §2) was %s. What each pilot's null "
+               "residual leaves beyond the sensor's noise (pooled RMS over the force channels) against the term at "
+               "its re-tuned strength:", d->calibrate_emulator_noise ? "calibrated on the pilots (the median of "
+               "their ratios, raised only)" : "not calibrated");
+    for (int j = 0; j < rep->floor_pilots; j++)
+        fprintf(f, "%s pilot %d %.4g N against %.4g N", j ? ";" : "", j, rep->pilot_excess_each_N[j],
+                rep->pilot_term_each_N[j]);
+    fprintf(f, ". The floors and every case were diagnosed with the term's scale %.4g.\n", rep->emulator_noise_scale);
     /* confusion matrix: truth rows, verdict columns */
     fprintf(f, "\n## Confusion matrix\n\nRows: the truth (pairs are listed separately below); columns: "
                "the verdict (an effect name: explained as that effect).\n\n| truth \\ verdict | no_mismatch |");
