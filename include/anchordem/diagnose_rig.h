@@ -158,10 +158,10 @@ typedef struct ad_rig_proof_def {
        (ad_diagnosis_null_excess, pooled over the force channels); the median of the pilots'
        ratios sets diagnose.diagnosis.emulator_noise_scale for the floors and every case
        (raised only: never below the def's); 0 (default): the def's scale as given. Off by
-       default: with one pilot on the test-scale rig the excess was 3.2 times the term on the
-       force (14.9 N), and the scale it gave made the nulls' whitened residuals structured
-       (2 of 4 nulls unexplained against 1 of 4); one held-out run is one realisation of a
-       chaotic error (docs/diagnosis.md §13) */
+       default: on the test-scale rig (three pilots, scale 2.91) it took the null false
+       positives from 2 of 15 to 0 of 15 but made three confident mistakes in 60 cases (a
+       creep and a rope taken for a sensor gain, a slack for a delay) where the uncalibrated
+       term made none but one (docs/diagnosis.md §13) */
     int calibrate_emulator_noise;
     /* pilot casts the floors are measured on, 1..AD_RIG_PROOF_MAX_PILOTS (default 3): pilot j
        is a DEM lab without effects on the model's seed j mod seeds (lab_casts_from_model;
