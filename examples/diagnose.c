@@ -13,7 +13,7 @@
  *       whose packing_seed is one of them is compared with that cast alone
  *     --noise-scale K: the strength emulator's noise term × K (default 1; (0, 100]);
  *       --no-anchor-pooling: each anchor channel its own term (default: the two share one)
- *     --noise-calibration (--prove): the term's scale calibrated on pilot 0 (default
+ *     --noise-calibration (--prove): the term's scale calibrated on the pilots (default
  *       off; --no-noise-calibration)
  *     --floor-pilots N (--prove): pilot casts the floors are the median over (default 3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]

@@ -168,7 +168,7 @@ typedef struct ad_rig_proof_def {
        else a seed no case uses), its bonds exp(+θ_sd) stronger for even j and exp(−θ_sd)
        for odd j. A parameter's floor is the median over the pilots (docs/diagnosis.md §12.2);
        with 1, the single pilot of the proofs before 2026-12-23. The emulator noise's
-       calibration uses pilot 0. */
+       calibration takes the median of the pilots' ratios. */
     int floor_pilots;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);
