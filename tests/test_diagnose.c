@@ -791,6 +791,36 @@ START_TEST(test_onset_sigma)
 }
 END_TEST
 
+/* The feature test counts a feature only where the recording bears the move out
+ * (dg_feature_shift_toward, docs/diagnosis.md §6): a candidate that moves the stiffness by
+ * 10 σ and the peak by 3 σ, on a recording whose stiffness is the baseline's and whose peak
+ * is the candidate's, is credited with the peak's 3 σ; with the recording nearer the
+ * candidate on both, with the 10 σ; without a recording (the floors' effect shift), with 10. */
+START_TEST(test_feature_shift_toward_recording)
+{
+    dg_features a, b, rec, sig;
+    memset(&a, 0, sizeof a);
+    memset(&b, 0, sizeof b);
+    memset(&sig, 0, sizeof sig);
+    sig.peak_N = sig.peak_time_s = sig.k0 = sig.onset_s = sig.residual_N = 1.0;
+    a.k0 = 10.0;     /* the candidate's stiffness, 10 σ from the baseline's 0 */
+    a.peak_N = 53.0; /* its peak, 3 σ above the baseline's 50 */
+    b.peak_N = 50.0;
+    rec = b;
+    rec.k0 = 0.4;      /* the recording: the baseline's stiffness */
+    rec.peak_N = 52.6; /* and nearly the candidate's peak */
+    const char *name;
+    ck_assert_double_eq_tol(dg_feature_shift_toward(&a, &b, &rec, &sig, &name), 3.0, 1e-12);
+    ck_assert_str_eq(name, "peak_N");
+    rec.k0 = 9.0;
+    ck_assert_double_eq_tol(dg_feature_shift_toward(&a, &b, &rec, &sig, &name), 10.0, 1e-12);
+    ck_assert_str_eq(name, "stiffness");
+    rec.k0 = 5.0; /* halfway: not nearer the candidate, not counted */
+    ck_assert_double_eq_tol(dg_feature_shift_toward(&a, &b, &rec, &sig, &name), 3.0, 1e-12);
+    ck_assert_double_eq_tol(dg_feature_shift(&a, &b, &sig, &name), 10.0, 1e-12);
+}
+END_TEST
+
 /* ---- an R effect through its emulator ---- */
 START_TEST(test_emulator_site_strength)
 {
@@ -1740,6 +1770,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_emulator_noise_scale_and_pooling);
     tcase_add_test(fit, test_structure_second_reading);
     tcase_add_test(fit, test_onset_sigma);
+    tcase_add_test(fit, test_feature_shift_toward_recording);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
     TCase *bad = tcase_create("bad_input");

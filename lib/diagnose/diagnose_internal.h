@@ -134,6 +134,10 @@ void dg_feature_sigma(const struct dg_cond *c, double onset_frac, dg_features *s
 /* The largest |feature(a) − feature(b)| / σ over the features; its name into name. */
 double dg_feature_shift(const dg_features *a, const dg_features *b, const dg_features *sig,
                         const char **name);
+/* The same over the features the recording rec supports: those whose recorded value is
+ * nearer to a's than to b's (rec NULL: every feature, as dg_feature_shift). */
+double dg_feature_shift_toward(const dg_features *a, const dg_features *b, const dg_features *rec,
+                               const dg_features *sig, const char **name);
 
 /* ---- the handle ---- */
 typedef struct dg_phases {

@@ -186,11 +186,19 @@ void dg_feature_sigma(const dg_cond *c, double onset_frac, dg_features *sig)
 double dg_feature_shift(const dg_features *a, const dg_features *b, const dg_features *sig,
                         const char **name)
 {
+    return dg_feature_shift_toward(a, b, NULL, sig, name);
+}
+
+double dg_feature_shift_toward(const dg_features *a, const dg_features *b, const dg_features *rec,
+                               const dg_features *sig, const char **name)
+{
     double best = 0;
     const char *which = "none";
+    /* with rec: only a feature the recording supports, nearer to a than to b */
 #define DG_SHIFT(field, label, cond)                                                          \
     do {                                                                                      \
-        if ((cond) && sig->field > 0 && isfinite(a->field) && isfinite(b->field)) {           \
+        if ((cond) && sig->field > 0 && isfinite(a->field) && isfinite(b->field) &&          \
+            (!rec || (isfinite(rec->field) && fabs(rec->field - a->field) < fabs(rec->field - b->field)))) { \
             const double z = fabs(a->field - b->field) / sig->field;                          \
             if (z > best) {                                                                   \
                 best = z;                                                                     \
@@ -200,12 +208,13 @@ double dg_feature_shift(const dg_features *a, const dg_features *b, const dg_fea
     } while (0)
     DG_SHIFT(peak_N, "peak_N", 1);
     DG_SHIFT(peak_time_s, "peak_time_s", 1);
-    DG_SHIFT(peak_x_m, "peak_displacement_m", a->has_x && b->has_x && sig->has_x);
+    DG_SHIFT(peak_x_m, "peak_displacement_m", a->has_x && b->has_x && sig->has_x && (!rec || rec->has_x));
     DG_SHIFT(k0, "stiffness", 1);
     DG_SHIFT(onset_s, "onset_s", 1);
     DG_SHIFT(residual_N, "residual_N", 1);
-    DG_SHIFT(offset_N, "offset_before_contact_N", a->has_offset && b->has_offset && sig->has_offset);
-    DG_SHIFT(asym, "anchor_asymmetry", a->has_asym && b->has_asym && sig->has_asym);
+    DG_SHIFT(offset_N, "offset_before_contact_N",
+             a->has_offset && b->has_offset && sig->has_offset && (!rec || rec->has_offset));
+    DG_SHIFT(asym, "anchor_asymmetry", a->has_asym && b->has_asym && sig->has_asym && (!rec || rec->has_asym));
 #undef DG_SHIFT
     if (name)
         *name = which;
