@@ -1294,6 +1294,21 @@ static ad_diagnosis *emu_diagnosis(const ad_diagnosis_def *def, const ad_recordi
     return d;
 }
 
+/* The null lab of the tests below: the analytic rig and its strength bank carrying field f
+ * (seed 1) of EMU_LAB_ERR_N at θ = EMU_NULL_THETA, and the lab there with the sensor noise of
+ * gen_noisy. */
+#define EMU_NULL_THETA 1.06
+static ad_recording *emu_null_lab(double th[2], ad_recording *rig[3], emu_field *f, ad_recording **base,
+                                  ad_recording *bank[2])
+{
+    emu_rig(th, rig);
+    emu_field_make(f, rig[0], 1.0, EMU_RHO_SMOOTH, 1);
+    f->kappa = EMU_LAB_ERR_N / emu_lin_error(f, EMU_NULL_THETA - 1, th[1] - 1);
+    const gen noise = gen_noisy();
+    emu_bank(rig, th, f, base, bank);
+    return emu_member(rig[0], rig[1], rig[2], th[0], th[1], EMU_NULL_THETA, f, &noise, 0);
+}
+
 /* The term's calibration on a held-out run and the anchors' pooling. (a) A null lab at
  * θ = 1.06 with a realisation error of EMU_LAB_ERR_N (as above): what its null leaves beyond
  * the sensor (ad_diagnosis_null_excess) is most of that error (TOL_EMU_EXCESS_LO..HI), and
@@ -1313,16 +1328,11 @@ static ad_diagnosis *emu_diagnosis(const ad_diagnosis_def *def, const ad_recordi
 START_TEST(test_emulator_noise_scale_and_pooling)
 {
     double th[2];
-    ad_recording *rig[3];
-    emu_rig(th, rig);
-    const double theta = 1.06, hp = th[1] - 1;
+    ad_recording *rig[3], *base, *bank[2];
     emu_field f;
-    emu_field_make(&f, rig[0], 1.0, EMU_RHO_SMOOTH, 1);
-    f.kappa = EMU_LAB_ERR_N / emu_lin_error(&f, theta - 1, hp);
+    ad_recording *rec = emu_null_lab(th, rig, &f, &base, bank);
+    const double theta = EMU_NULL_THETA, hp = th[1] - 1;
     gen noise = gen_noisy();
-    ad_recording *base, *bank[2];
-    emu_bank(rig, th, &f, &base, bank);
-    ad_recording *rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, 0);
     double term[2] = {0, 0}, threshold = NAN;
     for (int k = 0; k < 2; k++) {
         ad_diagnosis_def def = test_def();
@@ -1413,16 +1423,10 @@ END_TEST
 START_TEST(test_structure_second_reading)
 {
     double th[2];
-    ad_recording *rig[3];
-    emu_rig(th, rig);
-    const double theta = 1.06, hp = th[1] - 1, scale = 10.0;
+    ad_recording *rig[3], *base, *bank[2];
     emu_field f;
-    emu_field_make(&f, rig[0], 1.0, EMU_RHO_SMOOTH, 1);
-    f.kappa = EMU_LAB_ERR_N / emu_lin_error(&f, theta - 1, hp);
-    gen noise = gen_noisy();
-    ad_recording *base, *bank[2];
-    emu_bank(rig, th, &f, &base, bank);
-    ad_recording *rec = emu_member(rig[0], rig[1], rig[2], th[0], th[1], theta, &f, &noise, 0);
+    ad_recording *rec = emu_null_lab(th, rig, &f, &base, bank);
+    const double scale = 10.0;
     ad_diagnosis_def def = test_def();
     def.emulator_noise_scale = scale;
     ad_diagnosis *d = emu_diagnosis(&def, rec, base, bank, th);
