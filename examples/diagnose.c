@@ -13,8 +13,8 @@
  *       whose packing_seed is one of them is compared with that cast alone
  *     --noise-scale K: the strength emulator's noise term × K (default 1; (0, 100]);
  *       --no-anchor-pooling: each anchor channel its own term (default: the two share one)
- *     --noise-calibration (--prove): the term's scale calibrated on the pilots (default
- *       off; --no-noise-calibration)
+ *     --noise-calibration (--prove): the term's scale calibrated on the pilots (the
+ *       default since 2026-12-23; --no-noise-calibration: the scale as given)
  *     --floor-pilots N (--prove): pilot casts the floors are the median over (default 3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
  *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
@@ -90,7 +90,7 @@ static int diagnose_main(int argc, char **argv)
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1, first_seed = 0;
     double noise_scale = 1.0;
-    int noise_calibration = 0, anchor_pooling = 1, floor_pilots = -1;
+    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -196,7 +196,8 @@ static int diagnose_main(int argc, char **argv)
         pd.cases = cases;
         pd.seed = seed;
         pd.lab_casts_from_model = lab_casts_from_model;
-        pd.calibrate_emulator_noise = noise_calibration;
+        if (noise_calibration != -1)
+            pd.calibrate_emulator_noise = noise_calibration;
         if (floor_pilots != -1)
             pd.floor_pilots = floor_pilots; /* out of range: ad_rig_prove says so */
         if (theta_sd >= 0)

@@ -157,11 +157,14 @@ typedef struct ad_rig_proof_def {
        leaves beyond the sensor's noise against the term at its re-tuned strength
        (ad_diagnosis_null_excess, pooled over the force channels); the median of the pilots'
        ratios sets diagnose.diagnosis.emulator_noise_scale for the floors and every case
-       (raised only: never below the def's); 0 (default): the def's scale as given. Off by
-       default: on the test-scale rig (three pilots, scale 2.91) it took the null false
-       positives from 2 of 15 to 0 of 15 but made three confident mistakes in 60 cases (a
-       creep and a rope taken for a sensor gain, a slack for a delay) where the uncalibrated
-       term made none but one (docs/diagnosis.md §13) */
+       (raised only: never below the def's); 0: the def's scale as given. On by default since
+       2026-12-23: on the test-scale rig (three pilots, scale 2.91, features counted only
+       where the recording bears them out) over 120 cases it gave no null false positive
+       against 2 of 30 uncalibrated (one of them a site strength explained on a null), one
+       misattribution (a slack below its floor taken for a delay) against none, and seven
+       effects a floor against five (docs/diagnosis.md §13). The
+       report's emulator_noise_scale is then the scale to diagnose a user's recordings with
+       (diagnose.diagnosis.emulator_noise_scale, examples/diagnose --noise-scale). */
     int calibrate_emulator_noise;
     /* pilot casts the floors are measured on, 1..AD_RIG_PROOF_MAX_PILOTS (default 3): pilot j
        is a DEM lab without effects on the model's seed j mod seeds (lab_casts_from_model;

@@ -37,7 +37,7 @@ ad_rig_proof_def ad_rig_proof_def_default(void)
     d.sensor.noise_ar1 = 0.3;
     d.sensor.anchor_channels = 1;
     d.lab_seed0 = 1000;
-    d.calibrate_emulator_noise = 0; /* it trades false alarms for confident mistakes: docs/diagnosis.md §13 */
+    d.calibrate_emulator_noise = 1; /* on 120 cases: no false alarm, one mistake: docs/diagnosis.md §13 */
     d.floor_pilots = 3;
     return d;
 }
