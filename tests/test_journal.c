@@ -16,6 +16,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <gsl/gsl_sort.h>
+
 #include <anchordem/anchordem.h>
 #include <anchordem/diagnose_rig.h>
 
@@ -951,12 +953,7 @@ START_TEST(killed_proof_resumes_bit_identical)
             for (int j = 0; j < ref.floor_pilots; j++)
                 if (!isnan(ref.floor_pilot[j][e][k]))
                     v[m++] = ref.floor_pilot[j][e][k];
-            for (int i = 1; i < m; i++) /* insertion sort: a handful of values */
-                for (int q = i; q > 0 && v[q - 1] > v[q]; q--) {
-                    const double t = v[q];
-                    v[q] = v[q - 1];
-                    v[q - 1] = t;
-                }
+            gsl_sort(v, 1, (size_t)m);
             const double want = m > 0 && 2 * m >= ref.floor_pilots && isfinite(v[m / 2]) ? v[m / 2] : NAN;
             ck_assert_msg(same_bits(ref.floor[e][k], want) || (isnan(want) && isnan(ref.floor[e][k])),
                           "%s.%d: floor %.17g, the pilots' median %.17g", ad_effect_name(e), k, ref.floor[e][k], want);

@@ -270,6 +270,10 @@ static ad_status cond_setup(ad_diagnosis *d, dg_cond *c, const dg_trace *rec, co
     }
     c->n_seeds = n_seeds;
     dg_phases_find(c->y[DG_F], c->n, d->def.onset_fraction, &c->phases);
+    const double *yr[DG_NCH];
+    for (int ch = 0; ch < DG_NCH; ch++)
+        yr[ch] = c->has[ch] ? c->y[ch] : NULL;
+    dg_features_of(c->tg, yr, c->n, d->def.onset_fraction, &c->rec_feat);
     return AD_OK;
 }
 

@@ -170,6 +170,7 @@ typedef struct dg_cond {
     double emu_rho[DG_NCH], emu_loo_rms[DG_NCH], emu_s_at, emu_scale;
     double *kf_ku[DG_NCH], *kf_kz[DG_NCH], *kf_is[DG_NCH];
     dg_phases phases;
+    dg_features rec_feat;     /* the recorded curve's features (fixed once y is) */
     dg_emulator *emu[AD_EFFECT_COUNT];
     /* the null's re-tuning through DEM: the bond-strength emulator (NULL: a force scale) */
     dg_emulator *emu_s;

@@ -124,13 +124,11 @@ ad_status dg_map_build(ad_diagnosis *d)
     int nd = 0;
     for (int i = 0; i < d->n_cond; i++) {
         dg_cond *c = &d->cond[i];
-        const double *yr[DG_NCH], *yb[DG_NCH];
-        for (int ch = 0; ch < DG_NCH; ch++) {
-            yr[ch] = c->has[ch] ? c->y[ch] : NULL;
+        const double *yb[DG_NCH];
+        for (int ch = 0; ch < DG_NCH; ch++)
             yb[ch] = c->has[ch] ? c->base_g[ch] : NULL;
-        }
-        dg_features fr, fb, sg;
-        dg_features_of(c->tg, yr, c->n, of, &fr);
+        const dg_features fr = c->rec_feat;
+        dg_features fb, sg;
         dg_features_of(c->tg, yb, c->n, of, &fb);
         dg_feature_sigma(c, of, &sg);
         const double t0 = c->tg[0], t1 = c->tg[c->n - 1];

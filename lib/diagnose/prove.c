@@ -511,15 +511,13 @@ static void pilot_cast_def(const ad_rig_proof_def *d, const ad_rig_def *model, i
     out->soil.bond.critical_shear_stress_Pa *= f;
 }
 
-/* The floors' pilot cast j (prove_floor.c), kept beside the bank as bank/pilot_cast.csv
-   (j = 0) or bank/pilot_cast_<j>.csv under its own key (the model's hash, the cast's seed and
-   strength factor): run once, read back by a proof started again and by the shares of the
-   labs. */
-static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *model, unsigned long long h,
-                                 const char *dir, int kept_only, int j, ad_recording **out)
+/* The floors' pilot cast j (prove_floor.c), of rig pc (pilot_cast_def), kept beside the bank
+   as bank/pilot_cast.csv (j = 0) or bank/pilot_cast_<j>.csv under its own key (the model's
+   hash, the cast's seed and strength factor): run once, read back by a proof started again
+   and by the shares of the labs. */
+static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *model, ad_rig_def pc,
+                                 unsigned long long h, const char *dir, int kept_only, int j, ad_recording **out)
 {
-    ad_rig_def pc;
-    pilot_cast_def(d, model, j, &pc);
     const double f = pc.soil.bond.critical_normal_stress_Pa / model->soil.bond.critical_normal_stress_Pa;
     char path[1300], want[200], name[40];
     if (j == 0)
@@ -650,7 +648,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         pilot_cast_def(d, &model, j, &pc);
         rep->pilot_seed[j] = pc.bed.seed;
         rep->pilot_strength[j] = pc.soil.bond.critical_normal_stress_Pa / model.soil.bond.critical_normal_stress_Pa;
-        st = pilot_cast_kept(d, &model, h, dir, sharing, j, &pilot_cast[j]);
+        st = pilot_cast_kept(d, &model, pc, h, dir, sharing, j, &pilot_cast[j]);
     }
     if (st == AD_OK)
         st = pv_floors(d, &model, &bank, (const ad_recording *const *)pilot_cast, d->floor_pilots, &nz, rep);

@@ -488,25 +488,22 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     /* the thresholds: the def's, or the bootstrap of each null pilot's diagnosis; and what
        each null pilot leaves beyond the sensor's noise against the emulator's term */
     double ratio[AD_RIG_PROOF_MAX_PILOTS];
-    int nr = 0;
+    size_t who[AD_RIG_PROOF_MAX_PILOTS], nr = 0;
     for (int j = 0; j < npil && st == AD_OK; j++) {
         st = pilot_diagnose(&pl[j], AD_EFFECT_NONE, null_rec[j], &dummy, &pl[j].threshold, &rep->pilot_excess_each_N[j],
                             &rep->pilot_term_each_N[j]);
-        if (st == AD_OK && rep->pilot_term_each_N[j] > 0)
-            ratio[nr++] = rep->pilot_excess_each_N[j] / rep->pilot_term_each_N[j];
+        if (st == AD_OK && rep->pilot_term_each_N[j] > 0) {
+            ratio[nr] = rep->pilot_excess_each_N[j] / rep->pilot_term_each_N[j];
+            who[nr++] = (size_t)j;
+        }
     }
-    /* the median pilot's figures (pilot 0's with one) */
+    /* the median pilot's figures, by their ratio (pilot 0's with one) */
     if (st == AD_OK && nr > 0) {
-        double sorted[AD_RIG_PROOF_MAX_PILOTS];
-        memcpy(sorted, ratio, (size_t)nr * sizeof *sorted);
-        gsl_sort(sorted, 1, (size_t)nr);
-        const double med = sorted[nr / 2];
-        for (int j = 0; j < npil; j++)
-            if (rep->pilot_term_each_N[j] > 0 && rep->pilot_excess_each_N[j] / rep->pilot_term_each_N[j] == med) {
-                rep->pilot_excess_N = rep->pilot_excess_each_N[j];
-                rep->pilot_term_N = rep->pilot_term_each_N[j];
-                break;
-            }
+        size_t order[AD_RIG_PROOF_MAX_PILOTS];
+        gsl_sort_index(order, ratio, 1, nr);
+        const size_t m = who[order[nr / 2]];
+        rep->pilot_excess_N = rep->pilot_excess_each_N[m];
+        rep->pilot_term_N = rep->pilot_term_each_N[m];
     }
     /* the noise term's size, measured on the pilots: held-out DEM labs without effects, whose
        null residual beyond the sensor's noise is the emulator's realisation error itself; the

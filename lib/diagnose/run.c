@@ -156,13 +156,9 @@ ad_status dg_candidate_features(ad_diagnosis *d, const dg_fit *f, int against_fi
             cn[ch] = !c->has[ch] ? NULL : against_final ? c->final_g[ch] : c->null_g[ch];
         }
         AD_TRY(dg_model_eval(d, c, f, out));
-        dg_features fm, fnull, frec, sg;
+        dg_features fm, fnull, sg;
         dg_features_of(c->tg, cm, c->n, d->def.onset_fraction, &fm);
         dg_features_of(c->tg, cn, c->n, d->def.onset_fraction, &fnull);
-        const double *cr[DG_NCH];
-        for (int ch = 0; ch < DG_NCH; ch++)
-            cr[ch] = c->has[ch] ? c->y[ch] : NULL;
-        dg_features_of(c->tg, cr, c->n, d->def.onset_fraction, &frec);
         dg_feature_sigma(c, d->def.onset_fraction, &sg);
         /* a feature counts only where the recording bears the move out: its recorded value
            nearer to the candidate's than to the re-tuned baseline's. Without that a candidate
@@ -170,7 +166,7 @@ ad_status dg_candidate_features(ad_diagnosis *d, const dg_fit *f, int against_fi
            error after the first break) was credited with the move its fit makes in the
            loading stiffness, where the recording agrees with the baseline (2026-12-23) */
         const char *name;
-        const double z = dg_feature_shift_toward(&fm, &fnull, &frec, &sg, &name);
+        const double z = dg_feature_shift_toward(&fm, &fnull, &c->rec_feat, &sg, &name);
         if (z > cand->feature_sigma) {
             cand->feature_sigma = z;
             snprintf(cand->feature, sizeof cand->feature, "%s@%s", name, c->name);

@@ -330,7 +330,7 @@ ad_status dg_select(ad_diagnosis *d)
            feature by 2 σ, and a tilt, which fits far worse, does) */
         int better = -1;
         for (int k = 1; k < d->n_cand; k++)
-            if (k != best && ties(d, k, best, s->threshold) && d->cand[k].delta_bic > bc->delta_bic &&
+            if (ties(d, k, best, s->threshold) && d->cand[k].delta_bic > bc->delta_bic &&
                 (better < 0 || d->cand[k].delta_bic > d->cand[better].delta_bic))
                 better = k;
         if (better > 0)
