@@ -426,6 +426,58 @@ START_TEST(test_transform_delay_tilt)
 }
 END_TEST
 
+/* A pull-out: the rope taut while the probe moves at half its speed (F = k_r v t/2), then the
+ * probe flies free at twice the rope's speed on a slack rope (F = 0). A Coulomb bearing (or a
+ * tilt) reaches the rope only while it is taut: in the flight the force stays 0 and the
+ * friction slows the probe instead, x'(t) = x_b(t − δ) − a (t − δ − t_r)²/2 with
+ * a = μ g (m g sin(tilt)/m) and δ = μ m g/(k_r v) the taut states' shift. TOL_FLIGHT_X_M:
+ * the states are 10 µs apart, so the Euler sum of the deceleration is within a h t of the
+ * parabola (3e-7 m over the 10 ms flight), against a lag of 1.5e-4 m. */
+#define TOL_FLIGHT_X_M 1e-6
+START_TEST(test_transform_flight)
+{
+    const double kr = 2e5, v = 0.1, m = 1.0, h = 1e-5, t_r = 0.01;
+    static const char *const cols[] = {"time_s", "force_N", "displacement_m"};
+    ad_recording *base;
+    ck_assert_int_eq(ad_recording_create(cols, 3, &base), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(base, "rope_stiffness_N_m", kr), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(base, "rope_speed_m_s", v), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta_double(base, "probe_mass_kg", m), AD_OK);
+    for (int j = 0; j <= 2000; j++) {
+        const double t = j * h;
+        const double row[3] = {t, t < t_r ? kr * 0.5 * v * t : 0.0,
+                               t < t_r ? 0.5 * v * t : 0.5 * v * t_r + 2 * v * (t - t_r)};
+        ck_assert_int_eq(ad_recording_append(base, row), AD_OK);
+    }
+    ad_diag_rig rig = ad_diag_rig_default();
+    const double *tb = ad_recording_column_named(base, "time_s"), *xb = ad_recording_column_named(base, "displacement_m");
+    for (int e = 0; e < 2; e++) {
+        const double bearing[2] = {0.3, 0.0}, tilt[1] = {3.0};
+        const double W = m * 9.81 * (e == 0 ? 0.3 : sin(3.0 * PI / 180)), a = W / m, delta = W / (kr * v);
+        ad_recording *out;
+        ck_assert_int_eq(ad_effect_apply(e == 0 ? AD_EFFECT_BEARING : AD_EFFECT_TILT, e == 0 ? bearing : tilt, &rig,
+                                         base, &out), AD_OK);
+        size_t checked = 0;
+        for (int i = 0; i <= 2000; i++) {
+            const double q = tb[i];
+            if (q > t_r * 0.2 && q < t_r * 0.9) /* taut and sliding: + W */
+                ck_assert_close(col_at(out, "force_N", (size_t)i), kr * 0.5 * v * (q - delta) + W, 1e-6 * W,
+                                "taut: the rope carries the friction or the weight, N");
+            if (q < t_r + delta + 2 * h)
+                continue;
+            ck_assert_close(col_at(out, "force_N", (size_t)i), 0.0, TOL_FORCE_N, "flight: a slack rope carries nothing, N");
+            const double tq = q - delta, xq = xb[0] + 0.5 * v * t_r + 2 * v * (tq - t_r);
+            ck_assert_close(col_at(out, "displacement_m", (size_t)i), xq - 0.5 * a * (tq - t_r) * (tq - t_r),
+                            TOL_FLIGHT_X_M, "flight: slowed by the friction or the weight, m");
+            checked++;
+        }
+        ck_assert_uint_gt(checked, 900);
+        ad_recording_destroy(out);
+    }
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* RMS of force_N between two recordings on the same rows, relative to a's peak. */
 static double rel_rms(const ad_recording *a, const ad_recording *b)
 {
@@ -818,6 +870,58 @@ START_TEST(test_feature_shift_toward_recording)
     rec.k0 = 5.0; /* halfway: not nearer the candidate, not counted */
     ck_assert_double_eq_tol(dg_feature_shift_toward(&a, &b, &rec, &sig, &name), 3.0, 1e-12);
     ck_assert_double_eq_tol(dg_feature_shift(&a, &b, &sig, &name), 10.0, 1e-12);
+}
+END_TEST
+
+/* The loading rate (force against time over 10–50 % of the peak) beside the stiffness
+ * (against displacement): a line F = 2000 t with x = 0.01 t has the rate 2000 N/s and the
+ * stiffness 2e5 N/m, exactly. In the mismatch map a rope 0.6 as stiff on a linear soil
+ * k_s = 1e5 N/m lowers the rate to v k_s k_r/(k_s + k_r) (series springs) and leaves the force
+ * against the probe's displacement as it was (the rope is outside the probe). */
+START_TEST(test_loading_rate)
+{
+    enum { N = 101 };
+    double t[N], f[N], x[N];
+    for (int i = 0; i < N; i++) {
+        t[i] = 1e-3 * i;
+        f[i] = i <= 50 ? 2000 * t[i] : 2000 * (0.1 - t[i]); /* peak 100 N at 50 ms */
+        x[i] = 0.01 * t[i];
+    }
+    const double *ch[DG_NCH] = {f, x, NULL, NULL};
+    dg_features fx;
+    dg_features_of(t, ch, N, 0.05, &fx);
+    ck_assert_double_eq_tol(fx.load_rate, 2000.0, TOL_EXACT_REL * 2000);
+    ck_assert_double_eq_tol(fx.k0, 2e5, TOL_EXACT_REL * 2e5);
+    const double *ch_f[DG_NCH] = {f, NULL, NULL, NULL};
+    dg_features_of(t, ch_f, N, 0.05, &fx); /* no displacement: the stiffness is the rate */
+    ck_assert_double_eq_tol(fx.k0, 2000.0, TOL_EXACT_REL * 2000);
+    ck_assert(isnan(fx.load_rate));
+
+    ad_diagnosis_def def = test_def();
+    def.effects = 0;
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    gen gb = gen_default();
+    gb.linear_ks = 1e5;
+    ad_recording *base = gen_run(&gb);
+    gen gr = gen_noisy();
+    gr.linear_ks = 1e5;
+    gr.k_rope = 0.6 * 2e5;
+    ad_recording *rec = gen_run(&gr);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ad_mismatch m;
+    const double ks = 1e5, kr = 2e5, kr2 = 0.6 * 2e5;
+    const double drate = gb.v * (ks * kr2 / (ks + kr2) - ks * kr / (ks + kr)); /* −1212 N/s */
+    ck_assert_ptr_nonnull(map_find(d, 0, "loading_rate_N_s", &m));
+    ck_assert_close(m.delta, drate, 3 * m.sigma, "a soft rope lowers the loading rate, N/s (3 sigma)");
+    ck_assert_msg(m.size_sigma < -10, "the rate's change is %g sigma", m.size_sigma);
+    ck_assert_ptr_nonnull(map_find(d, 0, "stiffness_N_m", &m));
+    ck_assert_close(m.delta, 0.0, 3 * m.sigma, "and not the force against displacement, N/m (3 sigma)");
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
 }
 END_TEST
 
@@ -1756,6 +1860,7 @@ Suite *suite_diagnose(void)
     tcase_set_timeout(tr, AD_TEST_TIMEOUT_S);
     tcase_add_test(tr, test_transform_rope_linear);
     tcase_add_test(tr, test_transform_delay_tilt);
+    tcase_add_test(tr, test_transform_flight);
     tcase_add_test(tr, test_transform_vs_solver);
     suite_add_tcase(s, tr);
     TCase *fit = tcase_create("recovery");
@@ -1775,6 +1880,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_structure_second_reading);
     tcase_add_test(fit, test_onset_sigma);
     tcase_add_test(fit, test_feature_shift_toward_recording);
+    tcase_add_test(fit, test_loading_rate);
     tcase_add_test(fit, test_two_conditions_report);
     suite_add_tcase(s, fit);
     TCase *bad = tcase_create("bad_input");

@@ -124,6 +124,9 @@ void dg_whiten(const double *r, size_t n, double sigma, double rho, double *e);
 typedef struct dg_features {
     double peak_N, peak_time_s, peak_x_m, k0, onset_s, offset_N, asym;
     double residual_N; /* mean force over the last 10 % of the rows (the plateau) */
+    double load_rate;  /* N/s: force against time over 10–50 % of the peak, where k0 is the
+                          slope against displacement (NaN without a displacement channel);
+                          the mismatch map's, not the acceptance's */
     int has_x, has_asym, has_offset;
 } dg_features;
 void dg_features_of(const double *t, const double *const ch[DG_NCH], size_t n, double onset_frac,

@@ -5,6 +5,24 @@
 
 #include "diagnose/diagnose_internal.h"
 
+/* least-squares slope of f against a over the rows of [i0, ip] whose force lies within
+   10–50 % of f[ip] */
+static double loading_slope(const double *a, const double *f, size_t i0, size_t ip)
+{
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    size_t m = 0;
+    for (size_t i = i0; i <= ip; i++)
+        if (f[i] >= 0.1 * f[ip] && f[i] <= 0.5 * f[ip]) {
+            sx += a[i];
+            sy += f[i];
+            sxx += a[i] * a[i];
+            sxy += a[i] * f[i];
+            m++;
+        }
+    const double den = m * sxx - sx * sx;
+    return m >= 2 && den > 0 ? (m * sxy - sx * sy) / den : NAN;
+}
+
 void dg_features_of(const double *t, const double *const ch[DG_NCH], size_t n, double onset_frac,
                     dg_features *out)
 {
@@ -36,20 +54,15 @@ void dg_features_of(const double *t, const double *const ch[DG_NCH], size_t n, d
     out->has_x = x != NULL;
     if (x)
         out->peak_x_m = x[ip] - x[0];
-    /* initial stiffness: slope of force against displacement (else time), 10–50 % of peak */
-    const double *a = x ? x : t;
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    m = 0;
-    for (size_t i = i0; i <= ip; i++)
-        if (f[i] >= 0.1 * f[ip] && f[i] <= 0.5 * f[ip]) {
-            sx += a[i];
-            sy += f[i];
-            sxx += a[i] * a[i];
-            sxy += a[i] * f[i];
-            m++;
-        }
-    const double den = m * sxx - sx * sx;
-    out->k0 = m >= 2 && den > 0 ? (m * sxy - sx * sy) / den : NAN;
+    /* initial stiffness: slope of force against displacement (else time), 10–50 % of peak;
+       with a displacement, the slope against time too (the loading rate, for the map): a
+       rope or rig compliance outside the probe lowers the rate, k_r k_s/(k_r + k_s) v, and
+       leaves the force against the probe's displacement as it was; a sensor gain scales both.
+       The rate is not among the acceptance's features (dg_feature_shift_toward): there it
+       gave a sensor gain of 0.93 fitted to a rope 0.905 as stiff the 2 σ move it lacked
+       (docs/diagnosis.md §13, 2026-12-24) */
+    out->k0 = loading_slope(x ? x : t, f, i0, ip);
+    out->load_rate = x ? loading_slope(t, f, i0, ip) : NAN;
     if (ch[DG_A1] && ch[DG_A2]) {
         const double s = ch[DG_A1][ip] + ch[DG_A2][ip];
         out->has_asym = s > 0;
@@ -155,7 +168,20 @@ void dg_feature_sigma(const dg_cond *c, double onset_frac, dg_features *sig)
         }
     const double sxx = m ? s2 - s1 * s1 / m : 0;
     const double infl = sqrt((1 + rho) / (1 - rho)); /* AR(1): fewer independent points */
-    sig->k0 = sxx > 0 ? lr_sd(c, DG_F, i10, i50 + 1, infl) / sqrt(sxx) : INFINITY;
+    const double sd_load = lr_sd(c, DG_F, i10, i50 + 1, infl);
+    sig->k0 = sxx > 0 ? sd_load / sqrt(sxx) : INFINITY;
+    /* the loading rate: the same over the rows' times */
+    sig->load_rate = NAN;
+    if (c->has[DG_X]) {
+        double t1 = 0, t2 = 0;
+        for (size_t i = 0; i <= ip; i++)
+            if (f[i] >= 0.1 * f[ip] && f[i] <= 0.5 * f[ip]) {
+                t1 += t[i];
+                t2 += t[i] * t[i];
+            }
+        const double stt = m ? t2 - t1 * t1 / m : 0;
+        sig->load_rate = stt > 0 ? sd_load / sqrt(stt) : INFINITY;
+    }
     /* onset: σ over the loading rate between the onset and 50 % of the peak, with the
        sampling's own share: the crossing is interpolated between two rows (dg_features_of),
        so it is not quantised to the row spacing dt, but where the curve bends within a row

@@ -143,6 +143,9 @@ ad_status dg_map_build(ad_diagnosis *d)
         AD_TRY(push(d, i, c->has[DG_X] ? DG_X : DG_F, AD_PHASE_LOADING,
                     c->has[DG_X] ? "stiffness_N_m" : "stiffness_N_s", fr.k0 - fb.k0, sg.k0,
                     SPAN(AD_PHASE_LOADING)));
+        if (c->has[DG_X]) /* against time: a compliance outside the probe shows here alone */
+            AD_TRY(push(d, i, DG_F, AD_PHASE_LOADING, "loading_rate_N_s", fr.load_rate - fb.load_rate,
+                        sg.load_rate, SPAN(AD_PHASE_LOADING)));
         AD_TRY(push(d, i, DG_F, AD_PHASE_TOE, "onset_delay_s", fr.onset_s - fb.onset_s, sg.onset_s,
                     SPAN(AD_PHASE_TOE)));
         AD_TRY(push(d, i, DG_F, AD_PHASE_RESIDUAL, "residual_N", fr.residual_N - fb.residual_N,

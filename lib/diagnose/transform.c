@@ -20,8 +20,10 @@
  *   bearing:      F' += μ N tanh(ẋ/v0) + c ẋ, N = m g (regularised Coulomb, as
  *                 ad_bearing_friction; the probe's speed ẋ from displacement_m, else from
  *                 the rope kinematics ẋ = v − Ḟ/k_r, in the transformed timing by fixed-point
- *                 iteration)
- *   tilt:         F' += m g sin(tilt) in the states where the rope is taut (the probe is
+ *                 iteration), in the states where the rope is taut (F > 0): a slack rope
+ *                 carries nothing, the friction slows the probe's flight instead
+ *   tilt:         F' += m g sin(tilt) in the states where the rope is taut, F > 0 after the
+ *                 first contact (the probe is
  *                 pressed toward the wall; once the rope is taut it carries that weight too;
  *                 before, the wall does, so nothing is seen — unlike a sensor offset). The
  *                 rope takes the step up while the probe is held: a linear ramp in time.
@@ -138,6 +140,41 @@ static void sample(const double *tn, size_t m, const double *const *ys, double *
     }
 }
 
+/* The probe's flights after a pull-out (states after the first contact where the rope is
+ * slack): no rope equation holds there, the probe flies ahead of the rope on its own. It
+ * leaves when its last taut state is reached, so each flight state keeps that state's
+ * shift of time, and the bearing's friction and the tilt's weight, which the rope no longer
+ * carries, slow it: Δv' = −(μN tanh(u/v0) + c u + m g sin(tilt))/m at the speed
+ * u = ẋ_b + Δv ≥ 0 (friction stops the probe, it does not pull it back), integrated over the
+ * baseline's states (semi-implicit Euler), x' = x + Δx. A flight slowed enough for the rope
+ * to catch up would be taut again: the baseline has no such state, so that is not modelled
+ * (at test scale the probe leaves at twice the rope's speed and loses a tenth of it). */
+static void flights(const double *tb, const double *fb, const double *xb, size_t j_taut, size_t m,
+                    const dg_tparams *p, const dg_rig *rig, dg_work *w)
+{
+    size_t last = j_taut;
+    double dv = 0, dxf = 0;
+    for (size_t j = j_taut; j < m; j++) {
+        if (fb[j] > 0) {
+            last = j;
+            dv = dxf = 0;
+            continue;
+        }
+        const double h = tb[j] - tb[j - 1];
+        const double ub = h > 0 ? (xb[j] - xb[j - 1]) / h : 0.0;
+        double u = ub + dv;
+        if (u > 0) {
+            const double a = (p->coulomb * tanh(u / rig->v0) + p->viscous_N_s_m * u + p->tilt_N) / rig->mass_kg;
+            dv -= a * h;
+            if (ub + dv < 0)
+                dv = -ub;
+        }
+        dxf += dv * h;
+        w->x[j] += dxf;
+        w->tn[j] = tb[j] + (w->tn[last] - tb[last]);
+    }
+}
+
 ad_status dg_transform(const dg_trace *src, const dg_tparams *p, const dg_rig *rig,
                        const double *tg, size_t n, double *const out[DG_NCH], dg_work *w)
 {
@@ -183,15 +220,24 @@ ad_status dg_transform(const dg_trace *src, const dg_tparams *p, const dg_rig *r
         for (size_t j = 0; j < m; j++) {
             const double fs = p->strength * fb[j];
             double f = fs;
-            if (bearing)
+            /* the bearing's friction and the tilt's weight reach the rope only where it is
+               taut: after a pull-out the probe flies ahead of a slack rope (at test scale at
+               twice the rope's speed) and the friction slows the flight; the rope carries
+               nothing. Until 2026-12-24 both were added in those states too: a Coulomb
+               bearing of 0.295 m g showed 3.2 N on a slack rope where the DEM run with it
+               has none (docs/diagnosis.md §13) */
+            const int taut = j >= j_taut && fb[j] > 0;
+            if (bearing && taut)
                 f += p->coulomb * tanh(w->xdot[j] / rig->v0) + p->viscous_N_s_m * w->xdot[j];
-            if (j >= j_taut)
+            if (taut)
                 f += p->tilt_N;
             const double dx = p->compliance_m_N * fs;
             w->f[j] = f;
             w->x[j] = (xb ? xb[j] : 0.0) + dx;
             w->tn[j] = (j == j_slack ? t_taut : tb[j]) + (p->slack_m + dx + f / kn - fb[j] / kr) / v;
         }
+        if ((bearing || p->tilt_N != 0.0) && xb && rig->mass_kg > 0)
+            flights(tb, fb, xb, j_taut, m, p, rig, w);
     }
     for (size_t j = 0; j < m; j++) {
         w->a1[j] = src->ch[DG_A1] ? p->strength * src->ch[DG_A1][j] : 0.0;
