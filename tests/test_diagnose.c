@@ -478,6 +478,44 @@ START_TEST(test_transform_flight)
 }
 END_TEST
 
+/* The anchor joints deflect under the anchors' reactions, not under the rope's force: a
+ * linear pull F = k_s x (k_s = 1e5 N/m) whose anchors carry half of F (the legs the rest) is
+ * seen through a compliance C at x' = F/k_s + C (a1 + a2) = F (1/k_s + C/2), exactly; without
+ * the anchor channels the whole of F goes through the joints, x' = F (1/k_s + C). The DEM's
+ * pull at test scale has its anchors unloaded while the rope rises to 35 N (§3). */
+START_TEST(test_transform_compliance_anchor_reactions)
+{
+    const double kr = 2e5, v = 0.1, ks = 1e5, C = 2e-6, h = 1e-5;
+    for (int with_anchors = 1; with_anchors >= 0; with_anchors--) {
+        static const char *const cols[] = {"time_s", "force_N", "displacement_m", "anchor1_force_N", "anchor2_force_N"};
+        ad_recording *base;
+        ck_assert_int_eq(ad_recording_create(cols, with_anchors ? 5 : 3, &base), AD_OK);
+        ck_assert_int_eq(ad_recording_set_meta_double(base, "rope_stiffness_N_m", kr), AD_OK);
+        ck_assert_int_eq(ad_recording_set_meta_double(base, "rope_speed_m_s", v), AD_OK);
+        for (int j = 0; j <= 1000; j++) {
+            const double t = j * h, F = v * t * ks * kr / (ks + kr); /* series springs */
+            const double row[5] = {t, F, F / ks, 0.25 * F, 0.25 * F};
+            ck_assert_int_eq(ad_recording_append(base, row), AD_OK);
+        }
+        ad_diag_rig rig = ad_diag_rig_default();
+        ad_recording *out;
+        const double c[1] = {C};
+        ck_assert_int_eq(ad_effect_apply(AD_EFFECT_ANCHOR_COMPLIANCE, c, &rig, base, &out), AD_OK);
+        const double want = 1.0 / ks + (with_anchors ? 0.5 : 1.0) * C;
+        size_t checked = 0;
+        for (size_t i = 10; i < 900; i++) {
+            const double F = col_at(out, "force_N", i), x = col_at(out, "displacement_m", i);
+            ck_assert_close(x, want * F, TOL_EXACT_REL * want * F + 1e-15,
+                            with_anchors ? "x' = F/k_s + C (a1 + a2), m" : "x' = F (1/k_s + C) without anchor channels, m");
+            checked++;
+        }
+        ck_assert_uint_gt(checked, 800);
+        ad_recording_destroy(out);
+        ad_recording_destroy(base);
+    }
+}
+END_TEST
+
 /* RMS of force_N between two recordings on the same rows, relative to a's peak. */
 static double rel_rms(const ad_recording *a, const ad_recording *b)
 {
@@ -1861,6 +1899,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(tr, test_transform_rope_linear);
     tcase_add_test(tr, test_transform_delay_tilt);
     tcase_add_test(tr, test_transform_flight);
+    tcase_add_test(tr, test_transform_compliance_anchor_reactions);
     tcase_add_test(tr, test_transform_vs_solver);
     suite_add_tcase(s, tr);
     TCase *fit = tcase_create("recovery");

@@ -15,8 +15,9 @@
  * Per effect (sources and reasoning):
  *   strength s:   F' = s F, anchors s·a (the soil law scaled; the calibration's uncertainty)
  *   rope:         k'_r = f k_r, Δs = slack (series springs: 1/k = 1/k_soil + 1/k_r)
- *   anchor joint: x' = x + C·sF (a series spring at the anchors: the probe's displacement
- *                 includes its deflection; the rope equation then sees the softened law)
+ *   anchor joint: x' = x + C·s(a1 + a2), the anchors' reactions (a series spring at the
+ *                 anchor joints: the probe's displacement includes their deflection; the rope
+ *                 equation then sees the softened law); C·sF without the anchor channels
  *   bearing:      F' += μ N tanh(ẋ/v0) + c ẋ, N = m g (regularised Coulomb, as
  *                 ad_bearing_friction; the probe's speed ẋ from displacement_m, else from
  *                 the rope kinematics ẋ = v − Ḟ/k_r, in the transformed timing by fixed-point
@@ -231,7 +232,11 @@ ad_status dg_transform(const dg_trace *src, const dg_tparams *p, const dg_rig *r
                 f += p->coulomb * tanh(w->xdot[j] / rig->v0) + p->viscous_N_s_m * w->xdot[j];
             if (taut)
                 f += p->tilt_N;
-            const double dx = p->compliance_m_N * fs;
+            /* the joints deflect under the anchors' reactions, where the baseline has them:
+               the soil holds the legs as well, and early in a pull it carries the rope's
+               force with the anchors unloaded (test scale: 35 N, the anchors 0.1 N) */
+            const double fa = src->ch[DG_A1] && src->ch[DG_A2] ? p->strength * (src->ch[DG_A1][j] + src->ch[DG_A2][j]) : fs;
+            const double dx = p->compliance_m_N * fa;
             w->f[j] = f;
             w->x[j] = (xb ? xb[j] : 0.0) + dx;
             w->tn[j] = (j == j_slack ? t_taut : tb[j]) + (p->slack_m + dx + f / kn - fb[j] / kr) / v;
