@@ -154,34 +154,26 @@ void dg_feature_sigma(const dg_cond *c, double onset_frac, dg_features *sig)
         sig->peak_x_m = sqrt(sx * sx + 0.25 * (x[b] - x[a]) * (x[b] - x[a]));
         sig->has_x = 1;
     }
-    /* stiffness: the least-squares slope's standard error σ/√Σ(a − ā)² over 10–50 % */
+    /* stiffness: the least-squares slope's standard error σ/√Σ(a − ā)² over 10–50 %; the
+       loading rate's (with a displacement) the same over the rows' times */
     const double *ab = c->has[DG_X] ? c->y[DG_X] : t;
-    double s1 = 0, s2 = 0;
+    double s1 = 0, s2 = 0, t1 = 0, t2 = 0;
     size_t m = 0, i50 = ip, i10 = ip;
     for (size_t i = 0; i <= ip; i++)
         if (f[i] >= 0.1 * f[ip] && f[i] <= 0.5 * f[ip]) {
             s1 += ab[i];
             s2 += ab[i] * ab[i];
+            t1 += t[i];
+            t2 += t[i] * t[i];
             m++;
             i50 = i;
             i10 = i < i10 ? i : i10;
         }
-    const double sxx = m ? s2 - s1 * s1 / m : 0;
+    const double sxx = m ? s2 - s1 * s1 / m : 0, stt = m ? t2 - t1 * t1 / m : 0;
     const double infl = sqrt((1 + rho) / (1 - rho)); /* AR(1): fewer independent points */
     const double sd_load = lr_sd(c, DG_F, i10, i50 + 1, infl);
     sig->k0 = sxx > 0 ? sd_load / sqrt(sxx) : INFINITY;
-    /* the loading rate: the same over the rows' times */
-    sig->load_rate = NAN;
-    if (c->has[DG_X]) {
-        double t1 = 0, t2 = 0;
-        for (size_t i = 0; i <= ip; i++)
-            if (f[i] >= 0.1 * f[ip] && f[i] <= 0.5 * f[ip]) {
-                t1 += t[i];
-                t2 += t[i] * t[i];
-            }
-        const double stt = m ? t2 - t1 * t1 / m : 0;
-        sig->load_rate = stt > 0 ? sd_load / sqrt(stt) : INFINITY;
-    }
+    sig->load_rate = !c->has[DG_X] ? NAN : stt > 0 ? sd_load / sqrt(stt) : INFINITY;
     /* onset: σ over the loading rate between the onset and 50 % of the peak, with the
        sampling's own share: the crossing is interpolated between two rows (dg_features_of),
        so it is not quantised to the row spacing dt, but where the curve bends within a row
