@@ -24,10 +24,10 @@
  *                 iteration), in the states where the rope is taut (F > 0): a slack rope
  *                 carries nothing, the friction slows the probe's flight instead
  *   tilt:         F' += m g sin(tilt) in the states where the rope is taut, F > 0 after the
- *                 first contact (the probe is
- *                 pressed toward the wall; once the rope is taut it carries that weight too;
- *                 before, the wall does, so nothing is seen — unlike a sensor offset). The
- *                 rope takes the step up while the probe is held: a linear ramp in time.
+ *                 first contact (the probe is pressed toward the wall; once the rope is taut
+ *                 it carries that weight too; before, the wall does, so nothing is seen —
+ *                 unlike a sensor offset; in a flight the weight slows the probe instead).
+ *                 The rope takes the step up while the probe is held: a linear ramp in time.
  *                 The soil's preload shift W/k0 of the displacement is neglected.
  *   sensor:       F_meas = g F + F0 (applied last, force channel only)
  *   delay:        F_meas(t) = F(t − τ) (force channel only; a sensor or acquisition lag). */
