@@ -47,6 +47,7 @@ typedef struct gen {
     double gain, offset, delay; /* sensor */
     double clip_frac;         /* out of catalogue: clip the force at clip_frac·peak */
     double stick_amp, stick_period; /* out of catalogue: sawtooth after the onset */
+    double wave_amp, wave_period;   /* out of the transforms: a smooth wave after the onset */
     double t_end;
     size_t n;
     double noise_F, noise_X, noise_A, rho; /* AR(1) noise sd and coefficient */
@@ -150,6 +151,8 @@ static ad_recording *gen_run(const gen *g)
             const double ph = fmod(t - onset, g->stick_period) / g->stick_period;
             F += g->stick_amp * (ph - 0.5);
         }
+        if (g->wave_amp > 0 && onset >= 0)
+            F += g->wave_amp * sin(2 * PI * (t - onset) / g->wave_period);
         const double a1 = af[j] + w * (af[j + 1] - af[j]);
         double row[5] = {t, F, xf[j] + w * (xf[j + 1] - xf[j]), a1, a1 * g->a2_factor};
         for (int c = 0; c < 4; c++) {
@@ -772,6 +775,68 @@ START_TEST(test_out_of_catalogue)
 }
 END_TEST
 
+/* ---- the DEM re-run as the judge of the structure a transform leaves ---- */
+/* The recording: a 100 µm larger slack and a smooth wave after the onset (what a transform
+ * of one run cannot make: the DEM's break sequence changing with the rope). The rope
+ * transform takes the slack (accepted) and leaves the wave: UNEXPLAINED, rope partial. A
+ * "re-run" at the fitted values without the wave (the simulator lacks that physics too)
+ * must leave it so; a re-run that holds it (the simulator has what the transform lacks)
+ * leaves the sensor's AR(1) noise alone, its RMS the noise's sd: EXPLAINED, confirmed by the
+ * re-run, the slack kept from the fit. */
+START_TEST(test_confirm_by_rerun)
+{
+    gen gb = gen_default();
+    ad_recording *base = gen_run(&gb);
+    gen g = gen_noisy();
+    g.slack = 3e-4;
+    g.wave_amp = 3.0;
+    g.wave_period = 0.02;
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.partial_effect == AD_EFFECT_ROPE,
+                  "verdict %s, partial %s (%s)", ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect),
+                  s.message);
+    ad_candidate c;
+    for (int k = 0; k < ad_diagnosis_candidate_count(d); k++)
+        if (ad_diagnosis_candidate_get(d, k, &c) == AD_OK && c.effect == AD_EFFECT_ROPE)
+            break;
+    ck_assert_int_eq(c.effect, AD_EFFECT_ROPE);
+    ck_assert_msg(fabs(c.params[1] - 1e-4) < TOL_PARAM_REL * 1e-4, "slack %g, planted 1e-4 more", c.params[1]);
+    /* a re-run without the physics the transform missed: no confirmation */
+    gen r1 = gen_default();
+    r1.slack = gb.slack + c.params[1];
+    r1.k_rope = gb.k_rope * c.params[0];
+    ad_recording *run = gen_run(&r1);
+    ad_rescore rs;
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(rs.residual_structured, 1);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_int_eq(s.verdict, AD_VERDICT_UNEXPLAINED);
+    ck_assert_int_eq(s.confirmed_by_rerun, 0);
+    ad_recording_destroy(run);
+    /* a re-run that has it: confirmed */
+    r1.wave_amp = g.wave_amp;
+    r1.wave_period = g.wave_period;
+    run = gen_run(&r1);
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_ROPE && s.confirmed_by_rerun,
+                  "verdict %s, effect %s (%s)", ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    ck_assert_msg(fabs(s.params[1] - 1e-4) < TOL_PARAM_REL * 1e-4, "slack %g after the confirmation", s.params[1]);
+    ck_assert_msg(fabs(s.rms_after_N / g.noise_F - 1) < TOL_SIGMA_REL * 2, "RMS after %g N, noise %g N",
+                  s.rms_after_N, g.noise_F);
+    /* confirmed: nothing left to confirm */
+    ck_assert_int_eq(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs), AD_ERR_STATE);
+    ad_recording_destroy(run);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* ---- the mismatch map ---- */
 static const ad_mismatch *map_find(const ad_diagnosis *d, int cond, const char *kind, ad_mismatch *m)
 {
@@ -1106,9 +1171,38 @@ START_TEST(test_strength_bank_null)
                           ad_verdict_name(s.verdict), s.message);
             ck_assert_msg(fabs(s.strength_scale - theta) <= TOL_STRENGTH, "re-tuned strength %g, lab %g",
                           s.strength_scale, theta);
-        } else /* the force scale cannot re-tune it: something is (wrongly) found */
+            ck_assert_int_eq(s.strength_banked, 1);
+            /* a re-run made at the lab's strength (a DEM run at every fitted value): scored at
+               that strength, the strength stays there and the residual is the noise; scored
+               as if made at 1, the bank's change would count the strength twice, so the fit
+               undoes it (s back at 1) */
+            gen gt = gen_theta(theta);
+            ad_recording *rerun = gen_run(&gt);
+            ad_rescore rs;
+            ck_assert_msg(ad_diagnosis_rescore_at(d, AD_EFFECT_ROPE, (const ad_recording *const *)&rerun, 1, theta,
+                                                  &rs) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+            ck_assert_msg(fabs(rs.strength_scale - theta) <= TOL_STRENGTH, "re-run at %g: strength %g", theta,
+                          rs.strength_scale);
+            ck_assert_msg(fabs(rs.rms_rerun_N / gr.noise_F - 1) < 2 * TOL_SIGMA_REL, "re-run at %g: RMS %g N, noise %g N",
+                          theta, rs.rms_rerun_N, gr.noise_F);
+            ck_assert_msg(ad_diagnosis_rescore(d, AD_EFFECT_ROPE, (const ad_recording *const *)&rerun, 1, &rs) == AD_OK,
+                          "%s", ad_diagnosis_errmsg(d));
+            ck_assert_msg(fabs(rs.strength_scale - 1.0) <= TOL_STRENGTH, "re-run at %g scored at 1: strength %g",
+                          theta, rs.strength_scale);
+            /* a strength outside the bank's span */
+            ck_assert_int_eq(ad_diagnosis_rescore_at(d, AD_EFFECT_ROPE, (const ad_recording *const *)&rerun, 1, 0.3, &rs),
+                             AD_ERR_INVALID);
+            ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "strength = 0.3; must be within"));
+            ad_recording_destroy(rerun);
+        } else { /* the force scale cannot re-tune it: something is (wrongly) found */
             ck_assert_msg(s.verdict != AD_VERDICT_NO_MISMATCH, "force scale: verdict %s (%s)",
                           ad_verdict_name(s.verdict), s.message);
+            ck_assert_int_eq(s.strength_banked, 0);
+            ad_rescore rs;
+            ck_assert_int_eq(ad_diagnosis_rescore_at(d, AD_EFFECT_ROPE, (const ad_recording *const *)&rec, 1, theta, &rs),
+                             AD_ERR_INVALID); /* a force scale has no strength to run at */
+            ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "must be 1 (a condition has no strength bank)"));
+        }
         ad_diagnosis_destroy(d);
     }
     /* bad input */
@@ -1909,6 +2003,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_confounded_ambiguous);
     tcase_add_test(fit, test_null_data);
     tcase_add_test(fit, test_out_of_catalogue);
+    tcase_add_test(fit, test_confirm_by_rerun);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_emulator_beyond_its_bank);

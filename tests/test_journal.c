@@ -912,6 +912,23 @@ START_TEST(killed_proof_resumes_bit_identical)
     if (isfinite(ref.floor[AD_EFFECT_SENSOR][1]))
         ck_assert_msg(fabs(ref.plant_max[AD_EFFECT_SENSOR][1] - 0.8 * log1p(0.25)) < 1e-12, "gain cap %.17g",
                       ref.plant_max[AD_EFFECT_SENSOR][1]);
+    /* every case recording declares the model's rig and a sensor as calibrated: the planted
+       rope, sensor settings and disturbances are in answers.csv only */
+    for (int i = 0; i < d.cases; i++) {
+        snprintf(a, sizeof a, "%s/cases/case_%03d.csv", ref_dir, i);
+        ad_recording *cr = NULL;
+        ad_read_error re;
+        ck_assert_msg(ad_recording_read(a, &cr, &re) == AD_OK, "%s", ad_last_error());
+        double k = 0, slack = -1;
+        ck_assert_int_eq(ad_recording_meta_double(cr, "rope_stiffness_N_m", &k), AD_OK);
+        ck_assert_int_eq(ad_recording_meta_double(cr, "rope_slack_m", &slack), AD_OK);
+        ck_assert_msg(k == rig.rope_stiffness_N_m && slack == rig.rope_slack_m, "case %d declares rope %.17g N/m, "
+                      "slack %.17g m; the model's %.17g, %.17g", i, k, slack, rig.rope_stiffness_N_m, rig.rope_slack_m);
+        const char *sensor = ad_recording_meta(cr, "sensor");
+        ck_assert_msg(sensor && !strncmp(sensor, "as calibrated: gain 1, offset 0 N, delay 0 s;", 45) &&
+                      !strstr(sensor, "disturbance"), "case %d: sensor '%s'", i, sensor ? sensor : "(none)");
+        ad_recording_destroy(cr);
+    }
     /* the term's scale: the pilot's excess over the term where that is above 1, else 1 */
     ck_assert_msg(ref.pilot_term_N > 0, "the tiny rig's strength bank gives an emulator term");
     const double want = ref.pilot_excess_N > ref.pilot_term_N ? ref.pilot_excess_N / ref.pilot_term_N : 1.0;

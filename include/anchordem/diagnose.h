@@ -299,6 +299,14 @@ typedef struct ad_diagnosis_summary {
                                     realisation's smooth difference from the seeds' mean) */
     double max_segment_sigma;    /* largest |mean| / σ of its PELT segments */
     int residual_structured;     /* ljung_box_p < def or max_segment_sigma > def */
+    int strength_banked;         /* every condition has a strength bank: s (here and in each
+                                    candidate) is a bond-strength factor, not a force scale */
+    int partial_effect;          /* UNEXPLAINED: an accepted candidate whose fit through its
+                                    transform (or emulator) leaves the structure, for a DEM
+                                    re-run to judge (ad_diagnosis_confirm); EXPLAINED after such
+                                    a confirmation: the same effect; else AD_EFFECT_NONE */
+    int confirmed_by_rerun;      /* EXPLAINED by ad_diagnosis_confirm: the DEM re-run at the
+                                    fitted values left the residual unstructured */
     double residual_term_kappa;  /* with the emulator's term, where the term as estimated finds
                                     structure: the residual is read a second time with the
                                     term at the final model's strength and the amplitude the
@@ -397,9 +405,31 @@ typedef struct ad_rescore {
     double rms_emulator_N;   /* the candidate's force RMS through the emulator */
     double rms_rerun_N;      /* on the re-runs */
     double rms_null_N;       /* the re-tuned baseline */
+    double ljung_box_p;      /* the re-runs' residual structure, read as the summary's is */
+    double max_segment_sigma;
+    int residual_structured;
 } ad_rescore;
 ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs,
                                int n, ad_rescore *out);
+/* The same for re-runs made with the bonds' strengths × strength (the candidate's fitted
+ * strength_scale, say: a DEM run at every fitted value): the strength is fitted again from
+ * there, the strength bank's change from that strength carried on top. strength must lie
+ * within the strength banks' span, and be 1 if a condition has no strength bank
+ * (AD_ERR_INVALID). ad_diagnosis_rescore is this at 1. */
+ad_status ad_diagnosis_rescore_at(ad_diagnosis *d, int effect, const ad_recording *const *runs,
+                                  int n, double strength, ad_rescore *out);
+
+/* The DEM re-run as the judge of a transform's leftover structure. A transform is a fast
+ * approximation of the simulator's option: where the summary is UNEXPLAINED with a
+ * partial_effect (accepted, but its transformed fit leaves a structured residual), runs[i]
+ * are DEM runs with that effect at its fitted values, their bonds × strength (the
+ * candidate's strength_scale with strength banks, else 1); they are re-scored as by
+ * ad_diagnosis_rescore_at and, if their residual is unstructured and they beat the re-tuned
+ * baseline by the threshold, the verdict becomes EXPLAINED (confirmed_by_rerun, the final
+ * curves the re-runs'); otherwise it stays UNEXPLAINED. AD_ERR_STATE before run or without a
+ * partial_effect; AD_ERR_INVALID as ad_diagnosis_rescore. */
+ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs, int n,
+                               double strength, ad_rescore *out);
 
 /* The size of effect at params (absolute, ad_effect_param_info order) on the conditions added
  * so far: the largest shift of a feature (peak, its time and displacement, stiffness, onset,

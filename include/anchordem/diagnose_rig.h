@@ -104,7 +104,9 @@ ad_status ad_rig_bank_values(int effect, int k, double *values);
  * each as a condition, runs the diagnosis and, with def->final_run and a chosen effect,
  * simulates every condition again with the effect switched on at its fitted values and
  * re-scores on those runs (final may be NULL; final->effect is AD_EFFECT_NONE when there was
- * nothing to re-run). Writes diagnosis.md and its curves into out_dir when not NULL. The
+ * nothing to re-run). An UNEXPLAINED verdict with a simulator option as its partial_effect
+ * (accepted, its transform leaving structure) is re-run the same way and judged by
+ * ad_diagnosis_confirm: it may become EXPLAINED on the DEM run. Writes diagnosis.md and its curves into out_dir when not NULL. The
  * caller destroys *out. */
 ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *def, const ad_rig_def *rigs,
                           const ad_rig_bank *banks, const ad_recording *const *recordings,

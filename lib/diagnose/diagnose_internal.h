@@ -279,6 +279,9 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
  * recordings), from `starts` starting points. */
 ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int *use, double *const *data,
                      int starts, dg_fit *out);
+/* the same, every start's strength s at s0 (a re-run made at a fitted strength) */
+ad_status dg_fit_run_from(ad_diagnosis *d, int effect, const dg_fit *fixed, const int *use, double *const *data,
+                          int starts, double s0, dg_fit *out);
 /* Fit ranges for the def and the conditions added. */
 ad_status dg_ranges(ad_diagnosis *d);
 /* The mismatch map and the structure of a residual. */
@@ -293,6 +296,8 @@ ad_status dg_structure(ad_diagnosis *d, double s, double *const *g, double *lb_p
                        double *term_kappa);
 /* Model curves of a fit on every condition into their null_g (final = 0) or final_g (1). */
 ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final);
+/* leave one condition out with effect (select.c): fills s->loco_* */
+ad_status dg_loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */
 void dg_candidate_fill(ad_diagnosis *d, const dg_fit *f, ad_candidate *c);
 /* Feature shift of fit f against the null curves (or the final curves), and its force RMS,

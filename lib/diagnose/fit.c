@@ -171,6 +171,12 @@ static double condition_number(const gsl_matrix *J)
 ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int *use, double *const *data,
                      int starts, dg_fit *out)
 {
+    return dg_fit_run_from(d, effect, fixed, use, data, starts, 1.0, out);
+}
+
+ad_status dg_fit_run_from(ad_diagnosis *d, int effect, const dg_fit *fixed, const int *use, double *const *data,
+                          int starts, double s0, dg_fit *out)
+{
     memset(out, 0, sizeof *out);
     out->fixed_effect = fixed ? fixed->effect : AD_EFFECT_NONE;
     if (fixed)
@@ -205,7 +211,7 @@ ad_status dg_fit_run(ad_diagnosis *d, int effect, const dg_fit *fixed, const int
     double best_chi2 = INFINITY;
     const int n_starts = x.np > 0 ? (starts > 0 ? starts : 1) : 1;
     for (int k = 0; st == AD_OK && k < n_starts; k++) {
-        gsl_vector_set(z, 0, value_to_z(&x, 0, 1.0));
+        gsl_vector_set(z, 0, value_to_z(&x, 0, s0));
         double u[AD_EFFECT_MAX_PARAMS] = {0.5, 0.5};
         if (k > 0)
             gsl_qrng_get(q, u);

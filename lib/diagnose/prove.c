@@ -219,12 +219,28 @@ static void say(const ad_rig_proof_def *d, const char *line)
    killed while its labs run keeps every lab that finished. */
 typedef struct lab_jobs {
     const ad_rig_proof_def *d;
+    const ad_rig_def *model;
     ad_rig_def *labs;
     const ad_sensor_def *sns;
     const char *const *what;
     const int *pending;
     const char *sub;
 } lab_jobs;
+
+/* A lab writes down the rig it believes it ran, not the one it ran: the model's rope and
+   the sensor as calibrated. The simulated run's metadata holds the planted rope stiffness,
+   slack and sensor settings (and a note of any disturbance outside the simulator); a case
+   recording carrying them would not conceal its effect. */
+static ad_status declare_nominal(ad_recording *rec, const ad_rig_def *model, const ad_sensor_def *sn)
+{
+    AD_TRY(ad_recording_set_meta_double(rec, "rope_stiffness_N_m", model->rope_stiffness_N_m));
+    AD_TRY(ad_recording_set_meta_double(rec, "rope_slack_m", model->rope_slack_m));
+    AD_TRY(ad_recording_set_meta_double(rec, "platform_gravity_m_s2", model->platform_gravity_m_s2));
+    char line[160];
+    snprintf(line, sizeof line, "as calibrated: gain 1, offset 0 N, delay 0 s; noise sd %.6g N (AR(1) %.3g)",
+             sn->noise_sd_N, sn->noise_ar1);
+    return ad_recording_set_meta(rec, "sensor", line);
+}
 
 static ad_status lab_job(int j, int inner, void *ctx)
 {
@@ -237,6 +253,8 @@ static ad_status lab_job(int j, int inner, void *ctx)
     ad_recording *sim = NULL, *rec = NULL;
     AD_TRY(ad_rig_simulate(&L->labs[j], "libanchordem rig simulation", &sim, NULL));
     ad_status st = ad_sensor_read(&L->sns[j], sim, "diagnosis proof case; the truth is in answers.csv", &rec);
+    if (st == AD_OK)
+        st = declare_nominal(rec, L->model, &L->sns[j]);
     ad_recording_destroy(sim);
     if (st == AD_OK) {
         char path[1200];
@@ -731,7 +749,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         pending[n_run++] = i;
     }
     if (st == AD_OK) {
-        lab_jobs lj = {d, labs, sns, wp, pending, sub};
+        lab_jobs lj = {d, &model, labs, sns, wp, pending, sub};
         st = ad_run_jobs(n_run, d->diagnose.threads, lab_job, &lj, "proof: lab");
     }
     free(pending);

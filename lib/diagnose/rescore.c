@@ -1,31 +1,50 @@
 /* Re-scoring a candidate on real DEM re-runs at its fitted values (mismatch.md B5: report
- * the improvement on the re-run, not on the emulator or the transform). */
+ * the improvement on the re-run, not on the emulator or the transform), and the re-run as the
+ * judge of the structure a transform leaves (ad_diagnosis_confirm). */
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "diagnose/diagnose_internal.h"
 
-ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs, int n,
-                               ad_rescore *out)
+/* The re-runs, made at bond strength × strength, stand in for the baselines while the
+ * strength scale is fitted again from there (the strength bank's change from that strength
+ * on top: emu_s(s) − emu_s(strength)); the residual's structure is read as the summary's is.
+ * keep: the re-runs' curves become the final ones (else the final curves are left as they
+ * were). */
+static ad_status rescore_on(ad_diagnosis *d, int k, const ad_recording *const *runs, int n, double strength,
+                            int keep, ad_rescore *out)
 {
-    if (!d || !runs || !out)
-        return ad_fail(d ? &d->err : NULL, AD_ERR_NULL, "ad_diagnosis_rescore: NULL argument");
-    if (!d->ran)
-        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_rescore: call ad_diagnosis_run first");
-    int k = -1;
-    for (int i = 1; i < d->n_cand; i++)
-        if (d->cand[i].effect == effect)
-            k = i;
-    if (k < 0)
-        return ad_fail(&d->err, AD_ERR_INVALID,
-                       "ad_diagnosis_rescore: effect %d (%s) is not a fitted candidate", effect,
-                       ad_effect_name(effect));
+    const int effect = d->cand[k].effect;
     if (n != d->n_cond)
         return ad_fail(&d->err, AD_ERR_INVALID, "ad_diagnosis_rescore: n = %d runs; must be the %d conditions",
                        n, d->n_cond);
-    dg_trace tr[DG_MAX_CONDITIONS];
+    int banked = 1;
+    for (int i = 0; i < d->n_cond; i++)
+        banked &= d->cond[i].emu_s != NULL;
+    if (!isfinite(strength) || (banked ? !(strength >= d->s_lo && strength <= d->s_hi) : strength != 1.0))
+        return ad_fail(&d->err, AD_ERR_INVALID,
+                       "ad_diagnosis_rescore: strength = %g; must be %s", strength,
+                       banked ? "within the strength banks' span" : "1 (a condition has no strength bank)");
+    dg_trace tr[DG_MAX_CONDITIONS], at[DG_MAX_CONDITIONS];
+    int swapped[DG_MAX_CONDITIONS] = {0};
     memset(tr, 0, sizeof tr);
+    memset(at, 0, sizeof at);
     ad_status st = AD_OK;
+    /* the strength bank's curve at the re-runs' strength, in place of its curve at 1 */
+    for (int i = 0; st == AD_OK && banked && strength != 1.0 && i < n; i++) {
+        dg_cond *c = &d->cond[i];
+        st = dg_trace_alloc(&at[i], DG_EMU_MAX_POINTS, c->has);
+        if (st == AD_OK)
+            st = dg_emulator_eval(c->emu_s, strength, &at[i]);
+        if (st == AD_OK) {
+            const dg_trace t = c->emu_s_null;
+            c->emu_s_null = at[i];
+            at[i] = t;
+            swapped[i] = 1;
+        }
+    }
     for (int i = 0; st == AD_OK && i < n; i++) {
         if (!runs[i])
             st = ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_rescore: runs[%d] is NULL", i);
@@ -36,9 +55,10 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
                 st = ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_rescore: runs[%d] lacks column %s", i,
                              dg_channel_names[ch]);
     }
-    /* the re-runs stand in for the baselines while the strength scale is fitted again */
     dg_trace saved[DG_MAX_CONDITIONS];
     dg_ref saved_ref[DG_MAX_CONDITIONS];
+    double *kept[DG_MAX_CONDITIONS][DG_NCH];
+    memset(kept, 0, sizeof kept);
     if (st == AD_OK) {
         for (int i = 0; i < n; i++) {
             saved[i] = d->cond[i].base;
@@ -46,25 +66,44 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
             d->cond[i].base = tr[i];
             d->cond[i].base_rerun = 1;
             dg_reference(&tr[i], d->def.onset_fraction, &d->cond[i].ref);
+            /* the final curves are overwritten below: kept to put back unless keep */
+            for (int ch = 0; st == AD_OK && ch < DG_NCH && !keep; ch++)
+                if (d->cond[i].has[ch]) {
+                    kept[i][ch] = malloc(d->cond[i].n * sizeof **kept);
+                    if (!kept[i][ch])
+                        st = ad_fail(&d->err, AD_ERR_NOMEM, "ad_diagnosis_rescore: out of memory");
+                    else
+                        memcpy(kept[i][ch], d->cond[i].final_g[ch], d->cond[i].n * sizeof **kept);
+                }
         }
         dg_fit f;
-        st = dg_fit_run(d, AD_EFFECT_NONE, NULL, NULL, NULL, 1, &f);
+        if (st == AD_OK)
+            st = dg_fit_run_from(d, AD_EFFECT_NONE, NULL, NULL, NULL, 1, strength, &f);
+        if (st == AD_OK)
+            st = dg_fit_curves(d, &f, 1);
+        double lb = 1.0, seg = 0.0;
+        double *gf[DG_MAX_CONDITIONS];
+        for (int i = 0; i < n; i++)
+            gf[i] = d->cond[i].final_g[DG_F];
+        if (st == AD_OK)
+            st = dg_structure(d, f.s, gf, &lb, &seg, NULL);
         double ss = 0;
         size_t nn = 0;
         for (int i = 0; st == AD_OK && i < n; i++) {
-            dg_cond *c = &d->cond[i];
-            double *o[DG_NCH];
-            for (int ch = 0; ch < DG_NCH; ch++)
-                o[ch] = c->has[ch] ? c->scratch[ch] : NULL;
-            st = dg_model_eval(d, c, &f, o);
-            for (size_t j = 0; st == AD_OK && j < c->n; j++)
-                ss += (c->y[DG_F][j] - o[DG_F][j]) * (c->y[DG_F][j] - o[DG_F][j]);
+            const dg_cond *c = &d->cond[i];
+            for (size_t j = 0; j < c->n; j++)
+                ss += (c->y[DG_F][j] - gf[i][j]) * (c->y[DG_F][j] - gf[i][j]);
             nn += c->n;
         }
         for (int i = 0; i < n; i++) {
             d->cond[i].base = saved[i];
             d->cond[i].base_rerun = 0;
             d->cond[i].ref = saved_ref[i];
+            for (int ch = 0; ch < DG_NCH; ch++)
+                if (kept[i][ch]) {
+                    memcpy(d->cond[i].final_g[ch], kept[i][ch], d->cond[i].n * sizeof **kept);
+                    free(kept[i][ch]);
+                }
         }
         if (st == AD_OK) {
             memset(out, 0, sizeof *out);
@@ -76,11 +115,100 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
             out->rms_emulator_N = d->cand[k].rms_after_N;
             out->rms_rerun_N = sqrt(ss / (double)nn);
             out->rms_null_N = d->summary.rms_null_N;
+            out->ljung_box_p = lb;
+            out->max_segment_sigma = seg;
+            out->residual_structured = lb < d->def.ljung_box_p || seg > d->def.segment_sigma;
             d->rescore = *out;
             d->rescored = 1;
         }
     }
-    for (int i = 0; i < n; i++)
+    for (int i = 0; i < n; i++) {
         dg_trace_free(&tr[i]);
+        if (swapped[i]) { /* the curve at 1 back in place */
+            const dg_trace t = d->cond[i].emu_s_null;
+            d->cond[i].emu_s_null = at[i];
+            at[i] = t;
+        }
+        if (at[i].t)
+            dg_trace_free(&at[i]);
+    }
     return st == AD_OK ? AD_OK : ad_fail_keep(&d->err, st);
+}
+
+static int candidate_index(const ad_diagnosis *d, int effect)
+{
+    for (int i = 1; i < d->n_cand; i++)
+        if (d->cand[i].effect == effect)
+            return i;
+    return -1;
+}
+
+ad_status ad_diagnosis_rescore_at(ad_diagnosis *d, int effect, const ad_recording *const *runs, int n,
+                                  double strength, ad_rescore *out)
+{
+    if (!d || !runs || !out)
+        return ad_fail(d ? &d->err : NULL, AD_ERR_NULL, "ad_diagnosis_rescore: NULL argument");
+    if (!d->ran)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_rescore: call ad_diagnosis_run first");
+    const int k = candidate_index(d, effect);
+    if (k < 0)
+        return ad_fail(&d->err, AD_ERR_INVALID,
+                       "ad_diagnosis_rescore: effect %d (%s) is not a fitted candidate", effect,
+                       ad_effect_name(effect));
+    return rescore_on(d, k, runs, n, strength, 0, out);
+}
+
+ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs, int n,
+                               ad_rescore *out)
+{
+    return ad_diagnosis_rescore_at(d, effect, runs, n, 1.0, out);
+}
+
+ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs, int n, double strength,
+                               ad_rescore *out)
+{
+    if (!d || !runs || !out)
+        return ad_fail(d ? &d->err : NULL, AD_ERR_NULL, "ad_diagnosis_confirm: NULL argument");
+    if (!d->ran)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: call ad_diagnosis_run first");
+    ad_diagnosis_summary *s = &d->summary;
+    if (s->verdict != AD_VERDICT_UNEXPLAINED || s->partial_effect < 0)
+        return ad_fail(&d->err, AD_ERR_STATE,
+                       "ad_diagnosis_confirm: the verdict holds no accepted candidate that left structure "
+                       "(partial_effect is none)");
+    const int k = candidate_index(d, s->partial_effect);
+    if (k < 0)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: the partial effect is not a candidate");
+    /* the re-runs' curves are kept only if they confirm: scored first on a copy of the state */
+    AD_TRY(rescore_on(d, k, runs, n, strength, 0, out));
+    if (out->residual_structured || !(out->delta_bic > s->threshold))
+        return AD_OK;
+    AD_TRY(rescore_on(d, k, runs, n, strength, 1, out));
+    const ad_candidate *c = &d->cand[k];
+    const double lb_t = s->ljung_box_p, seg_t = s->max_segment_sigma;
+    s->verdict = AD_VERDICT_EXPLAINED;
+    s->effect = c->effect;
+    s->confirmed_by_rerun = 1;
+    s->n_params = c->n_params;
+    for (int j = 0; j < c->n_params; j++) {
+        s->params[j] = c->params[j];
+        s->ci_lo[j] = c->ci_lo[j];
+        s->ci_hi[j] = c->ci_hi[j];
+    }
+    s->n_tied = 1;
+    s->tied[0] = c->effect;
+    s->ljung_box_p = out->ljung_box_p;
+    s->max_segment_sigma = out->max_segment_sigma;
+    s->residual_structured = 0;
+    s->rms_after_N = out->rms_rerun_N;
+    s->advice[0] = '\0';
+    snprintf(s->message, sizeof s->message,
+             "explained by %s: ΔBIC %.3g > threshold %.3g, CI excludes the null; its transform leaves "
+             "structure (Ljung-Box p %.3g, PELT segment %.3g sigma), the DEM run at the fitted values "
+             "does not (p %.3g, %.3g sigma; ΔBIC %.3g)",
+             ad_effect_name(c->effect), c->delta_bic, s->threshold, lb_t, seg_t, out->ljung_box_p,
+             out->max_segment_sigma, out->delta_bic);
+    if (d->n_cond >= 2)
+        AD_TRY(dg_loco(d, c->effect, s));
+    return AD_OK;
 }

@@ -81,7 +81,7 @@ static ad_status shifted(const ad_recording *run, const ad_recording *base, cons
  * noiseless sensor with the fitted settings. Every other effect is a DEM run with the option
  * switched on. */
 static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, const ad_rig_bank *bank,
-                           int cast, int effect, const double *params, ad_recording **out)
+                           int cast, int effect, const double *params, double strength, ad_recording **out)
 {
     ad_sensor_def sn = ad_sensor_def_default();
     sn.noise_sd_N = 0.0;
@@ -110,10 +110,16 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
         ad_recording_destroy(mean);
         return st;
     }
+    /* the bonds at the fitted strength too: a bonded bed's break sequence changes with it (a
+       rope 0.91 as stiff on a cast 1.07 as strong: 0.5 N RMS from the lab run at the null's
+       1.05, 28 N at the calibrated 1; docs/diagnosis.md §13) */
+    r.soil.bond.critical_normal_stress_Pa *= strength;
+    r.soil.bond.critical_shear_stress_Pa *= strength;
     if (d->log) {
-        char line[160];
-        snprintf(line, sizeof line, "model: final run with %s at its fitted values, depth %.0f mm, packing seed %lu",
-                 ad_effect_name(effect), 1e3 * r.probe.anchor_depth_m, r.bed.seed);
+        char line[200];
+        snprintf(line, sizeof line,
+                 "model: final run with %s at its fitted values, bond strength x %.4g, depth %.0f mm, packing seed %lu",
+                 ad_effect_name(effect), strength, 1e3 * r.probe.anchor_depth_m, r.bed.seed);
         d->log(line, d->user);
     }
     ad_recording *run;
@@ -227,8 +233,13 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
     ad_diagnosis_summary s;
     if (st == AD_OK)
         st = ad_diagnosis_summary_get(g, &s);
+    /* an accepted simulator option whose transform leaves structure: the DEM run at its fitted
+       values judges (the instrument's transforms are exact: nothing to judge) */
+    const int partial = st == AD_OK && s.verdict == AD_VERDICT_UNEXPLAINED && s.partial_effect >= 0 &&
+                                s.partial_effect != AD_EFFECT_SENSOR && s.partial_effect != AD_EFFECT_DELAY
+                            ? s.partial_effect : AD_EFFECT_NONE;
     const int chosen = st == AD_OK && (s.verdict == AD_VERDICT_EXPLAINED || s.verdict == AD_VERDICT_AMBIGUOUS)
-                           ? s.effect : AD_EFFECT_NONE;
+                           ? s.effect : partial;
     if (st == AD_OK && d->final_run && chosen >= 0) {
         ad_candidate c;
         int idx = -1;
@@ -237,12 +248,18 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
                 idx = k;
                 break;
             }
+        /* the fitted strength where it is a bond-strength factor (strength banks); the
+           instrument's "runs" are the baseline's, at the calibrated strength */
+        const int dem = chosen != AD_EFFECT_SENSOR && chosen != AD_EFFECT_DELAY;
+        const double strength = idx >= 0 && dem && s.strength_banked ? c.strength_scale : 1.0;
         ad_recording *runs[64] = {0};
         for (int i = 0; i < n && st == AD_OK && idx >= 0; i++)
-            st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, &runs[i]);
+            st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, strength, &runs[i]);
         ad_rescore rs;
         if (st == AD_OK && idx >= 0)
-            st = ad_diagnosis_rescore(g, chosen, (const ad_recording *const *)runs, n, &rs);
+            st = chosen == partial
+                     ? ad_diagnosis_confirm(g, (const ad_recording *const *)runs, n, strength, &rs)
+                     : ad_diagnosis_rescore_at(g, chosen, (const ad_recording *const *)runs, n, strength, &rs);
         if (st == AD_OK && idx >= 0 && final)
             *final = rs;
         for (int i = 0; i < n; i++)

@@ -80,7 +80,7 @@ static ad_status bootstrap(ad_diagnosis *d, double *q95)
 }
 
 /* Leave one condition out: fit the null and effect on the others, predict the one left out. */
-static ad_status loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s)
+ad_status dg_loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s)
 {
     int use[DG_MAX_CONDITIONS];
     double ss0 = 0, ss1 = 0;
@@ -254,10 +254,14 @@ ad_status dg_select(ad_diagnosis *d)
         s->threshold = fmax(q95, d->def.min_threshold);
     }
     s->strength_scale = d->fits[0].s;
+    s->strength_banked = d->n_cond > 0;
+    for (int i = 0; i < d->n_cond; i++)
+        s->strength_banked &= d->cond[i].emu_s != NULL;
     s->rms_before_N = force_rms(d, 0);
     s->rms_null_N = force_rms(d, 1);
     s->effect = AD_EFFECT_NONE;
     s->effect2 = AD_EFFECT_NONE;
+    s->partial_effect = AD_EFFECT_NONE;
     /* acceptance: ΔBIC beyond the threshold, CI excluding the null, a feature moved */
     int best = -1;
     for (int k = 1; k < d->n_cand; k++) {
@@ -346,6 +350,7 @@ ad_status dg_select(ad_diagnosis *d)
         s->verdict = AD_VERDICT_UNEXPLAINED;
         s->advice[0] = '\0';
         s->effect = AD_EFFECT_NONE; /* the curves after are the partial candidate's */
+        s->partial_effect = bc->effect;
         s->n_tied = s->n_params = 0;
         snprintf(s->message, sizeof s->message,
                  "%s improves the fit (ΔBIC %.3g) but leaves a structured residual (Ljung-Box p %.3g, "
@@ -365,6 +370,6 @@ ad_status dg_select(ad_diagnosis *d)
                      ad_effect_name(bc->effect), bc->delta_bic, s->threshold, bc->feature, bc->feature_sigma);
     }
     if (d->n_cond >= 2 && s->verdict != AD_VERDICT_UNEXPLAINED)
-        AD_TRY(loco(d, bc->effect, s));
+        AD_TRY(dg_loco(d, bc->effect, s));
     return AD_OK;
 }
