@@ -16,7 +16,8 @@
  *                  ad_diagnosis_add_bank(d, cond, AD_EFFECT_CLEARANCE, runs, values, K);
  *   ad_diagnosis_run(d);          locate, fit every candidate, bootstrap threshold, verdict
  *   ad_diagnosis_summary(d, &s);  ad_diagnosis_candidate(d, i, &c); ad_diagnosis_map_entry(...)
- *   ad_diagnosis_rescore(d, ...)  a DEM re-run at the fitted value of an R effect
+ *   ad_diagnosis_rescore_at(d, ...)  DEM re-runs at the fitted values (strength included)
+ *   ad_diagnosis_confirm(d, ...)  they judge the structure an accepted option's transform left
  *   ad_diagnosis_write(d, dir);   diagnosis.md, curve CSVs, PNG overlays
  *   ad_diagnosis_destroy(d);
  *

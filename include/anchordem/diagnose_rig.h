@@ -213,6 +213,8 @@ typedef struct ad_rig_proof_report {
                                      /* each pilot's */
     int pair_cases, pair_one_named;  /* two-effect mixtures, and those explained by one of
                                         the two */
+    int confirmed_by_rerun;          /* cases explained by their DEM re-run where the
+                                        transform left structure (ad_diagnosis_confirm) */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */
     double seconds;                  /* wall time of the whole proof */
     char answers_hash[20];           /* FNV-1a 64-bit hash of answers.csv (hex), printed
