@@ -187,14 +187,8 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
     const ad_candidate *c = &d->cand[k];
     const double lb_t = s->ljung_box_p, seg_t = s->max_segment_sigma;
     s->verdict = AD_VERDICT_EXPLAINED;
-    s->effect = c->effect;
     s->confirmed_by_rerun = 1;
-    s->n_params = c->n_params;
-    for (int j = 0; j < c->n_params; j++) {
-        s->params[j] = c->params[j];
-        s->ci_lo[j] = c->ci_lo[j];
-        s->ci_hi[j] = c->ci_hi[j];
-    }
+    dg_summary_take(s, c);
     s->n_tied = 1;
     s->tied[0] = c->effect;
     s->ljung_box_p = out->ljung_box_p;

@@ -134,17 +134,22 @@ static int ties(const ad_diagnosis *d, int k, int b, double threshold)
             c->chi2 <= bc->chi2 + d->def.ambiguity_delta_bic);
 }
 
+void dg_summary_take(ad_diagnosis_summary *s, const ad_candidate *c)
+{
+    s->effect = c->effect;
+    s->n_params = c->n_params;
+    for (int k = 0; k < c->n_params; k++) {
+        s->params[k] = c->params[k];
+        s->ci_lo[k] = c->ci_lo[k];
+        s->ci_hi[k] = c->ci_hi[k];
+    }
+}
+
 /* Lists b and its ties in s->tied, and the measurements that would tell them apart. */
 static void list_ties(const ad_diagnosis *d, int b, ad_diagnosis_summary *s)
 {
     const ad_candidate *bc = &d->cand[b];
-    s->effect = bc->effect;
-    s->n_params = bc->n_params;
-    for (int k = 0; k < bc->n_params; k++) {
-        s->params[k] = bc->params[k];
-        s->ci_lo[k] = bc->ci_lo[k];
-        s->ci_hi[k] = bc->ci_hi[k];
-    }
+    dg_summary_take(s, bc);
     s->n_tied = 0;
     s->tied[s->n_tied++] = bc->effect;
     for (int k = 1; k < d->n_cand; k++)
