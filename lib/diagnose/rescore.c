@@ -8,21 +8,43 @@
 
 #include "diagnose/diagnose_internal.h"
 
+/* The final curves before a re-score, to put back or to forget. */
+typedef struct final_curves {
+    double *g[DG_MAX_CONDITIONS][DG_NCH];
+} final_curves;
+
+static void final_forget(final_curves *fc)
+{
+    for (int i = 0; i < DG_MAX_CONDITIONS; i++)
+        for (int ch = 0; ch < DG_NCH; ch++) {
+            free(fc->g[i][ch]);
+            fc->g[i][ch] = NULL;
+        }
+}
+
+static void final_put_back(ad_diagnosis *d, final_curves *fc)
+{
+    for (int i = 0; i < d->n_cond; i++)
+        for (int ch = 0; ch < DG_NCH; ch++)
+            if (fc->g[i][ch])
+                memcpy(d->cond[i].final_g[ch], fc->g[i][ch], d->cond[i].n * sizeof **fc->g[i]);
+    final_forget(fc);
+}
+
 /* The re-runs, made at bond strength × strength, stand in for the baselines while the
  * strength scale is fitted again from there (the strength bank's change from that strength
  * on top: emu_s(s) − emu_s(strength)); the residual's structure is read as the summary's is.
- * keep: the re-runs' curves become the final ones (else the final curves are left as they
- * were). */
+ * The re-runs' curves are left as the final ones, the earlier ones in *was (the caller puts
+ * them back or forgets them; on an error they are back). */
 static ad_status rescore_on(ad_diagnosis *d, int k, const ad_recording *const *runs, int n, double strength,
-                            int keep, ad_rescore *out)
+                            final_curves *was, ad_rescore *out)
 {
     const int effect = d->cand[k].effect;
     if (n != d->n_cond)
         return ad_fail(&d->err, AD_ERR_INVALID, "ad_diagnosis_rescore: n = %d runs; must be the %d conditions",
                        n, d->n_cond);
-    int banked = 1;
-    for (int i = 0; i < d->n_cond; i++)
-        banked &= d->cond[i].emu_s != NULL;
+    memset(was, 0, sizeof *was);
+    const int banked = d->summary.strength_banked;
     if (!isfinite(strength) || (banked ? !(strength >= d->s_lo && strength <= d->s_hi) : strength != 1.0))
         return ad_fail(&d->err, AD_ERR_INVALID,
                        "ad_diagnosis_rescore: strength = %g; must be %s", strength,
@@ -57,8 +79,6 @@ static ad_status rescore_on(ad_diagnosis *d, int k, const ad_recording *const *r
     }
     dg_trace saved[DG_MAX_CONDITIONS];
     dg_ref saved_ref[DG_MAX_CONDITIONS];
-    double *kept[DG_MAX_CONDITIONS][DG_NCH];
-    memset(kept, 0, sizeof kept);
     if (st == AD_OK) {
         for (int i = 0; i < n; i++) {
             saved[i] = d->cond[i].base;
@@ -66,14 +86,14 @@ static ad_status rescore_on(ad_diagnosis *d, int k, const ad_recording *const *r
             d->cond[i].base = tr[i];
             d->cond[i].base_rerun = 1;
             dg_reference(&tr[i], d->def.onset_fraction, &d->cond[i].ref);
-            /* the final curves are overwritten below: kept to put back unless keep */
-            for (int ch = 0; st == AD_OK && ch < DG_NCH && !keep; ch++)
+            /* the final curves are overwritten below */
+            for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++)
                 if (d->cond[i].has[ch]) {
-                    kept[i][ch] = malloc(d->cond[i].n * sizeof **kept);
-                    if (!kept[i][ch])
+                    was->g[i][ch] = malloc(d->cond[i].n * sizeof **was->g[i]);
+                    if (!was->g[i][ch])
                         st = ad_fail(&d->err, AD_ERR_NOMEM, "ad_diagnosis_rescore: out of memory");
                     else
-                        memcpy(kept[i][ch], d->cond[i].final_g[ch], d->cond[i].n * sizeof **kept);
+                        memcpy(was->g[i][ch], d->cond[i].final_g[ch], d->cond[i].n * sizeof **was->g[i]);
                 }
         }
         dg_fit f;
@@ -99,12 +119,9 @@ static ad_status rescore_on(ad_diagnosis *d, int k, const ad_recording *const *r
             d->cond[i].base = saved[i];
             d->cond[i].base_rerun = 0;
             d->cond[i].ref = saved_ref[i];
-            for (int ch = 0; ch < DG_NCH; ch++)
-                if (kept[i][ch]) {
-                    memcpy(d->cond[i].final_g[ch], kept[i][ch], d->cond[i].n * sizeof **kept);
-                    free(kept[i][ch]);
-                }
         }
+        if (st != AD_OK)
+            final_put_back(d, was);
         if (st == AD_OK) {
             memset(out, 0, sizeof *out);
             out->effect = effect;
@@ -155,7 +172,10 @@ ad_status ad_diagnosis_rescore_at(ad_diagnosis *d, int effect, const ad_recordin
         return ad_fail(&d->err, AD_ERR_INVALID,
                        "ad_diagnosis_rescore: effect %d (%s) is not a fitted candidate", effect,
                        ad_effect_name(effect));
-    return rescore_on(d, k, runs, n, strength, 0, out);
+    final_curves was;
+    AD_TRY(rescore_on(d, k, runs, n, strength, &was, out));
+    final_put_back(d, &was); /* a re-score reports; the final curves stay the fit's */
+    return AD_OK;
 }
 
 ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs, int n,
@@ -179,11 +199,14 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
     const int k = candidate_index(d, s->partial_effect);
     if (k < 0)
         return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: the partial effect is not a candidate");
-    /* the re-runs' curves are kept only if they confirm: scored first on a copy of the state */
-    AD_TRY(rescore_on(d, k, runs, n, strength, 0, out));
-    if (out->residual_structured || !(out->delta_bic > s->threshold))
+    /* the re-runs' curves become the final ones only if they confirm */
+    final_curves was;
+    AD_TRY(rescore_on(d, k, runs, n, strength, &was, out));
+    if (out->residual_structured || !(out->delta_bic > s->threshold)) {
+        final_put_back(d, &was);
         return AD_OK;
-    AD_TRY(rescore_on(d, k, runs, n, strength, 1, out));
+    }
+    final_forget(&was);
     const ad_candidate *c = &d->cand[k];
     const double lb_t = s->ljung_box_p, seg_t = s->max_segment_sigma;
     s->verdict = AD_VERDICT_EXPLAINED;

@@ -77,6 +77,9 @@ static ad_status shifted(const ad_recording *run, const ad_recording *base, cons
     return AD_OK;
 }
 
+/* The instrument's effects: exact transforms, "run" by reading the baseline through a sensor. */
+static int instrument(int effect) { return effect == AD_EFFECT_SENSOR || effect == AD_EFFECT_DELAY; }
+
 /* The sensor effects are the instrument's: their "real run" is the baseline read through a
  * noiseless sensor with the fitted settings. Every other effect is a DEM run with the option
  * switched on. */
@@ -98,7 +101,7 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     }
     AD_TRY(ad_rig_set_effect(&r, &sn, effect, p));
     const ad_recording *base = bank->baseline[cast >= 0 ? cast : 0];
-    if (effect == AD_EFFECT_SENSOR || effect == AD_EFFECT_DELAY) {
+    if (instrument(effect)) {
         sn.sample_rate_Hz = r.sample_rate_Hz;
         sn.anchor_channels = ad_recording_column_index(base, "anchor1_force_N") >= 0;
         if (cast >= 0)
@@ -236,7 +239,7 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
     /* an accepted simulator option whose transform leaves structure: the DEM run at its fitted
        values judges (the instrument's transforms are exact: nothing to judge) */
     const int partial = st == AD_OK && s.verdict == AD_VERDICT_UNEXPLAINED && s.partial_effect >= 0 &&
-                                s.partial_effect != AD_EFFECT_SENSOR && s.partial_effect != AD_EFFECT_DELAY
+                                !instrument(s.partial_effect)
                             ? s.partial_effect : AD_EFFECT_NONE;
     const int chosen = st == AD_OK && (s.verdict == AD_VERDICT_EXPLAINED || s.verdict == AD_VERDICT_AMBIGUOUS)
                            ? s.effect : partial;
@@ -250,8 +253,7 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             }
         /* the fitted strength where it is a bond-strength factor (strength banks); the
            instrument's "runs" are the baseline's, at the calibrated strength */
-        const int dem = chosen != AD_EFFECT_SENSOR && chosen != AD_EFFECT_DELAY;
-        const double strength = idx >= 0 && dem && s.strength_banked ? c.strength_scale : 1.0;
+        const double strength = idx >= 0 && !instrument(chosen) && s.strength_banked ? c.strength_scale : 1.0;
         ad_recording *runs[64] = {0};
         for (int i = 0; i < n && st == AD_OK && idx >= 0; i++)
             st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, strength, &runs[i]);
