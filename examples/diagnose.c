@@ -264,7 +264,8 @@ static int diagnose_main(int argc, char **argv)
     printf("threshold_delta_bic: %.3g\n", s.threshold);
     printf("rms_before_N: %.4g\nrms_null_N: %.4g\nrms_after_N: %.4g\n", s.rms_before_N, s.rms_null_N, s.rms_after_N);
     if (fin.effect >= 0)
-        printf("rms_dem_rerun_N: %.4g\nconfirmed_by_rerun: %d\n", fin.rms_rerun_N, s.confirmed_by_rerun);
+        printf("rms_dem_rerun_N: %.4g\nconfirmed_by_rerun: %d\nrefuted_by_rerun: %d\n", fin.rms_rerun_N,
+               s.confirmed_by_rerun, s.refuted_by_rerun);
     printf("message: %s\n", s.message);
     if (s.advice[0])
         printf("advice: %s\n", s.advice);

@@ -837,6 +837,57 @@ START_TEST(test_confirm_by_rerun)
 }
 END_TEST
 
+/* An explained verdict is judged by its DEM re-run too: a fit that does not improve on the
+ * calibrated simulation in DEM is refuted (the issue: "show the fit improve"). A gain of 0.9
+ * is explained through its exact transform; a "re-run" that is the model's run read through
+ * the fitted sensor keeps it, one of another soil (its peak at twice the displacement, which
+ * no re-tuning reaches) fits worse than the baseline did and refutes it. */
+START_TEST(test_refute_by_rerun)
+{
+    gen gb = gen_default();
+    ad_recording *base = gen_run(&gb);
+    gen g = gen_noisy();
+    g.gain = 0.9;
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    gen same = gen_default();
+    same.offset = s.params[0];
+    same.gain = s.params[1];
+    ad_recording *run = gen_run(&same);
+    ad_rescore rs;
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ad_recording_destroy(run);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR && !s.refuted_by_rerun,
+                  "the model's run with the fitted sensor: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    ck_assert_msg(fabs(rs.rms_rerun_N / g.noise_F - 1) < 2 * TOL_SIGMA_REL, "re-run RMS %g N, noise %g N",
+                  rs.rms_rerun_N, g.noise_F);
+    gen other = gen_default();
+    other.xpk *= 2;
+    other.gain = s.params[1];
+    run = gen_run(&other);
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ck_assert_msg(rs.rms_rerun_N > s.rms_before_N, "the other soil: re-run RMS %g N, before %g N", rs.rms_rerun_N,
+                  s.rms_before_N);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_by_rerun && s.partial_effect == AD_EFFECT_SENSOR &&
+                  s.effect == AD_EFFECT_NONE && s.n_params == 0, "the other soil: verdict %s, partial %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect), s.message);
+    ck_assert_ptr_nonnull(strstr(s.message, "does not improve"));
+    /* judged: nothing left to judge */
+    ck_assert_int_eq(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs), AD_ERR_STATE);
+    ad_recording_destroy(run);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* ---- the mismatch map ---- */
 static const ad_mismatch *map_find(const ad_diagnosis *d, int cond, const char *kind, ad_mismatch *m)
 {
@@ -2004,6 +2055,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_null_data);
     tcase_add_test(fit, test_out_of_catalogue);
     tcase_add_test(fit, test_confirm_by_rerun);
+    tcase_add_test(fit, test_refute_by_rerun);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_emulator_beyond_its_bank);

@@ -17,7 +17,8 @@
  *   ad_diagnosis_run(d);          locate, fit every candidate, bootstrap threshold, verdict
  *   ad_diagnosis_summary(d, &s);  ad_diagnosis_candidate(d, i, &c); ad_diagnosis_map_entry(...)
  *   ad_diagnosis_rescore_at(d, ...)  DEM re-runs at the fitted values (strength included)
- *   ad_diagnosis_confirm(d, ...)  they judge the structure an accepted option's transform left
+ *   ad_diagnosis_confirm(d, ...)  they judge: an explained fit must improve in DEM too, and
+ *                                 the structure an accepted option's transform left
  *   ad_diagnosis_write(d, dir);   diagnosis.md, curve CSVs, PNG overlays
  *   ad_diagnosis_destroy(d);
  *
@@ -308,6 +309,10 @@ typedef struct ad_diagnosis_summary {
                                     a confirmation: the same effect; else AD_EFFECT_NONE */
     int confirmed_by_rerun;      /* EXPLAINED by ad_diagnosis_confirm: the DEM re-run at the
                                     fitted values left the residual unstructured */
+    int refuted_by_rerun;        /* UNEXPLAINED by ad_diagnosis_confirm: the effect explained
+                                    the recording through its transform or emulator, but its
+                                    DEM re-run fits no better than the calibrated simulation
+                                    (force RMS not below rms_before_N); partial_effect names it */
     double residual_term_kappa;  /* with the emulator's term, where the term as estimated finds
                                     structure: the residual is read a second time with the
                                     term at the final model's strength and the amplitude the
@@ -420,15 +425,20 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
 ad_status ad_diagnosis_rescore_at(ad_diagnosis *d, int effect, const ad_recording *const *runs,
                                   int n, double strength, ad_rescore *out);
 
-/* The DEM re-run as the judge of a transform's leftover structure. A transform is a fast
- * approximation of the simulator's option: where the summary is UNEXPLAINED with a
- * partial_effect (accepted, but its transformed fit leaves a structured residual), runs[i]
- * are DEM runs with that effect at its fitted values, their bonds × strength (the
- * candidate's strength_scale with strength banks, else 1); they are re-scored as by
- * ad_diagnosis_rescore_at and, if their residual is unstructured and they beat the re-tuned
- * baseline by the threshold, the verdict becomes EXPLAINED (confirmed_by_rerun, the final
- * curves the re-runs'); otherwise it stays UNEXPLAINED. AD_ERR_STATE before run or without a
- * partial_effect; AD_ERR_INVALID as ad_diagnosis_rescore. */
+/* The DEM re-run as the judge. A transform (or an emulator) is a fast approximation of the
+ * simulator's option; runs[i] are DEM runs with the effect at its fitted values, their bonds
+ * × strength (the candidate's strength_scale with strength banks, else 1), re-scored as by
+ * ad_diagnosis_rescore_at. Two verdicts are judged:
+ * - EXPLAINED (not by an earlier confirmation): the fit must improve in DEM too. If the
+ *   re-runs' force RMS is not below rms_before_N (the calibrated simulation's), the verdict
+ *   becomes UNEXPLAINED (refuted_by_rerun, partial_effect the effect); the curves stay the
+ *   fit's either way.
+ * - UNEXPLAINED with a partial_effect (accepted, but its fit leaves a structured residual):
+ *   if the re-runs' residual is unstructured, they beat the re-tuned baseline by the
+ *   threshold and improve on rms_before_N, the verdict becomes EXPLAINED (confirmed_by_rerun,
+ *   the final curves the re-runs'); otherwise it stays UNEXPLAINED.
+ * AD_ERR_STATE before run, for any other verdict, or once judged (confirmed or refuted);
+ * AD_ERR_INVALID as ad_diagnosis_rescore. */
 ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs, int n,
                                double strength, ad_rescore *out);
 

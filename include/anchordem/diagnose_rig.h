@@ -215,6 +215,8 @@ typedef struct ad_rig_proof_report {
                                         the two */
     int confirmed_by_rerun;          /* cases explained by their DEM re-run where the
                                         transform left structure (ad_diagnosis_confirm) */
+    int refuted_by_rerun;            /* cases whose explanation the DEM re-run did not bear
+                                        out (no better than the calibrated simulation) */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */
     double seconds;                  /* wall time of the whole proof */
     char answers_hash[20];           /* FNV-1a 64-bit hash of answers.csv (hex), printed

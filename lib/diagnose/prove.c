@@ -780,6 +780,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         const pv_case *c = &cs[i];
         const ad_diagnosis_summary *s = &sum[i];
         rep->confirmed_by_rerun += s->confirmed_by_rerun;
+        rep->refuted_by_rerun += s->refuted_by_rerun;
         if (s->verdict == AD_VERDICT_EXPLAINED) {
             before[n_expl] = s->rms_before_N;
             after[n_expl++] = fin[i].effect >= 0 ? fin[i].rms_rerun_N : s->rms_after_N;

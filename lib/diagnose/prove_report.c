@@ -26,6 +26,7 @@ void ad_rig_proof_print(const ad_rig_proof_report *r, FILE *f)
     fprintf(f, "ci_coverage_pct: %.1f\n", s->ci_coverage_pct);
     fprintf(f, "pair_one_named: %d of %d\n", r->pair_one_named, r->pair_cases);
     fprintf(f, "confirmed_by_rerun_cases: %d\n", r->confirmed_by_rerun);
+    fprintf(f, "refuted_by_rerun_cases: %d\n", r->refuted_by_rerun);
     fprintf(f, "emulator_noise_scale: %.4g\n", r->emulator_noise_scale);
     fprintf(f, "rms_before_median_N: %.4g\n", r->rms_before_median_N);
     fprintf(f, "rms_after_median_N: %.4g\n", r->rms_after_median_N);

@@ -184,6 +184,30 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
     return ad_diagnosis_rescore_at(d, effect, runs, n, 1.0, out);
 }
 
+/* An explained verdict the DEM re-run does not bear out: the re-run at the fitted values
+ * fits the recording no better than the calibrated simulation did (force RMS before), so the
+ * fit has not improved (the issue's "show the fit improve"; docs/diagnosis.md §14). The
+ * verdict becomes UNEXPLAINED, the effect named as the partial one; the curves stay the fit's. */
+static void refute(ad_diagnosis *d, const ad_rescore *rs)
+{
+    ad_diagnosis_summary *s = &d->summary;
+    const int effect = s->effect;
+    s->verdict = AD_VERDICT_UNEXPLAINED;
+    s->refuted_by_rerun = 1;
+    s->partial_effect = effect;
+    s->effect = AD_EFFECT_NONE;
+    s->effect2 = AD_EFFECT_NONE;
+    s->n_tied = s->n_params = s->n_params2 = 0;
+    s->loco_conditions = 0;
+    s->advice[0] = '\0';
+    snprintf(s->message, sizeof s->message,
+             "%s fits through its %s (force RMS %.4g N) but the DEM run at its fitted values fits the "
+             "recording no better than the calibrated simulation (%.4g N against %.4g N before): the fit "
+             "does not improve; not explained by the catalogue",
+             ad_effect_name(effect), ad_effect_kind_of(effect) == AD_EFFECT_RERUN ? "emulator" : "transform",
+             s->rms_after_N, rs->rms_rerun_N, s->rms_before_N);
+}
+
 ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs, int n, double strength,
                                ad_rescore *out)
 {
@@ -192,17 +216,26 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
     if (!d->ran)
         return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: call ad_diagnosis_run first");
     ad_diagnosis_summary *s = &d->summary;
-    if (s->verdict != AD_VERDICT_UNEXPLAINED || s->partial_effect < 0)
+    const int judge_explained = s->verdict == AD_VERDICT_EXPLAINED && !s->confirmed_by_rerun;
+    if (!judge_explained && (s->verdict != AD_VERDICT_UNEXPLAINED || s->partial_effect < 0 || s->refuted_by_rerun))
         return ad_fail(&d->err, AD_ERR_STATE,
-                       "ad_diagnosis_confirm: the verdict holds no accepted candidate that left structure "
-                       "(partial_effect is none)");
-    const int k = candidate_index(d, s->partial_effect);
+                       "ad_diagnosis_confirm: the verdict holds no effect for a DEM re-run to judge (neither "
+                       "explained through a transform or emulator, nor an accepted candidate that left "
+                       "structure; or judged already)");
+    const int k = candidate_index(d, judge_explained ? s->effect : s->partial_effect);
     if (k < 0)
-        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: the partial effect is not a candidate");
-    /* the re-runs' curves become the final ones only if they confirm */
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: the effect is not a candidate");
+    /* the re-runs' curves become the final ones only if they confirm a partial effect */
     final_curves was;
     AD_TRY(rescore_on(d, k, runs, n, strength, &was, out));
-    if (out->residual_structured || !(out->delta_bic > s->threshold)) {
+    const int improves = out->rms_rerun_N < s->rms_before_N;
+    if (judge_explained) {
+        final_put_back(d, &was);
+        if (!improves)
+            refute(d, out);
+        return AD_OK;
+    }
+    if (out->residual_structured || !(out->delta_bic > s->threshold) || !improves) {
         final_put_back(d, &was);
         return AD_OK;
     }

@@ -236,8 +236,10 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
     ad_diagnosis_summary s;
     if (st == AD_OK)
         st = ad_diagnosis_summary_get(g, &s);
-    /* an accepted simulator option whose transform leaves structure: the DEM run at its fitted
-       values judges (the instrument's transforms are exact: nothing to judge) */
+    /* the DEM run at the fitted values judges: an explained effect (the fit must improve in
+       DEM too), and an accepted simulator option whose transform leaves structure (the
+       instrument's transforms are exact: nothing to judge there); an ambiguous verdict's best
+       is re-scored only */
     const int partial = st == AD_OK && s.verdict == AD_VERDICT_UNEXPLAINED && s.partial_effect >= 0 &&
                                 !instrument(s.partial_effect)
                             ? s.partial_effect : AD_EFFECT_NONE;
@@ -259,9 +261,9 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, strength, &runs[i]);
         ad_rescore rs;
         if (st == AD_OK && idx >= 0)
-            st = chosen == partial
-                     ? ad_diagnosis_confirm(g, (const ad_recording *const *)runs, n, strength, &rs)
-                     : ad_diagnosis_rescore_at(g, chosen, (const ad_recording *const *)runs, n, strength, &rs);
+            st = s.verdict == AD_VERDICT_AMBIGUOUS
+                     ? ad_diagnosis_rescore_at(g, chosen, (const ad_recording *const *)runs, n, strength, &rs)
+                     : ad_diagnosis_confirm(g, (const ad_recording *const *)runs, n, strength, &rs);
         if (st == AD_OK && idx >= 0 && final)
             *final = rs;
         for (int i = 0; i < n; i++)

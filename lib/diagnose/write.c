@@ -183,7 +183,10 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                 d->rescore.residual_structured ? "structured" : "unstructured", d->rescore.ljung_box_p,
                 d->rescore.max_segment_sigma,
                 s->confirmed_by_rerun ? ": the re-run confirms what the transform left structured, and its "
-                                        "curves are the final ones" : "");
+                                        "curves are the final ones"
+                : s->refuted_by_rerun ? ": the re-run fits no better than the calibrated simulation (before), "
+                                        "so the fit has not improved and the effect is not taken"
+                                      : "");
     fprintf(f, "\n## Curves\n\n");
     for (int i = 0; i < d->n_cond; i++)
         fprintf(f, "- `%s_curves.csv` (time_s, recorded, baseline, null fit, final, residuals of force_N); "
