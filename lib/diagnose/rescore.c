@@ -186,7 +186,7 @@ ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *
 
 /* An explained verdict the DEM re-run does not bear out: the re-run at the fitted values
  * fits the recording no better than the calibrated simulation did (force RMS before), so the
- * fit has not improved (the issue's "show the fit improve"; docs/diagnosis.md §14). The
+ * fit has not improved (the issue's "show the fit improve"; docs/diagnosis.md §6). The
  * verdict becomes UNEXPLAINED, the effect named as the partial one; the curves stay the fit's. */
 static void refute(ad_diagnosis *d, const ad_rescore *rs)
 {
