@@ -975,7 +975,7 @@ START_TEST(killed_proof_resumes_bit_identical)
             ck_assert_msg(same_bits(ref.floor[e][k], want) || (isnan(want) && isnan(ref.floor[e][k])),
                           "%s.%d: floor %.17g, the pilots' median %.17g", ad_effect_name(e), k, ref.floor[e][k], want);
         }
-    /* a floor_pilots out of range is refused with a message, before anything is run */
+    /* a floor_pilots or floor_dem out of range is refused with a message, before anything is run */
     {
         ad_rig_proof_def bad = d;
         bad.floor_pilots = 0;
@@ -985,6 +985,10 @@ START_TEST(killed_proof_resumes_bit_identical)
         bad.floor_pilots = AD_RIG_PROOF_MAX_PILOTS + 1;
         ck_assert_int_eq(ad_rig_prove(&bad, NULL, ref_dir, &r), AD_ERR_INVALID);
         ck_assert_ptr_nonnull(strstr(ad_last_error(), "floor_pilots = 9; must be in 1..8"));
+        bad = d;
+        bad.floor_dem = 2;
+        ck_assert_int_eq(ad_rig_prove(&bad, NULL, ref_dir, &r), AD_ERR_INVALID);
+        ck_assert_ptr_nonnull(strstr(ad_last_error(), "floor_dem = 2; must be 0 or 1"));
     }
     /* a child runs the same proof; it is killed once two labs are written */
     fflush(NULL);

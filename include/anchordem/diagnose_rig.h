@@ -175,6 +175,12 @@ typedef struct ad_rig_proof_def {
        with 1, the single pilot of the proofs before 2026-12-23. The emulator noise's
        calibration takes the median of the pilots' ratios. */
     int floor_pilots;
+    /* 1: the simulator options' floors (rope, anchor compliance, bearing, tilt, clearance)
+       measured on pilots made by DEM: at each step of the floor search the pilot cast is run
+       again with the option switched on (ad_rig_set_effect), where 0 (the default) applies
+       the catalogue's transform to it, the fitter's own model (docs/diagnosis.md §12.2). One
+       DEM run per step: about 12 per parameter and pilot. */
+    int floor_dem;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);
 

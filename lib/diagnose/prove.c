@@ -39,6 +39,7 @@ ad_rig_proof_def ad_rig_proof_def_default(void)
     d.lab_seed0 = 1000;
     d.calibrate_emulator_noise = 1; /* on 120 cases: no false alarm, one mistake: docs/diagnosis.md §13 */
     d.floor_pilots = 3;
+    d.floor_dem = 0;
     return d;
 }
 
@@ -601,6 +602,8 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
     if (d->calibrate_emulator_noise != 0 && d->calibrate_emulator_noise != 1)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: calibrate_emulator_noise = %d; must be 0 or 1",
                        d->calibrate_emulator_noise);
+    if (d->floor_dem != 0 && d->floor_dem != 1)
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: floor_dem = %d; must be 0 or 1", d->floor_dem);
     if (d->floor_pilots < 1 || d->floor_pilots > AD_RIG_PROOF_MAX_PILOTS)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: floor_pilots = %d; must be in 1..%d", d->floor_pilots,
                        AD_RIG_PROOF_MAX_PILOTS);
@@ -661,15 +664,19 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         return st;
     }
     ad_recording *pilot_cast[AD_RIG_PROOF_MAX_PILOTS] = {NULL};
+    ad_rig_def pilot_rig[AD_RIG_PROOF_MAX_PILOTS];
     for (int j = 0; j < d->floor_pilots && st == AD_OK; j++) {
         ad_rig_def pc;
         pilot_cast_def(d, &model, j, &pc);
+        pilot_rig[j] = pc;
+        pilot_rig[j].threads = d->diagnose.threads;
         rep->pilot_seed[j] = pc.bed.seed;
         rep->pilot_strength[j] = pc.soil.bond.critical_normal_stress_Pa / model.soil.bond.critical_normal_stress_Pa;
         st = pilot_cast_kept(d, &model, pc, h, dir, sharing, j, &pilot_cast[j]);
     }
     if (st == AD_OK)
-        st = pv_floors(d, &model, &bank, (const ad_recording *const *)pilot_cast, d->floor_pilots, &nz, rep);
+        st = pv_floors(d, &model, &bank, (const ad_recording *const *)pilot_cast, pilot_rig, d->floor_pilots, &nz,
+                       rep);
     for (int j = 0; j < d->floor_pilots; j++)
         ad_recording_destroy(pilot_cast[j]);
     /* every case is diagnosed with the noise term the pilot calibrated */

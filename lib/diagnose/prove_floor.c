@@ -227,6 +227,7 @@ typedef struct pilot {
     const ad_rig_bank *bank;
     const ad_recording *cast; /* the model's first cast (the R effects' emulators) */
     const ad_recording *real; /* the pilot cast: a lab without effects (above) */
+    const ad_rig_def *rig;    /* its rig (run again with a simulator option: floor_dem) */
     dg_trace cast_tr, real_tr; /* the two as traces (the R effects' pilot: emulated effect
                                   + pilot cast − model's cast) */
     dg_emulator *emu[AD_EFFECT_COUNT];
@@ -258,6 +259,12 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
     } else if (e == AD_EFFECT_SENSOR || e == AD_EFFECT_DELAY) {
         ad_rig_def r = *pl->model;
         AD_TRY(ad_rig_set_effect(&r, &sn, e, val));
+    } else if (e >= 0 && pl->d->floor_dem) {
+        /* the simulator option in DEM, as a case's lab has it (not the fitter's transform) */
+        ad_rig_def r = *pl->rig;
+        AD_TRY(ad_rig_set_effect(&r, NULL, e, val));
+        AD_TRY(ad_rig_simulate(&r, "libanchordem rig simulation (the proof's floor pilot, DEM-planted)", &sim, NULL));
+        src = sim;
     } else if (e >= 0) {
         ad_diag_rig rig = pl->d->diagnose.diagnosis.rig;
         AD_TRY(ad_effect_apply(e, val, &rig, pl->real, &sim));
@@ -446,7 +453,8 @@ static double floor_median(const double *v, int n)
 }
 
 ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const ad_rig_bank *bank,
-                    const ad_recording *const *casts, int npil, const pv_noise *nz, ad_rig_proof_report *rep)
+                    const ad_recording *const *casts, const ad_rig_def *rigs, int npil, const pv_noise *nz,
+                    ad_rig_proof_report *rep)
 {
     double (*floor)[AD_EFFECT_MAX_PARAMS] = rep->floor;
     ad_rig_proof_def dc = *def; /* the pilots' def: its noise term's scale calibrated below */
@@ -454,7 +462,7 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     if (npil < 1 || npil > AD_RIG_PROOF_MAX_PILOTS)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: %d pilot casts; must be in 1..%d", npil, AD_RIG_PROOF_MAX_PILOTS);
     for (int j = 0; j < npil; j++)
-        if (!casts || !casts[j])
+        if (!casts || !casts[j] || !rigs)
             return ad_fail(NULL, AD_ERR_NULL, "proof: no pilot cast %d for the floors", j);
     refs rf;
     AD_TRY(baseline_refs(nz, &rf));
@@ -470,7 +478,8 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     memset(pl, 0, sizeof pl);
     ad_status st = AD_OK;
     for (int j = 0; j < npil && st == AD_OK; j++) {
-        pl[j] = (pilot){.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = casts[j]};
+        pl[j] = (pilot){.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = casts[j],
+                        .rig = &rigs[j]};
         st = dg_trace_from_recording(pl[j].cast, "the model's cast", &pl[j].cast_tr);
         if (st == AD_OK)
             st = dg_trace_from_recording(pl[j].real, "a pilot cast", &pl[j].real_tr);

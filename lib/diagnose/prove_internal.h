@@ -20,13 +20,14 @@ void pv_noise_free(pv_noise *n);
 
 /* Floors of every effect parameter (rep->floor): the smallest distance from the null value
  * at which a pilot diagnosis accepts the effect (prove_floor.c), on each of n_pilots pilot
- * casts (prove.c: pilot_cast_kept), and their median (rep->floor_pilot holds each pilot's);
+ * casts (prove.c: pilot_cast_kept; pilot_rigs their rigs, run again with a simulator option when
+ * def->floor_dem), and their median (rep->floor_pilot holds each pilot's);
  * rep->floor_threshold: the median of the pilots' bootstrap thresholds; with
  * def->calibrate_emulator_noise, the emulator term's scale measured on pilot 0 first
  * (rep->emulator_noise_scale, pilot_excess_N, pilot_term_N), the floors then with it. */
 ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const ad_rig_bank *bank,
-                    const ad_recording *const *pilot_casts, int n_pilots, const pv_noise *noise,
-                    ad_rig_proof_report *rep);
+                    const ad_recording *const *pilot_casts, const ad_rig_def *pilot_rigs, int n_pilots,
+                    const pv_noise *noise, ad_rig_proof_report *rep);
 
 
 /* Parameter k of effect e at distance delta from its null value (a factor: exp(±delta) ×
