@@ -298,6 +298,9 @@ ad_status dg_structure(ad_diagnosis *d, double s, double *const *g, double *lb_p
 ad_status dg_fit_curves(ad_diagnosis *d, const dg_fit *f, int final);
 /* the summary names candidate c: its effect, parameters and intervals (select.c) */
 void dg_summary_take(ad_diagnosis_summary *s, const ad_candidate *c);
+/* the verdict UNEXPLAINED with effect as the partial one: no effect named, no ties, no
+   parameters, no advice (select.c) */
+void dg_summary_partial(ad_diagnosis_summary *s, int effect);
 /* leave one condition out with effect (select.c): fills s->loco_* */
 ad_status dg_loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */

@@ -192,14 +192,11 @@ static void refute(ad_diagnosis *d, const ad_rescore *rs)
 {
     ad_diagnosis_summary *s = &d->summary;
     const int effect = s->effect;
-    s->verdict = AD_VERDICT_UNEXPLAINED;
+    dg_summary_partial(s, effect);
     s->refuted_by_rerun = 1;
-    s->partial_effect = effect;
-    s->effect = AD_EFFECT_NONE;
     s->effect2 = AD_EFFECT_NONE;
-    s->n_tied = s->n_params = s->n_params2 = 0;
+    s->n_params2 = 0;
     s->loco_conditions = 0;
-    s->advice[0] = '\0';
     snprintf(s->message, sizeof s->message,
              "%s fits through its %s (force RMS %.4g N) but the DEM run at its fitted values fits the "
              "recording no better than the calibrated simulation (%.4g N against %.4g N before): the fit "

@@ -145,6 +145,15 @@ void dg_summary_take(ad_diagnosis_summary *s, const ad_candidate *c)
     }
 }
 
+void dg_summary_partial(ad_diagnosis_summary *s, int effect)
+{
+    s->verdict = AD_VERDICT_UNEXPLAINED;
+    s->advice[0] = '\0';
+    s->effect = AD_EFFECT_NONE;
+    s->partial_effect = effect;
+    s->n_tied = s->n_params = 0;
+}
+
 /* Lists b and its ties in s->tied, and the measurements that would tell them apart. */
 static void list_ties(const ad_diagnosis *d, int b, ad_diagnosis_summary *s)
 {
@@ -352,11 +361,7 @@ ad_status dg_select(ad_diagnosis *d)
                      ad_effect_name(bc->effect), bc->delta_bic, s->threshold,
                      s->n_tied > 1 ? "other candidates fit as well" : "it is not identifiable with these channels");
     } else if (s->residual_structured) {
-        s->verdict = AD_VERDICT_UNEXPLAINED;
-        s->advice[0] = '\0';
-        s->effect = AD_EFFECT_NONE; /* the curves after are the partial candidate's */
-        s->partial_effect = bc->effect;
-        s->n_tied = s->n_params = 0;
+        dg_summary_partial(s, bc->effect); /* the curves after are the partial candidate's */
         snprintf(s->message, sizeof s->message,
                  "%s improves the fit (ΔBIC %.3g) but leaves a structured residual (Ljung-Box p %.3g, "
                  "PELT segment %.3g sigma): not explained by the catalogue", ad_effect_name(bc->effect),
