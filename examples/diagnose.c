@@ -16,6 +16,9 @@
  *     --noise-calibration (--prove): the term's scale calibrated on the pilots (the
  *       default since 2026-12-23; --no-noise-calibration: the scale as given)
  *     --floor-pilots N (--prove): pilot casts the floors are the median over (default 3)
+ *     --floor-dem (--prove): the simulator options' floors measured on pilots run in DEM with
+ *       the option on, as the labs are made (the default since 2026-12-24); --floor-transform:
+ *       through the fitter's transform of the pilot cast (the default before)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
  *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
  *
@@ -77,7 +80,7 @@ static void usage(void)
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
                     "                [--bank-runs K] [--strength-runs K] [--noise-scale K] [--no-anchor-pooling]\n"
-                    "                [--noise-calibration | --no-noise-calibration] [--floor-pilots N] [--floor-dem]\n");
+                    "                [--noise-calibration | --no-noise-calibration] [--floor-pilots N] [--floor-dem | --floor-transform]\n");
 }
 
 static int diagnose_main(int argc, char **argv)
@@ -90,7 +93,7 @@ static int diagnose_main(int argc, char **argv)
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1, first_seed = 0;
     double noise_scale = 1.0;
-    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = 0;
+    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -132,6 +135,8 @@ static int diagnose_main(int argc, char **argv)
             floor_pilots = atoi(argv[++i]);
         else if (!strcmp(a, "--floor-dem"))
             floor_dem = 1;
+        else if (!strcmp(a, "--floor-transform"))
+            floor_dem = 0;
         else if (!strcmp(a, "--no-anchor-pooling"))
             anchor_pooling = 0;
         else if (!strcmp(a, "--effects") && v)
@@ -202,7 +207,8 @@ static int diagnose_main(int argc, char **argv)
             pd.calibrate_emulator_noise = noise_calibration;
         if (floor_pilots != -1)
             pd.floor_pilots = floor_pilots; /* out of range: ad_rig_prove says so */
-        pd.floor_dem = floor_dem;
+        if (floor_dem >= 0)
+            pd.floor_dem = floor_dem;
         if (theta_sd >= 0)
             pd.theta_sd = theta_sd;
         ad_rig_proof_report rep;

@@ -739,7 +739,7 @@ END_TEST
 
 /* the proof's log: labs started, and whether the bank was read back */
 typedef struct proof_log {
-    int labs, bank_read, pilot_read;
+    int labs, bank_read, pilot_read, floors_read;
 } proof_log;
 
 static void proof_logged(const char *line, void *user)
@@ -748,6 +748,7 @@ static void proof_logged(const char *line, void *user)
     l->labs += strncmp(line, "proof: lab ", 11) == 0;
     l->bank_read += strstr(line, "bank read back") != NULL;
     l->pilot_read += strstr(line, "read back from bank/pilot_cast") != NULL;
+    l->floors_read += strstr(line, "floors read back from bank/floors.txt") != NULL;
 }
 
 /* A tiny, short rig (coarse 12 mm grains, 5 ms of settling, a pull of at most 30 ms at 0.2 m/s; the
@@ -779,6 +780,7 @@ static ad_rig_proof_def tiny_proof(ad_rig_def *rig, proof_log *log)
     d.diagnose.diagnosis.effects = (1u << AD_EFFECT_SENSOR) | (1u << AD_EFFECT_ROPE);
     d.diagnose.diagnosis.bootstrap_sets = 10;
     d.calibrate_emulator_noise = 1; /* the noise term's scale from the pilot cast, resumed alike */
+    d.floor_dem = 0; /* the transforms' floors: a DEM run per step is dem_planted_floors_kept's */
     d.diagnose.log = proof_logged;
     d.diagnose.user = log;
     return d;
@@ -899,7 +901,7 @@ START_TEST(killed_proof_resumes_bit_identical)
     snprintf(ref_dir, sizeof ref_dir, "%s/ref", dir);
     snprintf(run_dir, sizeof run_dir, "%s/run", dir);
     ad_rig_def rig;
-    proof_log log = {0, 0, 0};
+    proof_log log = {0, 0, 0, 0};
     const ad_rig_proof_def d = tiny_proof(&rig, &log);
     /* the uninterrupted proof */
     ad_rig_proof_report ref, res;
@@ -1012,15 +1014,19 @@ START_TEST(killed_proof_resumes_bit_identical)
     const int kept = count_cases(run_dir);
     ck_assert_msg(kept >= 2 && kept < d.cases, "killed while its labs ran: %d of %d case files", kept, d.cases);
     /* started again with the same arguments: the bank read back, only the missing labs run */
-    log = (proof_log){0, 0, 0};
+    log = (proof_log){0, 0, 0, 0};
     ck_assert_msg(ad_rig_prove(&d, NULL, run_dir, &res) == AD_OK, "%s", ad_last_error());
     ck_assert_int_eq(log.bank_read, 1);
     ck_assert_int_eq(log.pilot_read, d.floor_pilots);
+    ck_assert_int_eq(log.floors_read, 1); /* written before the first lab ran */
     ck_assert_int_eq(log.labs, d.cases - kept);
     /* the same result as the uninterrupted proof: the report (but its wall time), the
        answers, every case file and every case's diagnosis */
     ck_assert_str_eq(res.answers_hash, ref.answers_hash);
     ck_assert_int_eq(memcmp(res.floor, ref.floor, sizeof ref.floor), 0);
+    ck_assert_int_eq(memcmp(res.floor_pilot, ref.floor_pilot, sizeof ref.floor_pilot), 0);
+    ck_assert_int_eq(memcmp(res.plant_max, ref.plant_max, sizeof ref.plant_max), 0);
+    ck_assert_msg(same_bits(res.floor_threshold, ref.floor_threshold), "the resumed proof's threshold");
     ck_assert_msg(same_bits(res.emulator_noise_scale, ref.emulator_noise_scale), "the resumed proof's term scale");
     ck_assert_msg(same_bits(res.rms_before_median_N, ref.rms_before_median_N) &&
                       same_bits(res.rms_after_median_N, ref.rms_after_median_N),
@@ -1041,10 +1047,53 @@ START_TEST(killed_proof_resumes_bit_identical)
         assert_same_file(a, b, 0);
     }
     /* a third start runs no lab */
-    log = (proof_log){0, 0, 0};
+    log = (proof_log){0, 0, 0, 0};
     ck_assert_int_eq(ad_rig_prove(&d, NULL, run_dir, &res), AD_OK);
     ck_assert_int_eq(log.labs, 0);
     ck_assert_str_eq(res.answers_hash, ref.answers_hash);
+    remove_tree(dir);
+}
+END_TEST
+
+/* The simulator options' floors measured on pilots run in DEM with the option on (floor_dem,
+ * the default) and through the fitter's transform of the pilot cast (0), on the tiny rig's
+ * one pilot. A rope's slack delays the loading by slack / rope speed, which the transform (a
+ * shift in time) has exactly, so the two slack floors agree within a factor 2 (at test scale
+ * 21.4 µm against 19.2 µm and 4.67 µm against 4.5 µm, docs/diagnosis.md §13). The floors are
+ * kept in bank/floors.txt: read back bit for bit by a proof with the same settings, measured
+ * again when a setting they depend on changes (floor_dem here). */
+START_TEST(dem_planted_floors_kept)
+{
+    char dir[64];
+    temp_dir(dir, sizeof dir);
+    ad_rig_def rig;
+    proof_log log = {0, 0, 0, 0};
+    ad_rig_proof_def d = tiny_proof(&rig, &log);
+    d.floor_pilots = 1;
+    d.stop_after_bank = 1; /* the floors and the answers; no lab */
+    d.diagnose.diagnosis.effects = 1u << AD_EFFECT_ROPE;
+    d.diagnose.threads = 2; /* the stiffness's and the slack's searches side by side */
+    ad_rig_proof_report tr, dem, again;
+    d.floor_dem = 0;
+    ck_assert_msg(ad_rig_prove(&d, NULL, dir, &tr) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(log.floors_read, 0);
+    d.floor_dem = 1;
+    ck_assert_msg(ad_rig_prove(&d, NULL, dir, &dem) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(log.floors_read, 0); /* another setting: measured again */
+    ck_assert_int_eq(log.bank_read, 1);
+    const double st = tr.floor[AD_EFFECT_ROPE][1], sd = dem.floor[AD_EFFECT_ROPE][1];
+    ck_assert_msg(isfinite(st) && isfinite(sd) && sd >= 0.5 * st && sd <= 2.0 * st,
+                  "slack floor %.4g m in DEM, %.4g m through the transform", sd, st);
+    ck_assert_msg(ad_rig_prove(&d, NULL, dir, &again) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(log.floors_read, 1);
+    ck_assert_int_eq(memcmp(again.floor, dem.floor, sizeof dem.floor), 0);
+    ck_assert_int_eq(memcmp(again.floor_pilot, dem.floor_pilot, sizeof dem.floor_pilot), 0);
+    ck_assert_int_eq(memcmp(again.plant_max, dem.plant_max, sizeof dem.plant_max), 0);
+    ck_assert_msg(same_bits(again.floor_threshold, dem.floor_threshold) &&
+                      same_bits(again.emulator_noise_scale, dem.emulator_noise_scale) &&
+                      same_bits(again.pilot_excess_N, dem.pilot_excess_N),
+                  "the kept floors' threshold and noise scale");
+    ck_assert_str_eq(again.answers_hash, dem.answers_hash);
     remove_tree(dir);
 }
 END_TEST
@@ -1072,5 +1121,9 @@ Suite *suite_journal(void)
     tcase_set_timeout(pr, AD_TEST_TIMEOUT_S);
     tcase_add_test(pr, killed_proof_resumes_bit_identical);
     suite_add_tcase(s, pr);
+    TCase *fl = tcase_create("proof floors");
+    tcase_set_timeout(fl, AD_TEST_TIMEOUT_S);
+    tcase_add_test(fl, dem_planted_floors_kept);
+    suite_add_tcase(s, fl);
     return s;
 }

@@ -175,11 +175,14 @@ typedef struct ad_rig_proof_def {
        with 1, the single pilot of the proofs before 2026-12-23. The emulator noise's
        calibration takes the median of the pilots' ratios. */
     int floor_pilots;
-    /* 1: the simulator options' floors (rope, anchor compliance, bearing, tilt, clearance)
-       measured on pilots made by DEM: at each step of the floor search the pilot cast is run
-       again with the option switched on (ad_rig_set_effect), where 0 (the default) applies
-       the catalogue's transform to it, the fitter's own model (docs/diagnosis.md §12.2). One
-       DEM run per step: about 12 per parameter and pilot. */
+    /* 1 (the default since 2026-12-24): the simulator options' floors (rope, anchor
+       compliance, bearing, tilt) measured on pilots made by DEM, as the labs are: at each
+       step of the floor search the pilot cast is run again with the option switched on
+       (ad_rig_set_effect); 0 applies the catalogue's transform to it, the fitter's own model,
+       which put the rope stiffness's floor 30 times too low (docs/diagnosis.md §12.2, §13).
+       One DEM run per step, about 12 per parameter and pilot, the pilots side by side on
+       diagnose.threads; the floors are kept with the bank (bank/floors.txt) and read back
+       by any proof with the same bank, pilots and settings. */
     int floor_dem;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);

@@ -39,7 +39,7 @@ ad_rig_proof_def ad_rig_proof_def_default(void)
     d.lab_seed0 = 1000;
     d.calibrate_emulator_noise = 1; /* on 120 cases: no false alarm, one mistake: docs/diagnosis.md §13 */
     d.floor_pilots = 3;
-    d.floor_dem = 0;
+    d.floor_dem = 1;
     return d;
 }
 
@@ -577,6 +577,50 @@ static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *mo
     return st;
 }
 
+/* The floors (pv_floors), kept as bank/floors.txt under a key of what they depend on: the
+   bank's key (the model's hash h and the bank's settings), the pilots (seed and strength),
+   the floor settings and the diagnosis settings (their bytes, pointers and threads cleared).
+   Read back when the key is the same (a proof started again, another case seed on a copy of
+   the bank, a share of the labs); a share never writes the file. With DEM-planted floors
+   (floor_dem) the search is a DEM run per step: an hour of CPU at test scale, once. */
+static ad_status floors_kept(const ad_rig_proof_def *d, const ad_rig_def *model, const ad_rig_bank *bank,
+                             const ad_recording *const *casts, const ad_rig_def *rigs, const pv_noise *nz,
+                             unsigned long long h, const char *dir, int sharing, ad_rig_proof_report *rep)
+{
+    char txt[512], path[1300];
+    snprintf(txt, sizeof txt, "floors: seeds %d first %lu runs %d effects %u strength runs %d sd %.17g pilots %d "
+             "dem %d calibrate %d theta_sd %.17g", d->diagnose.seeds, d->diagnose.first_seed, d->diagnose.bank_runs,
+             d->diagnose.diagnosis.effects, d->diagnose.strength_runs, d->diagnose.diagnosis.strength_prior_sd,
+             d->floor_pilots, d->floor_dem, d->calibrate_emulator_noise, d->theta_sd);
+    unsigned long long key = fnv(h, txt, strlen(txt));
+    for (int j = 0; j < d->floor_pilots; j++) {
+        snprintf(txt, sizeof txt, " pilot %lu %.17g", rep->pilot_seed[j], rep->pilot_strength[j]);
+        key = fnv(key, txt, strlen(txt));
+    }
+    ad_rig_diagnosis_def dd;
+    memcpy(&dd, &d->diagnose, sizeof dd);
+    dd.threads = 0;
+    dd.log = NULL;
+    dd.user = NULL;
+    key = fnv(key, &dd, sizeof dd);
+    snprintf(path, sizeof path, "%s/bank/floors.txt", dir);
+    if (pv_floors_read(path, key, d->floor_pilots, rep)) {
+        say(d, "proof: the floors read back from bank/floors.txt (same bank, pilots and settings)");
+        for (int e = 0; e < AD_EFFECT_COUNT; e++)
+            for (int k = 0; k < ad_effect_param_count(e); k++) {
+                ad_effect_param p;
+                if (!isfinite(rep->floor[e][k]) || ad_effect_param_info(e, k, &p) != AD_OK)
+                    continue;
+                snprintf(txt, sizeof txt, "proof: floor of %s.%s: %.4g%s (kept)", ad_effect_name(e), p.name,
+                         rep->floor[e][k], p.log_scale ? " (log)" : "");
+                say(d, txt);
+            }
+        return AD_OK;
+    }
+    AD_TRY(pv_floors(d, model, bank, casts, rigs, d->floor_pilots, nz, rep));
+    return sharing ? AD_OK : pv_floors_write(path, key, rep);
+}
+
 ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *soil, const char *dir,
                        ad_rig_proof_report *rep)
 {
@@ -675,8 +719,8 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         st = pilot_cast_kept(d, &model, pc, h, dir, sharing, j, &pilot_cast[j]);
     }
     if (st == AD_OK)
-        st = pv_floors(d, &model, &bank, (const ad_recording *const *)pilot_cast, pilot_rig, d->floor_pilots, &nz,
-                       rep);
+        st = floors_kept(d, &model, &bank, (const ad_recording *const *)pilot_cast, pilot_rig, &nz, h, dir, sharing,
+                         rep);
     for (int j = 0; j < d->floor_pilots; j++)
         ad_recording_destroy(pilot_cast[j]);
     /* every case is diagnosed with the noise term the pilot calibrated */

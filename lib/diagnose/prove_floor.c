@@ -11,6 +11,7 @@
 #include <gsl/gsl_sort.h>
 
 #include "common/error.h"
+#include "common/jobs.h"
 #include "diagnose/diagnose_internal.h"
 #include "diagnose/prove_internal.h"
 
@@ -232,6 +233,7 @@ typedef struct pilot {
                                   + pilot cast − model's cast) */
     dg_emulator *emu[AD_EFFECT_COUNT];
     double threshold;
+    int threads;              /* for its DEM runs and diagnoses (the pilots run side by side) */
 } pilot;
 
 /* The pilot recording of effect e at parameter values val (NULL: the null pilot). */
@@ -262,6 +264,7 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
     } else if (e >= 0 && pl->d->floor_dem) {
         /* the simulator option in DEM, as a case's lab has it (not the fitter's transform) */
         ad_rig_def r = *pl->rig;
+        r.threads = pl->threads;
         AD_TRY(ad_rig_set_effect(&r, NULL, e, val));
         AD_TRY(ad_rig_simulate(&r, "libanchordem rig simulation (the proof's floor pilot, DEM-planted)", &sim, NULL));
         src = sim;
@@ -283,6 +286,7 @@ static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec,
                                 double *excess, double *term)
 {
     ad_rig_diagnosis_def dd = pl->d->diagnose;
+    dd.threads = pl->threads;
     dd.final_run = 0;
     dd.log = NULL;
     dd.diagnosis.second_effect = 0;
@@ -332,8 +336,10 @@ static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec,
 
 static void say_line(const ad_rig_proof_def *d, const char *line)
 {
-    if (d->diagnose.log)
+    if (d->diagnose.log) {
+#pragma omp critical(ad_rig_log)
         d->diagnose.log(line, d->diagnose.user);
+    }
 }
 
 static ad_status pilot_accepts(const pilot *pl, int e, const double *val, int *accepted)
@@ -436,6 +442,32 @@ static ad_status pilot_floor(const pilot *pl, int j, int e, int k, const ad_effe
     return AD_OK;
 }
 
+/* The floor searches, one per parameter and pilot, side by side (each search deterministic
+   and its own, so the floors do not depend on the thread count): job i is parameter i / n_pilots
+   on pilot i mod n_pilots */
+typedef struct floor_param {
+    int e, k, sg;
+    ad_effect_param p;
+    double dmax;
+} floor_param;
+
+typedef struct floor_jobs {
+    const pilot *pl;
+    int npil;
+    const floor_param *fp;
+    double *v;
+} floor_jobs;
+
+static ad_status floor_job(int i, int inner, void *ctx)
+{
+    const floor_jobs *fj = ctx;
+    const int j = i % fj->npil;
+    const floor_param *q = &fj->fp[i / fj->npil];
+    pilot one = fj->pl[j];
+    one.threads = inner;
+    return pilot_floor(&one, j, q->e, q->k, &q->p, q->dmax, q->sg, &fj->v[i]);
+}
+
 /* The median of the pilots' floors that are not NaN (INFINITY the largest; the upper median
  * of an even count), NaN when fewer than half of the pilots have one or it is infinite. */
 static double floor_median(const double *v, int n)
@@ -479,7 +511,7 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     ad_status st = AD_OK;
     for (int j = 0; j < npil && st == AD_OK; j++) {
         pl[j] = (pilot){.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = casts[j],
-                        .rig = &rigs[j]};
+                        .rig = &rigs[j], .threads = d->diagnose.threads};
         st = dg_trace_from_recording(pl[j].cast, "the model's cast", &pl[j].cast_tr);
         if (st == AD_OK)
             st = dg_trace_from_recording(pl[j].real, "a pilot cast", &pl[j].real_tr);
@@ -544,6 +576,9 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     }
     for (int j = 0; j < npil; j++)
         ad_recording_destroy(null_rec[j]);
+    /* the parameters searched, and each one's span */
+    floor_param fp[AD_EFFECT_COUNT * AD_EFFECT_MAX_PARAMS];
+    int nfp = 0;
     for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
         if (!(d->diagnose.diagnosis.effects & (1u << e)))
             continue;
@@ -558,42 +593,46 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
                 continue; /* not fitted without the mass */
         }
         for (int k = 0; k < ad_effect_param_count(e) && st == AD_OK; k++) {
-            ad_effect_param p;
-            st = ad_effect_param_info(e, k, &p);
-            const int sg = pv_plant_sign(e, k);
-            double dmax;
+            floor_param *q = &fp[nfp];
+            st = ad_effect_param_info(e, k, &q->p);
+            q->e = e;
+            q->k = k;
+            q->sg = pv_plant_sign(e, k);
             if (rerun) {
                 /* within the bank, the side planted on */
                 double lo, hi;
                 dg_emulator_span(pl[0].emu[e], &lo, &hi);
-                const double end = sg > 0 ? hi : lo;
-                dmax = p.log_scale ? sg * log(end / p.null_value) : sg * (end - p.null_value);
+                const double end = q->sg > 0 ? hi : lo;
+                q->dmax = q->p.log_scale ? q->sg * log(end / q->p.null_value) : q->sg * (end - q->p.null_value);
             } else /* inside the bound: an estimate on the bound is pegged, never accepted */
-                dmax = 0.8 * bound_distance(&p, sg, &rf);
-            if (st != AD_OK || !(dmax > 0) || !isfinite(dmax))
-                continue;
-            double v[AD_RIG_PROOF_MAX_PILOTS];
-            for (int j = 0; j < npil && st == AD_OK; j++) {
-                st = pilot_floor(&pl[j], j, e, k, &p, dmax, sg, &v[j]);
-                rep->floor_pilot[j][e][k] = v[j];
-            }
-            if (st != AD_OK)
-                break;
-            /* the median over the pilots: one pilot is one realisation of the emulator's
-               error, which varies between casts by an order of magnitude (the three casts'
-               leave-one-outs 18.6, 4.0 and 0.2 N on the test-scale rig) */
-            const double med = floor_median(v, npil);
-            char line[200];
-            if (isfinite(med)) {
-                floor[e][k] = med;
-                rep->plant_max[e][k] = dmax;
-                snprintf(line, sizeof line, "proof: floor of %s.%s: %.4g%s (the median over %d pilot(s))",
-                         ad_effect_name(e), p.name, med, p.log_scale ? " (log)" : "", npil);
-            } else
-                snprintf(line, sizeof line, "proof: %s.%s: no floor over the %d pilot(s): not planted", ad_effect_name(e),
-                         p.name, npil);
-            say_line(d, line);
+                q->dmax = 0.8 * bound_distance(&q->p, q->sg, &rf);
+            if (st == AD_OK && q->dmax > 0 && isfinite(q->dmax))
+                nfp++;
         }
+    }
+    double v[AD_EFFECT_COUNT * AD_EFFECT_MAX_PARAMS * AD_RIG_PROOF_MAX_PILOTS];
+    if (st == AD_OK) {
+        floor_jobs fj = {pl, npil, fp, v};
+        st = ad_run_jobs(nfp * npil, d->diagnose.threads, floor_job, &fj, "proof: floor search");
+    }
+    for (int i = 0; i < nfp && st == AD_OK; i++) {
+        const floor_param *q = &fp[i];
+        for (int j = 0; j < npil; j++)
+            rep->floor_pilot[j][q->e][q->k] = v[i * npil + j];
+        /* the median over the pilots: one pilot is one realisation of the emulator's error,
+           which varies between casts by an order of magnitude (the three casts' leave-one-outs
+           18.6, 4.0 and 0.2 N on the test-scale rig) */
+        const double med = floor_median(&v[i * npil], npil);
+        char line[200];
+        if (isfinite(med)) {
+            floor[q->e][q->k] = med;
+            rep->plant_max[q->e][q->k] = q->dmax;
+            snprintf(line, sizeof line, "proof: floor of %s.%s: %.4g%s (the median over %d pilot(s))",
+                     ad_effect_name(q->e), q->p.name, med, q->p.log_scale ? " (log)" : "", npil);
+        } else
+            snprintf(line, sizeof line, "proof: %s.%s: no floor over the %d pilot(s): not planted",
+                     ad_effect_name(q->e), q->p.name, npil);
+        say_line(d, line);
     }
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
         dg_emulator_destroy(pl[0].emu[e]);

@@ -29,6 +29,12 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
                     const ad_recording *const *pilot_casts, const ad_rig_def *pilot_rigs, int n_pilots,
                     const pv_noise *noise, ad_rig_proof_report *rep);
 
+/* What pv_floors puts in rep, kept in a file under a key (prove_floors_kept.c): written
+ * exactly (hexadecimal floats), read back only when the file's key and pilot count are
+ * these (returns 1; else 0 and rep untouched). */
+ad_status pv_floors_write(const char *path, unsigned long long key, const ad_rig_proof_report *rep);
+int pv_floors_read(const char *path, unsigned long long key, int pilots, ad_rig_proof_report *rep);
+
 
 /* Parameter k of effect e at distance delta from its null value (a factor: exp(±delta) ×
  * null), sign +1 or −1. */
