@@ -16,6 +16,21 @@ void ad_rig_proof_print(const ad_rig_proof_report *r, FILE *f)
     fprintf(f, "answers_hash: %s\n", r->answers_hash);
     fprintf(f, "attribution_at_2x_floor_pct: %.1f\n", s->attribution_at_2x_floor_pct);
     fprintf(f, "attribution_cases: %zu\n", s->attribution_cases);
+    /* the parameters the attribution can cover: planted up to >= 2x their floor within the
+       catalogue's bounds (a floor of 0.82 against a bound of 1.2, the site strength's, is never
+       planted at 2x) */
+    fprintf(f, "attribution_covers:");
+    int any = 0;
+    for (int e = 0; e < AD_EFFECT_COUNT; e++)
+        for (int k = 0; k < ad_effect_param_count(e); k++) {
+            ad_effect_param p;
+            if (isfinite(r->floor[e][k]) && r->plant_max[e][k] >= 2.0 * r->floor[e][k] &&
+                ad_effect_param_info(e, k, &p) == AD_OK) {
+                fprintf(f, " %s.%s", ad_effect_name(e), p.name);
+                any = 1;
+            }
+        }
+    fprintf(f, "%s\n", any ? "" : " none");
     fprintf(f, "null_false_positive_pct: %.1f\n", s->null_false_positive_pct);
     fprintf(f, "null_false_positive_ci95_pct: %.1f %.1f\n", s->null_fp_ci_lo_pct, s->null_fp_ci_hi_pct);
     fprintf(f, "null_cases: %zu\n", s->null_cases);
