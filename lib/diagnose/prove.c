@@ -770,6 +770,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         say(d, line);
     }
     if (st == AD_OK && d->stop_after_bank) {
+        free(keep);
         free(cs);
         free(sum);
         free(fin);
