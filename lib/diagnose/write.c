@@ -176,10 +176,10 @@ static void write_md(const ad_diagnosis *d, FILE *f)
         fprintf(f, "Not done (one condition, or no effect chosen).\n");
     if (d->rescored)
         fprintf(f, "\n## Re-score on DEM re-runs\n\n%s at its fitted value: force RMS %.4g N on the re-runs "
-                   "(emulator %.4g N, re-tuned baseline %.4g N), ΔBIC %.4g; residual %s (Ljung-Box p %.3g, "
-                   "largest PELT segment %.3g σ)%s.\n",
+                   "(emulator %.4g N, re-tuned baseline %.4g N), ΔBIC %.4g, the strength re-tuned from them %.4f; "
+                   "residual %s (Ljung-Box p %.3g, largest PELT segment %.3g σ)%s.\n",
                 ad_effect_name(d->rescore.effect), d->rescore.rms_rerun_N, d->rescore.rms_emulator_N,
-                d->rescore.rms_null_N, d->rescore.delta_bic,
+                d->rescore.rms_null_N, d->rescore.delta_bic, d->rescore.strength_scale,
                 d->rescore.residual_structured ? "structured" : "unstructured", d->rescore.ljung_box_p,
                 d->rescore.max_segment_sigma,
                 s->confirmed_by_rerun ? ": the re-run confirms what the transform left structured, and its "
