@@ -578,8 +578,8 @@ static ad_status pilot_cast_kept(const ad_rig_proof_def *d, const ad_rig_def *mo
 }
 
 /* The floors (pv_floors), kept as bank/floors.txt under a key of what they depend on: the
-   bank's key (the model's hash h and the bank's settings), the pilots (seed and strength),
-   the floor settings and the diagnosis settings (their bytes, pointers and threads cleared).
+   model's hash h, the floor settings, the pilots (seed and strength) and the diagnosis
+   settings with the bank's (their bytes, pointers and threads cleared).
    Read back when the key is the same (a proof started again, another case seed on a copy of
    the bank, a share of the labs); a share never writes the file. With DEM-planted floors
    (floor_dem) the search is a DEM run per step: an hour of CPU at test scale, once. */
@@ -588,10 +588,9 @@ static ad_status floors_kept(const ad_rig_proof_def *d, const ad_rig_def *model,
                              unsigned long long h, const char *dir, int sharing, ad_rig_proof_report *rep)
 {
     char txt[512], path[1300];
-    snprintf(txt, sizeof txt, "floors: seeds %d first %lu runs %d effects %u strength runs %d sd %.17g pilots %d "
-             "dem %d calibrate %d theta_sd %.17g", d->diagnose.seeds, d->diagnose.first_seed, d->diagnose.bank_runs,
-             d->diagnose.diagnosis.effects, d->diagnose.strength_runs, d->diagnose.diagnosis.strength_prior_sd,
-             d->floor_pilots, d->floor_dem, d->calibrate_emulator_noise, d->theta_sd);
+    /* the bank's settings are in the diagnosis def's bytes, hashed below */
+    snprintf(txt, sizeof txt, "floors: pilots %d dem %d calibrate %d theta_sd %.17g", d->floor_pilots, d->floor_dem,
+             d->calibrate_emulator_noise, d->theta_sd);
     unsigned long long key = fnv(h, txt, strlen(txt));
     for (int j = 0; j < d->floor_pilots; j++) {
         snprintf(txt, sizeof txt, " pilot %lu %.17g", rep->pilot_seed[j], rep->pilot_strength[j]);
