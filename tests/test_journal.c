@@ -1060,8 +1060,7 @@ END_TEST
  * one pilot. A rope's slack delays the loading by slack / rope speed, which the transform (a
  * shift in time) has exactly, so the two slack floors agree within a factor 2 (here 2.26 µm
  * in DEM against 2.52 µm; at test scale 21.4 against 19.2 µm and 4.67 against 4.5 µm, and
- * 163 against 79.4 µm on the third pilot, a strong cast whose break sequence the slack
- * changes: docs/diagnosis.md §13). The rope stiffness's floors differ fivefold here (0.084
+ * 163 against 79.4 µm on the third pilot, a cast 1.05 as strong: docs/diagnosis.md §13). The rope stiffness's floors differ fivefold here (0.084
  * against 0.016, log) and are not compared: DEM changes the break sequence. The floors are
  * kept in bank/floors.txt: read back bit for bit by a proof with the same settings, measured
  * again when a setting they depend on changes (floor_dem here). */
