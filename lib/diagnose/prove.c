@@ -711,8 +711,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
     for (int j = 0; j < d->floor_pilots && st == AD_OK; j++) {
         ad_rig_def pc;
         pilot_cast_def(d, &model, j, &pc);
-        pilot_rig[j] = pc;
-        pilot_rig[j].threads = d->diagnose.threads;
+        pilot_rig[j] = pc; /* its threads set per floor search (prove_floor.c) */
         rep->pilot_seed[j] = pc.bed.seed;
         rep->pilot_strength[j] = pc.soil.bond.critical_normal_stress_Pa / model.soil.bond.critical_normal_stress_Pa;
         st = pilot_cast_kept(d, &model, pc, h, dir, sharing, j, &pilot_cast[j]);

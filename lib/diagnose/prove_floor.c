@@ -493,8 +493,10 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
     const ad_rig_proof_def *d = &dc;
     if (npil < 1 || npil > AD_RIG_PROOF_MAX_PILOTS)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: %d pilot casts; must be in 1..%d", npil, AD_RIG_PROOF_MAX_PILOTS);
+    if (!rigs)
+        return ad_fail(NULL, AD_ERR_NULL, "proof: no pilot rigs for the floors");
     for (int j = 0; j < npil; j++)
-        if (!casts || !casts[j] || !rigs)
+        if (!casts || !casts[j])
             return ad_fail(NULL, AD_ERR_NULL, "proof: no pilot cast %d for the floors", j);
     refs rf;
     AD_TRY(baseline_refs(nz, &rf));
