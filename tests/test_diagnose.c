@@ -26,6 +26,10 @@
 #define TOL_RHO 0.05             /* AR(1) coefficient from the lag-1 autocorrelation */
 #define TOL_RHO_DIFF 0.10        /* AR(1) coefficient from the difference ratio (less efficient) */
 #define TOL_EXACT_REL 1e-9       /* an identity of the transform in exact arithmetic, relative */
+#define TOL_ROPE_BANK_NULL 2e-3  /* the rope's banked model at f = 1 against the transform, RMS over
+                                    the peak: the emulator's resampling of its null node */
+#define TOL_ROPE_BANK_RMS 1.5    /* the rope's banked fit between its bank's nodes: force RMS over
+                                    the noise sd (the interpolation's error on top of the noise) */
 #define TOL_FORCE_N 1e-9         /* a force identity, N */
 #define TOL_SOLVER_REL 1e-4      /* transform vs the independent time-stepped solver: RMS / peak */
 #define TOL_SOLVER_ONSET_REL 5e-3 /* the same where a force steps up at the onset (tilt, bearing):
@@ -55,6 +59,11 @@ typedef struct gen {
     double mass;              /* metadata probe_mass_kg */
     int no_anchors;           /* 1: only time_s, force_N, displacement_m */
     double depth;             /* metadata depth_m (default 0.02) */
+    double path_w;            /* the loading path: for a rope softer than the model's the soil
+                                 peaks lower and sooner, r fpk at r xpk with r = 1 − path_w(1 −
+                                 k_rope/2e5), its initial stiffness kept (the bed fails lower, as
+                                 a bonded bed does in DEM: docs/diagnosis.md §13); no force
+                                 scale nor series spring makes that */
 } gen;
 
 static gen gen_default(void)
@@ -67,7 +76,8 @@ static double soil(const gen *g, double x)
 {
     if (x <= 0)
         return 0;
-    return g->linear_ks > 0 ? g->linear_ks * x : g->fpk * (x / g->xpk) * exp(1 - x / g->xpk);
+    const double r = 1 - g->path_w * fmax(0, 1 - g->k_rope / 2e5), fpk = r * g->fpk, xpk = r * g->xpk;
+    return g->linear_ks > 0 ? g->linear_ks * x : fpk * (x / xpk) * exp(1 - x / xpk);
 }
 
 /* Total soil reaction (both anchors) at probe displacement x (soil side). */
@@ -1126,6 +1136,127 @@ START_TEST(test_emulator_site_strength)
 }
 END_TEST
 
+/* ---- the rope's bank ----
+ * A soil whose peak comes lower and sooner with the rope's softness, r fpk at r xpk with
+ * r = 1 − 0.3 (1 − f) for a rope f as stiff as the model's, its initial stiffness kept (the
+ * loading path changes the failure, as a bonded bed's does in DEM, docs/diagnosis.md §13): the
+ * transform, an exact series spring over a fixed soil law, and the force scale cannot follow
+ * it. A bank of six runs, f = 0.05 to 0.61 evenly in ln f (ad_rig_bank_values), a lab at
+ * f = 0.5 (measured: 0.505 on its own cast, 0.454 on another; the transform alone 0.54 at
+ * 4.8-5.1 N RMS):
+ * - on the condition's own cast, the rope's fit leaves the noise (RMS within TOL_ROPE_BANK_RMS
+ *   of its sd: 0.35 N for 0.3 N), its stiffness within TOL_PARAM_REL;
+ * - made on another cast (fpk 100 N, xpk 2 mm; the condition's 104 N, 2.1 mm) and given with
+ *   that cast's baseline (ad_diagnosis_add_bank_on), the stiffness within TOL_PARAM_REL and
+ *   the RMS under half the transform's alone (0.95 N: the carry-over is first order, the
+ *   casts' difference taken through the rope but not through the loading path);
+ * - at f = 1 the banked model is the transform's (T'(E(1)) = T(B), up to the emulator's
+ *   resampling: TOL_ROPE_BANK_NULL of the peak). */
+static gen gen_path(double fpk, double xpk, double f, int bank_run)
+{
+    gen g = gen_default();
+    g.fpk = fpk;
+    g.xpk = xpk;
+    g.path_w = 0.3;
+    g.k_rope = 2e5 * f;
+    if (bank_run) {
+        g.t_end = 0.3; /* a rope 0.05 as stiff peaks at ~0.13 s */
+        g.n = 1200;
+    }
+    return g;
+}
+
+static ad_diagnosis *rope_diagnosis(const ad_recording *rec, const ad_recording *base, const ad_recording *bank_base,
+                                    ad_recording *const *bank, const double *values)
+{
+    ad_diagnosis_def def = test_def();
+    def.effects = (1u << AD_EFFECT_ROPE) | (1u << AD_EFFECT_SENSOR) | (1u << AD_EFFECT_DELAY);
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_msg(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    if (bank)
+        ck_assert_msg(ad_diagnosis_add_bank_on(d, 0, AD_EFFECT_ROPE, bank_base, (const ad_recording *const *)bank,
+                                               values, 6) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    return d;
+}
+
+static ad_candidate rope_candidate(const ad_diagnosis *d)
+{
+    ad_candidate c;
+    for (int k = 0; k < ad_diagnosis_candidate_count(d); k++)
+        if (ad_diagnosis_candidate_get(d, k, &c) == AD_OK && c.effect == AD_EFFECT_ROPE)
+            return c;
+    ck_abort_msg("no rope candidate");
+    return c;
+}
+
+START_TEST(test_rope_bank)
+{
+    const double truth = 0.5;
+    double values[6]; /* ad_rig_rope_bank_runs at the default bank_runs 3 */
+    ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_ROPE, 6, values), AD_OK);
+    gen g = gen_path(100, 2e-3, 1, 1);
+    ad_recording *bank_base = gen_run(&g), *bank[6];
+    for (int k = 0; k < 6; k++) {
+        g = gen_path(100, 2e-3, values[k], 1);
+        bank[k] = gen_run(&g);
+    }
+    for (int other = 0; other < 2; other++) {
+        const double fpk = other ? 104 : 100, xpk = other ? 2.1e-3 : 2e-3;
+        g = gen_path(fpk, xpk, 1, 1); /* as long as the bank's runs (the emulator's null node) */
+        ad_recording *base = gen_run(&g);
+        gen gr = gen_noisy();
+        gr.fpk = fpk;
+        gr.xpk = xpk;
+        gr.path_w = 0.3;
+        gr.k_rope = 2e5 * truth;
+        ad_recording *rec = gen_run(&gr);
+        ad_diagnosis *d = rope_diagnosis(rec, base, other ? bank_base : NULL, bank, values);
+        const ad_candidate cb = rope_candidate(d);
+        ck_assert_msg(fabs(cb.params[0] - truth) <= TOL_PARAM_REL * (1 - truth), "%s cast: stiffness factor %g, "
+                      "planted %g", other ? "another" : "its own", cb.params[0], truth);
+        if (!other)
+            ck_assert_msg(cb.rms_after_N <= TOL_ROPE_BANK_RMS * gr.noise_F, "its own cast: RMS after %g N, noise %g N",
+                          cb.rms_after_N, gr.noise_F);
+        if (other) {
+            /* at f = 1 the banked model is the transform's: T'(E(1)) + T(S) − T(B) = T(S) */
+            dg_cond *c = &d->cond[0];
+            dg_fit m = {.effect = AD_EFFECT_ROPE, .fixed_effect = AD_EFFECT_NONE, .s = 1.02, .theta = {1.0, 1e-4}};
+            double *banked_g = malloc(c->n * sizeof *banked_g), *plain_g = malloc(c->n * sizeof *plain_g);
+            double *out[DG_NCH] = {banked_g}, *out2[DG_NCH] = {plain_g};
+            ck_assert_int_eq(dg_model_eval(d, c, &m, out), AD_OK);
+            dg_tparams p;
+            dg_tparams_null(&p);
+            p.strength = 1.02;
+            ck_assert_int_eq(dg_tparams_set(AD_EFFECT_ROPE, m.theta, &c->rig, &p), AD_OK);
+            ck_assert_int_eq(dg_transform(&c->base, &p, &c->rig, c->tg, c->n, out2, &c->work), AD_OK);
+            double ss = 0, pk = 0;
+            for (size_t i = 0; i < c->n; i++) {
+                ss += (banked_g[i] - plain_g[i]) * (banked_g[i] - plain_g[i]);
+                pk = fmax(pk, plain_g[i]);
+            }
+            ck_assert_msg(sqrt(ss / (double)c->n) < TOL_ROPE_BANK_NULL * pk, "banked model at f = 1: RMS %g N off "
+                          "the transform's (peak %g N)", sqrt(ss / (double)c->n), pk);
+            free(banked_g);
+            free(plain_g);
+            /* the transform alone: its rope leaves the loading path's change */
+            ad_diagnosis *dt = rope_diagnosis(rec, base, NULL, NULL, values);
+            const ad_candidate ct = rope_candidate(dt);
+            ck_assert_msg(cb.rms_after_N < 0.5 * ct.rms_after_N, "rope RMS after %g N with the bank, %g N through "
+                          "the transform alone (at %g)", cb.rms_after_N, ct.rms_after_N, ct.params[0]);
+            ad_diagnosis_destroy(dt);
+        }
+        ad_diagnosis_destroy(d);
+        ad_recording_destroy(rec);
+        ad_recording_destroy(base);
+    }
+    destroy_all(bank, 6);
+    ad_recording_destroy(bank_base);
+}
+END_TEST
+
 /* ---- the emulator beyond its bank ----
  * Runs that rise linearly to a peak F_p at t_p and fall to F_p/2 at their end t_e: at p = 0.5
  * (t_p 20 ms, t_e 25 ms, 80 N) and at the null 1 (t_p 20 ms, t_e 40 ms, 100 N). At p = 0.25 the
@@ -1872,7 +2003,10 @@ START_TEST(test_bad_input)
     const double v1[2] = {0.5, 0.8}, vbad[2] = {0.5, 2.0};
     ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_SITE_STRENGTH, bank, v1, 1), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "k = 1 runs; must be in 2..64"));
-    ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_ROPE, bank, v1, 2), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_DELAY, bank, v1, 2), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "must be an R effect (rate, clearance, site_strength) or the rope"));
+    ck_assert_int_eq(ad_diagnosis_add_bank_on(d, 0, AD_EFFECT_SITE_STRENGTH, base, bank, v1, 2), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "a bank on another cast is the rope's only"));
     ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_SITE_STRENGTH, bank, vbad, 2), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "site_strength.anchor2_factor must be in [0.3, 1.5]"));
     ck_assert_int_eq(ad_diagnosis_add_bank(d, 3, AD_EFFECT_SITE_STRENGTH, bank, v1, 2), AD_ERR_INVALID);
@@ -2001,10 +2135,12 @@ START_TEST(test_rig_bank_values)
 {
     for (int e = 0; e < AD_EFFECT_COUNT; e++) {
         double v[8];
-        if (ad_effect_kind_of(e) != AD_EFFECT_RERUN) {
+        if (!ad_effect_banked(e)) {
             ck_assert_int_eq(ad_rig_bank_values(e, 3, v), AD_ERR_INVALID);
             continue;
         }
+        if (e == AD_EFFECT_ROPE)
+            continue; /* the soft side only: below */
         ck_assert_int_eq(ad_rig_bank_values(e, 3, v), AD_OK);
         ad_effect_param p;
         ck_assert_int_eq(ad_effect_param_info(e, 0, &p), AD_OK);
@@ -2027,6 +2163,19 @@ START_TEST(test_rig_bank_values)
     ck_assert_rel(v[1], exp(a + (b - a) / 3), 1e-12, "one third");
     ck_assert_rel(v[2], 1.5, 1e-12, "upper bound (the point at 2/3, nearest the null, left out)");
     ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_CLEARANCE, 1, v), AD_ERR_INVALID);
+    /* the rope, a T effect with a bank: its stiffness from the bound 0.05 up to the null 1 in
+       ln, the null left out (0.05, 0.05^(2/3), 0.05^(1/3)) */
+    ck_assert_int_eq(ad_effect_banked(AD_EFFECT_ROPE), 1);
+    ck_assert_int_eq(ad_effect_kind_of(AD_EFFECT_ROPE), AD_EFFECT_TRANSFORM);
+    ck_assert_int_eq(ad_effect_banked(AD_EFFECT_DELAY), 0);
+    ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_ROPE, 3, v), AD_OK);
+    ck_assert_msg(v[0] == 0.05, "the soft bound exactly: %.17g", v[0]);
+    ck_assert_rel(v[1], pow(0.05, 2.0 / 3.0), 1e-12, "a rope 0.136 as stiff");
+    ck_assert_rel(v[2], pow(0.05, 1.0 / 3.0), 1e-12, "a rope 0.368 as stiff");
+    ad_rig_diagnosis_def rd = ad_rig_diagnosis_def_default();
+    ck_assert_int_eq(ad_rig_rope_bank_runs(&rd), 6); /* twice bank_runs */
+    rd.bank_runs = 5;
+    ck_assert_int_eq(ad_rig_rope_bank_runs(&rd), 8); /* at most 8 */
 }
 END_TEST
 
@@ -2058,6 +2207,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_refute_by_rerun);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
+    tcase_add_test(fit, test_rope_bank);
     tcase_add_test(fit, test_emulator_beyond_its_bank);
     tcase_add_test(fit, test_strength_bank_null);
     tcase_add_test(fit, test_emulator_noise_estimate);

@@ -80,6 +80,13 @@ typedef struct ad_effect_param {
 const char *ad_effect_name(int effect);
 /* The effect's kind; AD_EFFECT_TRANSFORM for an unknown effect. */
 ad_effect_kind ad_effect_kind_of(int effect);
+/* 1 if the effect's first parameter takes a bank of DEM runs (ad_diagnosis_add_bank): the R
+ * effects, and the rope's stiffness. The rope is a T effect: without a bank its stiffness is
+ * the exact series-spring transform; with one, the stiffness is emulated over the DEM runs
+ * (a softer rope loads a bonded bed along another path, and the bed fails lower: 15-20 % at
+ * a rope 0.4-0.7 as stiff on the test-scale rig, docs/diagnosis.md §13), the slack stays a
+ * transform. 0 otherwise. */
+int ad_effect_banked(int effect);
 /* Number of parameters (1 or 2); 0 for an unknown effect. */
 int ad_effect_param_count(int effect);
 /* Parameter k of effect. AD_ERR_INVALID naming the range for a bad effect or k; AD_ERR_NULL. */
@@ -231,17 +238,30 @@ ad_status ad_diagnosis_add_condition(ad_diagnosis *d, const char *name, const ad
                                      const ad_recording *const *baseline, int n_seeds);
 int ad_diagnosis_condition_count(const ad_diagnosis *d);
 
-/* Adds the bank of an R effect for condition (0-based, in order of adding): k >= 2 DEM runs
- * at parameter values values[0..k) (distinct, within the catalogue's bounds), with the
- * baseline's columns. The baseline itself stands for the null value when no run has it. The
+/* Adds the bank of a banked effect (ad_effect_banked: an R effect, or the rope's stiffness)
+ * for condition (0-based, in order of adding): k >= 2 DEM runs at parameter values
+ * values[0..k) of its first parameter (distinct, within the catalogue's bounds; the rope's
+ * slack 0), with the baseline's columns. The baseline itself stands for the null value when no run has it. The
  * emulator interpolates the curves in the parameter (gsl_interp_steffen with >= 3 values,
  * linear otherwise) at each point of a grid of normalised time (t/t_peak before each run's
  * force peak, 1 + (t − t_peak)/(t_end − t_peak) after it), and the peak time and duration
- * themselves; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (a T
- * effect, k < 2, a value out of bounds or repeated, a missing column), AD_ERR_STATE (a bank
- * for this effect and condition exists; after run), AD_ERR_NULL, AD_ERR_NOMEM. */
+ * themselves; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (an effect
+ * without a bank, k < 2, a value out of bounds or repeated, a missing column), AD_ERR_STATE
+ * (a bank for this effect and condition exists; after run), AD_ERR_NULL, AD_ERR_NOMEM. */
 ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
                                 const ad_recording *const *runs, const double *values, int k);
+/* As ad_diagnosis_add_bank for the rope, with the runs made on another cast than the
+ * condition's: bank_baseline is that cast's run without the effect (the bank's null). The
+ * condition's own curve then reaches the rope through its transform: the model is
+ *     T'(E(f)) + T(S) - T(B),
+ * E(f) the bank emulated at stiffness f, B = bank_baseline, S the condition's curve at its
+ * strength (its strength bank at s, else its baseline), T the transform of every fitted T
+ * parameter (the rope's stiffness f included), T' the same with the stiffness left to E. At
+ * f = 1 (E = B) this is T(S): the model without a bank. bank_baseline NULL: the condition's
+ * baseline. Errors as ad_diagnosis_add_bank; AD_ERR_INVALID also for an effect other than the
+ * rope with a bank_baseline. */
+ad_status ad_diagnosis_add_bank_on(ad_diagnosis *d, int condition, int effect, const ad_recording *bank_baseline,
+                                   const ad_recording *const *runs, const double *values, int k);
 
 /* Adds the strength bank of condition (0-based): k >= 1 DEM runs of the condition at the
  * calibrated parameters but the bond strengths (critical normal and shear stress) scaled by

@@ -76,7 +76,18 @@ typedef struct ad_rig_bank {
     int strength_runs;                       /* per seed; 0 if none */
     double strength_value[8];                /* the bond-strength factors */
     ad_recording *strength_run[16][8];       /* [seed][value] */
+    /* the rope's bank (ad_effect_banked: a T effect whose stiffness is emulated over DEM
+       runs), on every seed so that a lab of a model's cast is compared with its own cast's
+       runs: ad_rig_rope_bank_runs per seed at the stiffness factors ad_rig_bank_values gives,
+       slack 0; 0 runs when the rope is not enabled */
+    int rope_runs;
+    double rope_value[8];
+    ad_recording *rope_run[16][8];           /* [seed][value] */
 } ad_rig_bank;
+/* The rope's runs per seed: 2 bank_runs, at most 8 (its bank spans a factor 20 in stiffness,
+ * and a softer rope changes the curve's shape along all of it: nodes 0.5 apart in ln f at the
+ * default 3). */
+int ad_rig_rope_bank_runs(const ad_rig_diagnosis_def *def);
 ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_def *rig, ad_rig_bank *out);
 void ad_rig_bank_free(ad_rig_bank *bank);
 /* Simulates the n rig defs (ad_rig_simulate) into out[0..n): on min(threads, n) of
@@ -96,7 +107,10 @@ ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *def, const ad_ri
 ad_status ad_rig_strength_values(double sd, int k, double *factors);
 
 /* The bank's values for an R effect: k points evenly spaced over its bounds (on a log scale
- * for a factor) from k + 1 candidates, the one nearest the null value left out. */
+ * for a factor) from k + 1 candidates, the one nearest the null value left out. For the rope
+ * (its stiffness factor): k points evenly in ln f from the soft bound 0.05 up to the null 1
+ * left out, the soft side only (a rig adds compliance in series; it does not stiffen the
+ * rope). */
 ad_status ad_rig_bank_values(int effect, int k, double *values);
 
 /* Diagnoses n recorded rig tests: rigs[i] is the model of test i (ad_rig_def_init with the

@@ -79,6 +79,11 @@ ad_effect_kind ad_effect_kind_of(int effect)
     return r ? r->kind : AD_EFFECT_TRANSFORM;
 }
 
+int ad_effect_banked(int effect)
+{
+    return dg_effect(effect) && (ad_effect_kind_of(effect) == AD_EFFECT_RERUN || effect == AD_EFFECT_ROPE);
+}
+
 int ad_effect_param_count(int effect)
 {
     const dg_effect_row *r = dg_effect(effect);

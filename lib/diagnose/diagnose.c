@@ -135,6 +135,10 @@ static void cond_free(dg_cond *c)
     dg_trace_free(&c->emu_s_tr);
     dg_trace_free(&c->emu_s_null);
     dg_trace_free(&c->emu_mix_tr);
+    dg_trace_free(&c->rope_bb);
+    for (int j = 0; j < 2; j++)
+        for (int ch = 0; ch < DG_NCH; ch++)
+            free(c->rope_g[j][ch]);
     memset(c, 0, sizeof *c);
 }
 
@@ -363,6 +367,12 @@ static ad_status bank_traces(const dg_cond *c, const ad_recording *const *runs, 
 ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, const ad_recording *const *runs,
                                 const double *values, int k)
 {
+    return ad_diagnosis_add_bank_on(d, condition, effect, NULL, runs, values, k);
+}
+
+ad_status ad_diagnosis_add_bank_on(ad_diagnosis *d, int condition, int effect, const ad_recording *bank_baseline,
+                                   const ad_recording *const *runs, const double *values, int k)
+{
     if (!d)
         return ad_fail(NULL, AD_ERR_NULL, "ad_diagnosis_add_bank: d is NULL");
     if (!runs || !values)
@@ -372,10 +382,14 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, cons
     if (condition < 0 || condition >= d->n_cond)
         return ad_fail(&d->err, AD_ERR_INVALID, "ad_diagnosis_add_bank: condition = %d; must be in 0..%d",
                        condition, d->n_cond - 1);
-    if (!dg_effect(effect) || ad_effect_kind_of(effect) != AD_EFFECT_RERUN)
+    if (!ad_effect_banked(effect))
         return ad_fail(&d->err, AD_ERR_INVALID,
                        "ad_diagnosis_add_bank: effect = %d (%s); must be an R effect (rate, clearance, "
-                       "site_strength)", effect, ad_effect_name(effect));
+                       "site_strength) or the rope", effect, ad_effect_name(effect));
+    if (bank_baseline && effect != AD_EFFECT_ROPE)
+        return ad_fail(&d->err, AD_ERR_INVALID,
+                       "ad_diagnosis_add_bank_on: effect = %d (%s); a bank on another cast is the rope's only "
+                       "(an R effect's runs are shifted to the condition's cast)", effect, ad_effect_name(effect));
     if (k < 2 || k > 64)
         return ad_fail(&d->err, AD_ERR_INVALID, "ad_diagnosis_add_bank: k = %d runs; must be in 2..64", k);
     dg_cond *c = &d->cond[condition];
@@ -393,11 +407,24 @@ ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect, cons
                            "ad_diagnosis_add_bank: values[%d] = %g %s; %s.%s must be in [%g, %g]", i,
                            values[i], p->unit, ad_effect_name(effect), p->name, lo, hi);
     }
-    dg_trace *tr;
+    dg_trace *tr, bb;
+    memset(&bb, 0, sizeof bb);
     ad_status st = bank_traces(c, runs, k, "a bank run", "ad_diagnosis_add_bank", &tr);
+    if (st == AD_OK && bank_baseline) {
+        st = dg_trace_from_recording(bank_baseline, "the bank's baseline", &bb);
+        for (int ch = 0; st == AD_OK && ch < DG_NCH; ch++)
+            if (c->has[ch] && !bb.ch[ch])
+                st = ad_fail(NULL, AD_ERR_INVALID, "ad_diagnosis_add_bank_on: bank_baseline lacks column %s, which "
+                             "condition %s uses", dg_channel_names[ch], c->name);
+    }
     if (st == AD_OK)
-        st = dg_emulator_create(effect, &c->base, p->null_value, tr, values, k, d->def.onset_fraction, 0,
-                                &c->emu[effect]);
+        st = dg_emulator_create(effect, bank_baseline ? &bb : &c->base, p->null_value, tr, values, k,
+                                d->def.onset_fraction, 0, &c->emu[effect]);
+    if (st == AD_OK && bank_baseline) {
+        c->rope_bb = bb; /* the bank's null B, carried over through the rope's transform */
+        memset(&bb, 0, sizeof bb);
+    }
+    dg_trace_free(&bb);
     for (int i = 0; tr && i < k; i++)
         dg_trace_free(&tr[i]);
     free(tr);

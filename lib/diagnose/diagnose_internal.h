@@ -85,6 +85,9 @@ typedef struct dg_effect_row {
     const char *signature, *confound, *discriminator;
 } dg_effect_row;
 const dg_effect_row *dg_effect(int effect);
+/* Whether effect e is evaluated through an emulator in d: an R effect, or a banked effect
+ * (the rope) with a bank on some condition. */
+int dg_emulated(const struct ad_diagnosis *d, int e);
 /* Value of a parameter's reference quantity ("peak_N" → ref->peak_N ...). */
 double dg_reference_value(const char *reference, const dg_ref *ref, const dg_rig *rig);
 
@@ -183,6 +186,10 @@ typedef struct dg_cond {
     double *null_g[DG_NCH], *final_g[DG_NCH]; /* model curves on the grid after run */
     double *scratch[DG_NCH];  /* model evaluation */
     dg_trace emu_tr;          /* emulator output */
+    /* the rope's bank on another cast (ad_diagnosis_add_bank_on): its null B (n = 0: none),
+       and T(S), T(B) on the grid (allocated on first use) */
+    dg_trace rope_bb;
+    double *rope_g[2][DG_NCH];
     dg_work work;
 } dg_cond;
 

@@ -33,10 +33,19 @@ static const char *emu_name(int effect)
     return effect == DG_EMU_STRENGTH ? "strength" : ad_effect_name(effect);
 }
 
+/* The coordinate the nodes are interpolated in: the parameter itself, but for the rope its
+ * compliance relative to the model's, 1/f (the rope's stretch F/(f k_r) enters the time to
+ * every state linearly in it: the transform's t' = t + (F/k'_r − F/k_r)/v). Its own inverse. */
+static double emu_coord(int effect, double p)
+{
+    return effect == AD_EFFECT_ROPE ? 1.0 / p : p;
+}
+
 void dg_emulator_span(const dg_emulator *e, double *lo, double *hi)
 {
-    *lo = e->p[0];
-    *hi = e->p[e->k - 1];
+    const double a = emu_coord(e->effect, e->p[0]), b = emu_coord(e->effect, e->p[e->k - 1]);
+    *lo = fmin(a, b);
+    *hi = fmax(a, b);
 }
 
 void dg_emulator_destroy(dg_emulator *e)
@@ -104,11 +113,11 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
     e->k = K;
     for (int i = 0; i < k; i++) {
         tr[i] = &runs[i];
-        pv[i] = values[i];
+        pv[i] = emu_coord(effect, values[i]);
     }
     if (with_base) {
         tr[k] = base;
-        pv[k] = null_value;
+        pv[k] = emu_coord(effect, null_value);
     }
     /* ascending order of the values (insertion sort: K is small) */
     for (int i = 0; i < K; i++)
@@ -137,12 +146,12 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         if (!(ref.peak_time_s > 0) || !(ref.peak_N > 0))
             st = ad_fail(NULL, AD_ERR_INVALID,
                          "bank of %s: the run at %g has its force peak (%g N) at its start; needs a "
-                         "rising curve", emu_name(effect), psorted[i], ref.peak_N);
+                         "rising curve", emu_name(effect), emu_coord(effect, psorted[i]), ref.peak_N);
         e->tpk[i] = ref.peak_time_s;
         e->tend[i] = t->t[t->n - 1] - t->t[0];
         if (!plain && !(e->tend[i] > e->tpk[i]))
             st = ad_fail(NULL, AD_ERR_INVALID, "bank of %s: the run at %g ends at its force peak; needs "
-                         "the curve after the peak", emu_name(effect), psorted[i]);
+                         "the curve after the peak", emu_name(effect), emu_coord(effect, psorted[i]));
         frac_pre += e->tpk[i] / e->tend[i] / K;
         rows = t->n > rows ? t->n : rows;
         for (int c = 0; c < DG_NCH; c++)
@@ -152,7 +161,7 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
         for (int i = 1; i < K; i++)
             if (!(psorted[i] > psorted[i - 1]))
                 st = ad_fail(NULL, AD_ERR_INVALID, "bank of %s: value %g given twice; values must "
-                             "be distinct", emu_name(effect), psorted[i]);
+                             "be distinct", emu_name(effect), emu_coord(effect, psorted[i]));
     if (st == AD_OK) {
         memcpy(pv, psorted, K * sizeof *pv);
         e->m = 2 * rows < 100 ? 100 : 2 * rows < DG_EMU_MAX_POINTS ? 2 * rows : DG_EMU_MAX_POINTS;
@@ -229,8 +238,9 @@ ad_status dg_emulator_create(int effect, const dg_trace *base, double null_value
     return AD_OK;
 }
 
-ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out)
+ad_status dg_emulator_eval(const dg_emulator *e, double p_value, dg_trace *out)
 {
+    const double p = emu_coord(e->effect, p_value);
     double tpk = node_eval(e, e->interp[DG_NCH * e->m], e->tpk, p);
     double tend = node_eval(e, e->interp[DG_NCH * e->m + 1], e->tend, p);
     if (!e->plain && (p < e->p[0] || p > e->p[e->k - 1]) && (!(tpk > 0) || !(tend > tpk) || !isfinite(tend))) {
@@ -244,7 +254,7 @@ ad_status dg_emulator_eval(const dg_emulator *e, double p, dg_trace *out)
     }
     if (!e->plain && (!(tpk > 0) || !(tend > tpk) || !isfinite(tend)))
         return ad_fail(NULL, AD_ERR_NUMERIC, "emulator of %s: peak time %g s, end %g s at %g; the bank "
-                       "does not extend that far", emu_name(e->effect), tpk, tend, p);
+                       "does not extend that far", emu_name(e->effect), tpk, tend, p_value);
     out->n = e->m;
     for (size_t i = 0; i < e->m; i++)
         out->t[i] = e->plain ? e->tau[i] : tau_time(e->tau[i], tpk, tend);

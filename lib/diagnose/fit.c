@@ -20,12 +20,52 @@
 
 #define FIT_BAD_RESIDUAL 1e6 /* stands for a non-finite model value */
 
+/* The rope's stiffness emulated over its bank (c->emu_tr holds E(f)): the model is
+ * T'(E) + T(S) - T(B) (ad_diagnosis_add_bank_on): S the condition's curve at its strength, B
+ * the bank's null, T the transform with every fitted T parameter, T' without the rope's
+ * stiffness (E has it). The difference carries the condition's own cast and strength through
+ * the rope at f, to first order; at f = 1 (E = B) the model is T(S), as without a bank. */
+static ad_status rope_banked_eval(dg_cond *c, const dg_tparams *p, double s, double *const out[DG_NCH])
+{
+    dg_tparams pt = *p;
+    const dg_trace *S = &c->base;
+    if (c->emu_s) {
+        AD_TRY(dg_emulator_eval(c->emu_s, s, &c->emu_s_tr));
+        pt.strength = 1.0;
+        S = &c->emu_s_tr;
+    }
+    const dg_trace *B = c->rope_bb.n ? &c->rope_bb : &c->base;
+    dg_tparams pe = pt;
+    pe.rope_factor = 1.0;
+    AD_TRY(dg_transform(&c->emu_tr, &pe, &c->rig, c->tg, c->n, out, &c->work));
+    if (S == B)
+        return AD_OK;
+    double *gs[DG_NCH] = {0}, *gb[DG_NCH] = {0};
+    for (int ch = 0; ch < DG_NCH; ch++) {
+        if (!out[ch])
+            continue;
+        for (int j = 0; j < 2; j++)
+            if (!c->rope_g[j][ch] && !(c->rope_g[j][ch] = malloc((c->n ? c->n : 1) * sizeof(double))))
+                return ad_fail(NULL, AD_ERR_NOMEM, "diagnosis: out of memory for the rope's bank");
+        gs[ch] = c->rope_g[0][ch];
+        gb[ch] = c->rope_g[1][ch];
+    }
+    AD_TRY(dg_transform(S, &pt, &c->rig, c->tg, c->n, gs, &c->work));
+    AD_TRY(dg_transform(B, &pt, &c->rig, c->tg, c->n, gb, &c->work));
+    for (int ch = 0; ch < DG_NCH; ch++)
+        if (out[ch])
+            for (size_t i = 0; i < c->n; i++)
+                out[ch][i] += gs[ch][i] - gb[ch][i];
+    return AD_OK;
+}
+
 ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *const out[DG_NCH])
 {
     dg_tparams p;
     dg_tparams_null(&p);
     p.strength = m->s;
     const dg_trace *src = &c->base;
+    int rope_banked = 0;
     const int effects[2] = {m->fixed_effect, m->effect};
     const double *thetas[2] = {m->fixed_theta, m->theta};
     for (int k = 0; k < 2; k++) {
@@ -34,17 +74,20 @@ ad_status dg_model_eval(ad_diagnosis *d, dg_cond *c, const dg_fit *m, double *co
             continue;
         if (ad_effect_kind_of(e) == AD_EFFECT_TRANSFORM) {
             AD_TRY(dg_tparams_set(e, thetas[k], &c->rig, &p));
-            continue;
-        }
-        if (!c->emu[e])
+            if (!c->emu[e])
+                continue;
+        } else if (!c->emu[e])
             return ad_fail(&d->err, AD_ERR_STATE, "diagnosis: condition %s has no bank for %s", c->name,
                            ad_effect_name(e));
         if (src != &c->base)
-            return ad_fail(&d->err, AD_ERR_INVALID, "diagnosis: two R effects (%s, %s) cannot be combined",
+            return ad_fail(&d->err, AD_ERR_INVALID, "diagnosis: two emulated effects (%s, %s) cannot be combined",
                            ad_effect_name(effects[0]), ad_effect_name(e));
         AD_TRY(dg_emulator_eval(c->emu[e], thetas[k][0], &c->emu_tr));
         src = &c->emu_tr;
+        rope_banked = ad_effect_kind_of(e) == AD_EFFECT_TRANSFORM;
     }
+    if (rope_banked)
+        return rope_banked_eval(c, &p, m->s, out);
     if (c->emu_s) {
         /* the re-tuning through DEM: the bond strength s emulated over its bank, not a force
            scale; an R effect (or a re-run) carries the strength's change on top of it */

@@ -470,6 +470,16 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
                 bank->runs[e] = k + 1;
             }
         }
+        const int n_rope = d->diagnose.diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(&d->diagnose)
+                                                                                     : 0;
+        if (st == AD_OK && n_rope > 0)
+            st = ad_rig_bank_values(AD_EFFECT_ROPE, n_rope, bank->rope_value);
+        for (int s = 0; s < bank->seeds && st == AD_OK; s++)
+            for (int k = 0; k < n_rope && st == AD_OK; k++) {
+                snprintf(path, sizeof path, "%s/rope_%d_%d.csv", bdir, s, k);
+                st = ad_recording_read(path, &bank->rope_run[s][k], &re);
+            }
+        bank->rope_runs = n_rope;
         int strength_ok = st == AD_OK && !strcmp(want2, have2);
         if (strength_ok && d->diagnose.strength_runs > 0) {
             ad_status s2 = ad_rig_strength_values(d->diagnose.diagnosis.strength_prior_sd, d->diagnose.strength_runs,
@@ -506,6 +516,11 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
         for (int k = 0; k < bank->runs[e] && st == AD_OK; k++) {
             snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
             st = ad_recording_write(bank->run[e][k], path);
+        }
+    for (int s = 0; s < bank->seeds && st == AD_OK; s++)
+        for (int k = 0; k < bank->rope_runs && st == AD_OK; k++) {
+            snprintf(path, sizeof path, "%s/rope_%d_%d.csv", bdir, s, k);
+            st = ad_recording_write(bank->rope_run[s][k], path);
         }
     return keep_strength_and_key(st, bank, bdir, key, want, want2);
 }

@@ -201,7 +201,7 @@ static void refute(ad_diagnosis *d, const ad_rescore *rs)
              "%s fits through its %s (force RMS %.4g N) but the DEM run at its fitted values fits the "
              "recording no better than the calibrated simulation (%.4g N against %.4g N before): the fit "
              "does not improve; not explained by the catalogue",
-             ad_effect_name(effect), ad_effect_kind_of(effect) == AD_EFFECT_RERUN ? "emulator" : "transform",
+             ad_effect_name(effect), dg_emulated(d, effect) ? "emulator" : "transform",
              s->rms_after_N, rs->rms_rerun_N, s->rms_before_N);
 }
 

@@ -22,17 +22,32 @@ ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void)
     return d;
 }
 
+int ad_rig_rope_bank_runs(const ad_rig_diagnosis_def *d)
+{
+    const int k = 2 * d->bank_runs;
+    return k > 8 ? 8 : k;
+}
+
 ad_status ad_rig_bank_values(int effect, int k, double *values)
 {
     if (!values)
         return ad_fail(NULL, AD_ERR_NULL, "ad_rig_bank_values: values is NULL");
-    if (ad_effect_param_count(effect) == 0 || ad_effect_kind_of(effect) != AD_EFFECT_RERUN)
-        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_bank_values: effect %d (%s) is not a re-run effect",
-                       effect, ad_effect_name(effect));
+    if (!ad_effect_banked(effect))
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_bank_values: effect %d (%s) takes no bank (an R effect or "
+                       "the rope)", effect, ad_effect_name(effect));
     if (k < 2 || k > 8)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_bank_values: k = %d; must be in 2..8", k);
     ad_effect_param p;
     AD_TRY(ad_effect_param_info(effect, 0, &p));
+    if (effect == AD_EFFECT_ROPE) {
+        /* the soft side only, k points evenly in log from the bound up to the null left out: a
+           rig adds compliance in series (load cell, fixtures, knots), it does not stiffen the
+           rope; a stiffer rope than the model's is fitted by the transform's exact series
+           spring within the bank's 10 % beyond */
+        for (int j = 0; j < k; j++)
+            values[j] = j == 0 ? p.lo : exp(log(p.lo) + (log(p.null_value) - log(p.lo)) * j / k);
+        return AD_OK;
+    }
     /* k + 1 points evenly over the bounds (a factor: on a log scale), the one nearest the null
        value left out, since the baseline stands for the null */
     const int lg = p.log_scale && p.lo > 0;
@@ -62,8 +77,10 @@ void ad_rig_bank_free(ad_rig_bank *b)
         for (int i = 0; i < 8; i++)
             ad_recording_destroy(b->run[e][i]);
     for (int s = 0; s < 16; s++)
-        for (int i = 0; i < 8; i++)
+        for (int i = 0; i < 8; i++) {
             ad_recording_destroy(b->strength_run[s][i]);
+            ad_recording_destroy(b->rope_run[s][i]);
+        }
     memset(b, 0, sizeof *b);
 }
 
@@ -124,6 +141,65 @@ static void strength_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, i
              1e3 * rig->probe.anchor_depth_m, job->bed.seed);
 }
 
+enum { BANK_MAXJ = 16 + AD_EFFECT_COUNT * 8 + 2 * 16 * 8 };
+typedef struct bank_jobs {
+    ad_rig_def jobs[BANK_MAXJ]; /* 1.2 MB: on the heap */
+    char what[BANK_MAXJ][128];
+    const char *wp[BANK_MAXJ];
+    ad_recording *res[BANK_MAXJ];
+    int n, n_rope, n_strength;
+} bank_jobs;
+
+/* The bank's runs as jobs, in the order they go into the bank: the baselines, the R effects'
+   runs, the rope's per seed, the strength's per seed; the values into out. */
+static ad_status bank_jobs_fill(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *out, bank_jobs *b)
+{
+    int n = 0;
+    for (int s = 0; s < d->seeds; s++, n++) {
+        b->jobs[n] = *rig;
+        b->jobs[n].bed.seed = d->first_seed + (unsigned long)s;
+        snprintf(b->what[n], sizeof b->what[n], "model: baseline, depth %.0f mm, packing seed %lu",
+                 1e3 * rig->probe.anchor_depth_m, b->jobs[n].bed.seed);
+    }
+    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
+        if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnosis.effects & (1u << e)))
+            continue;
+        AD_TRY(ad_rig_bank_values(e, d->bank_runs, out->value[e]));
+        for (int i = 0; i < d->bank_runs; i++, n++) {
+            b->jobs[n] = *rig;
+            b->jobs[n].bed.seed = d->first_seed;
+            const double p[AD_EFFECT_MAX_PARAMS] = {out->value[e][i], 0};
+            AD_TRY(ad_rig_set_effect(&b->jobs[n], NULL, e, p));
+            snprintf(b->what[n], sizeof b->what[n], "model: bank of %s at %g, depth %.0f mm", ad_effect_name(e), p[0],
+                     1e3 * rig->probe.anchor_depth_m);
+        }
+    }
+    b->n_rope = d->diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(d) : 0;
+    if (b->n_rope > 0)
+        AD_TRY(ad_rig_bank_values(AD_EFFECT_ROPE, b->n_rope, out->rope_value));
+    for (int s = 0; s < d->seeds; s++)
+        for (int i = 0; i < b->n_rope; i++, n++) {
+            b->jobs[n] = *rig;
+            b->jobs[n].bed.seed = d->first_seed + (unsigned long)s;
+            const double p[AD_EFFECT_MAX_PARAMS] = {out->rope_value[i], 0};
+            AD_TRY(ad_rig_set_effect(&b->jobs[n], NULL, AD_EFFECT_ROPE, p));
+            snprintf(b->what[n], sizeof b->what[n], "model: bank of rope at %.4g, depth %.0f mm, packing seed %lu",
+                     p[0], 1e3 * rig->probe.anchor_depth_m, b->jobs[n].bed.seed);
+        }
+    b->n_strength = d->strength_runs;
+    if (b->n_strength < 0 || b->n_strength > 8)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: strength_runs = %d; must be in 0..8", b->n_strength);
+    if (b->n_strength > 0)
+        AD_TRY(ad_rig_strength_values(d->diagnosis.strength_prior_sd, b->n_strength, out->strength_value));
+    for (int s = 0; s < d->seeds && b->n_strength > 0; s++)
+        for (int i = 0; i < b->n_strength; i++, n++)
+            strength_job(d, rig, s, out->strength_value[i], &b->jobs[n], b->what[n], sizeof b->what[n]);
+    for (int i = 0; i < n; i++)
+        b->wp[i] = b->what[i];
+    b->n = n;
+    return AD_OK;
+}
+
 ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *out)
 {
     if (!d || !rig || !out)
@@ -133,58 +209,33 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: seeds = %d; must be in 1..16", d->seeds);
     if (d->bank_runs < 2 || d->bank_runs > 8)
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: bank_runs = %d; must be in 2..8", d->bank_runs);
-    enum { MAXJ = 16 + AD_EFFECT_COUNT * 8 + 16 * 8 };
-    ad_rig_def jobs[MAXJ];
-    char what[MAXJ][128];
-    const char *wp[MAXJ];
-    ad_recording *res[MAXJ] = {0};
-    int n = 0;
-    for (int s = 0; s < d->seeds; s++, n++) {
-        jobs[n] = *rig;
-        jobs[n].bed.seed = d->first_seed + (unsigned long)s;
-        snprintf(what[n], sizeof what[n], "model: baseline, depth %.0f mm, packing seed %lu",
-                 1e3 * rig->probe.anchor_depth_m, jobs[n].bed.seed);
-    }
-    for (int e = 0; e < AD_EFFECT_COUNT; e++) {
-        if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnosis.effects & (1u << e)))
-            continue;
-        AD_TRY(ad_rig_bank_values(e, d->bank_runs, out->value[e]));
-        for (int i = 0; i < d->bank_runs; i++, n++) {
-            jobs[n] = *rig;
-            jobs[n].bed.seed = d->first_seed;
-            const double p[AD_EFFECT_MAX_PARAMS] = {out->value[e][i], 0};
-            AD_TRY(ad_rig_set_effect(&jobs[n], NULL, e, p));
-            snprintf(what[n], sizeof what[n], "model: bank of %s at %g, depth %.0f mm", ad_effect_name(e), p[0],
-                     1e3 * rig->probe.anchor_depth_m);
-        }
-    }
-    const int n_strength = d->strength_runs;
-    if (n_strength < 0 || n_strength > 8)
-        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: strength_runs = %d; must be in 0..8", n_strength);
-    if (n_strength > 0)
-        AD_TRY(ad_rig_strength_values(d->diagnosis.strength_prior_sd, n_strength, out->strength_value));
-    for (int s = 0; s < d->seeds && n_strength > 0; s++)
-        for (int i = 0; i < n_strength; i++, n++)
-            strength_job(d, rig, s, out->strength_value[i], &jobs[n], what[n], sizeof what[n]);
-    for (int i = 0; i < n; i++)
-        wp[i] = what[i];
-    const ad_status st = ad_rig_simulate_many(d, jobs, wp, n, res);
+    bank_jobs *b = calloc(1, sizeof *b);
+    if (!b)
+        return ad_fail(NULL, AD_ERR_NOMEM, "ad_rig_bank_make: out of memory");
+    ad_status st = bank_jobs_fill(d, rig, out, b);
+    if (st == AD_OK)
+        st = ad_rig_simulate_many(d, b->jobs, b->wp, b->n, b->res);
     /* into the bank, in job order */
     int j = 0;
     for (int s = 0; s < d->seeds; s++)
-        out->baseline[s] = res[j++];
+        out->baseline[s] = b->res[j++];
     out->seeds = d->seeds;
     for (int e = 0; e < AD_EFFECT_COUNT; e++) {
         if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnosis.effects & (1u << e)))
             continue;
         for (int i = 0; i < d->bank_runs; i++)
-            out->run[e][i] = res[j++];
+            out->run[e][i] = b->res[j++];
         out->runs[e] = d->bank_runs;
     }
-    for (int s = 0; s < d->seeds && n_strength > 0; s++)
-        for (int i = 0; i < n_strength; i++)
-            out->strength_run[s][i] = res[j++];
-    out->strength_runs = n_strength;
+    for (int s = 0; s < d->seeds; s++)
+        for (int i = 0; i < b->n_rope; i++)
+            out->rope_run[s][i] = b->res[j++];
+    out->rope_runs = b->n_rope;
+    for (int s = 0; s < d->seeds && b->n_strength > 0; s++)
+        for (int i = 0; i < b->n_strength; i++)
+            out->strength_run[s][i] = b->res[j++];
+    out->strength_runs = b->n_strength;
+    free(b);
     if (st != AD_OK)
         ad_rig_bank_free(out);
     return st;

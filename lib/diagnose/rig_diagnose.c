@@ -230,6 +230,24 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             for (int k = 0; k < b->runs[e]; k++)
                 ad_recording_destroy(sh[k]);
         }
+        /* the rope's bank: the cast's own runs (a lab of a model's cast), else the first
+           seed's with its baseline, the condition's curve carried over through the rope's
+           transform (ad_diagnosis_add_bank_on) */
+        if (st == AD_OK && b->rope_runs >= 2) {
+            const int s0 = casts[i] >= 0 ? casts[i] : 0;
+            st = ad_diagnosis_add_bank_on(g, i, AD_EFFECT_ROPE, casts[i] >= 0 ? NULL : b->baseline[0],
+                                          (const ad_recording *const *)b->rope_run[s0], b->rope_value, b->rope_runs);
+            if (st == AD_ERR_INVALID) {
+                if (d->log) {
+                    char line[AD_RECORDING_LINE_MAX < 512 ? AD_RECORDING_LINE_MAX : 512];
+                    snprintf(line, sizeof line, "diagnosis: the rope's bank not used for %s (its transform alone): %s",
+                             names && names[i] ? names[i] : name, ad_diagnosis_errmsg(g));
+#pragma omp critical(ad_rig_log)
+                    d->log(line, d->user);
+                }
+                st = AD_OK;
+            }
+        }
     }
     if (st == AD_OK)
         st = ad_diagnosis_run(g);

@@ -43,7 +43,7 @@ ad_status dg_ranges(ad_diagnosis *d)
             }
             d->phys_lo[e][k] = lo;
             d->phys_hi[e][k] = hi;
-            if (row->kind == AD_EFFECT_RERUN) {
+            if (row->kind == AD_EFFECT_RERUN || (k == 0 && dg_emulated(d, e))) {
                 /* the banks' common span, 10 % beyond on each side */
                 double a = -INFINITY, b = INFINITY;
                 for (int i = 0; i < d->n_cond; i++)
@@ -53,7 +53,11 @@ ad_status dg_ranges(ad_diagnosis *d)
                         a = fmax(a, l);
                         b = fmin(b, h);
                     }
-                if (isfinite(a) && isfinite(b) && b > a) {
+                if (isfinite(a) && isfinite(b) && b > a && row->kind != AD_EFFECT_RERUN && p->log_scale && a > 0) {
+                    /* the rope's bank, spaced in ln f: 10 % of its span beyond in ln */
+                    lo = a * pow(a / b, 0.1);
+                    hi = b * pow(b / a, 0.1);
+                } else if (isfinite(a) && isfinite(b) && b > a) {
                     lo = a - 0.1 * (b - a);
                     hi = b + 0.1 * (b - a);
                     if (p->log_scale && !(lo > 0))
@@ -72,6 +76,16 @@ ad_status dg_ranges(ad_diagnosis *d)
         }
     }
     return AD_OK;
+}
+
+int dg_emulated(const ad_diagnosis *d, int e)
+{
+    if (ad_effect_kind_of(e) == AD_EFFECT_RERUN)
+        return 1;
+    for (int i = 0; i < d->n_cond; i++)
+        if (d->cond[i].emu[e])
+            return 1;
+    return 0;
 }
 
 /* Whether effect e can be fitted here. */

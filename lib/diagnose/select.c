@@ -199,7 +199,7 @@ static ad_status forward_step(ad_diagnosis *d, int best, ad_diagnosis_summary *s
     ad_candidate c2, bestc;
     for (int k = 1; k < d->n_cand; k++) {
         const int e2 = d->cand[k].effect;
-        if (e2 == e1 || (ad_effect_kind_of(e1) == AD_EFFECT_RERUN && ad_effect_kind_of(e2) == AD_EFFECT_RERUN))
+        if (e2 == e1 || (dg_emulated(d, e1) && dg_emulated(d, e2)))
             continue;
         AD_TRY(dg_fit_run(d, e2, f1, NULL, NULL, d->def.starts, &f2));
         dg_candidate_fill(d, &f2, &c2);
