@@ -25,7 +25,9 @@ extern "C" {
  * ad_effect_param_info order):
  *   sensor             sensor->offset_N, sensor->gain
  *   delay              sensor->delay_s
- *   rope               rope_stiffness_N_m × stiffness_factor, rope_slack_m = slack_m
+ *   rope               rope_stiffness_N_m × stiffness_factor, rope_slack_m = slack_m;
+ *                      max_time_s ÷ stiffness_factor (below 1) + slack_m/rope_speed_m_s, so
+ *                      that the pull reaches the states the model's does
  *   anchor_compliance  compliant anchor mounts: translational stiffness k = 1/(2 c) per
  *                      anchor (two anchors in parallel give the probe the series compliance
  *                      c), rotations rigid, damped at 0.3 of critical for the probe's body
@@ -102,6 +104,10 @@ ad_status ad_rig_simulate_many(const ad_rig_diagnosis_def *def, ad_rig_def *rigs
  * def->diagnosis.strength_prior_sd, the critical normal and shear stresses of the bonds
  * scaled. */
 ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_def *rig, ad_rig_bank *bank);
+/* The rope part of a bank alone (the rest left as it is): ad_rig_rope_bank_runs runs per
+ * seed, at the stiffness factors ad_rig_bank_values gives for the rope, slack 0; none when the
+ * rope is not enabled in def->diagnosis.effects. */
+ad_status ad_rig_rope_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_def *rig, ad_rig_bank *bank);
 /* The strength bank's factors: k points evenly spaced in ln(factor) over ±2.5 sd from k + 1
  * candidates, the one nearest 1 left out (the baseline stands for it); k in 1..8. */
 ad_status ad_rig_strength_values(double sd, int k, double *factors);

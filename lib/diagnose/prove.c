@@ -402,52 +402,74 @@ static ad_status write_strength(const ad_rig_bank *bank, const char *bdir)
     return st;
 }
 
-static ad_status write_key(const char *key, const char *l1, const char *l2)
+static ad_status write_rope(const ad_rig_bank *bank, const char *bdir)
+{
+    char path[1300];
+    ad_status st = AD_OK;
+    for (int s = 0; s < bank->seeds && st == AD_OK; s++)
+        for (int k = 0; k < bank->rope_runs && st == AD_OK; k++) {
+            snprintf(path, sizeof path, "%s/rope_%d_%d.csv", bdir, s, k);
+            st = ad_recording_write(bank->rope_run[s][k], path);
+        }
+    return st;
+}
+
+static ad_status write_key(const char *key, const char *l1, const char *l2, const char *l3)
 {
     FILE *f = fopen(key, "w");
     if (!f)
         return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
     fputs(l1, f);
     fputs(l2, f);
+    fputs(l3, f);
     if (fclose(f) != 0)
         return ad_fail(NULL, AD_ERR_IO, "proof: cannot write '%s'", key);
     return AD_OK;
 }
 
-/* After a bank was made (status st): keeps its strength runs and the key that names its
- * settings in bdir; on any failure frees the bank. Returns the first failure. */
-static ad_status keep_strength_and_key(ad_status st, ad_rig_bank *bank, const char *bdir, const char *key,
-                                       const char *l1, const char *l2)
+/* After a bank was made (status st): keeps its strength and rope runs and the key that names
+ * its settings in bdir; on any failure frees the bank. Returns the first failure. */
+static ad_status keep_parts_and_key(ad_status st, ad_rig_bank *bank, const char *bdir, const char *key,
+                                    const char *l1, const char *l2, const char *l3)
 {
     if (st == AD_OK)
         st = write_strength(bank, bdir);
     if (st == AD_OK)
-        st = write_key(key, l1, l2);
+        st = write_rope(bank, bdir);
+    if (st == AD_OK)
+        st = write_key(key, l1, l2, l3);
     if (st != AD_OK)
         ad_rig_bank_free(bank);
     return st;
 }
 
 /* The model's bank, kept in dir/bank/ with a key (the model def's hash and the bank's
-   settings; the strength bank's settings on a second line): a proof started again with the
-   same arguments reads it back instead of running it again (nothing of value lost with a
-   stopped run); a changed strength bank alone is run again alone. */
+   settings; the strength bank's settings on a second line, the rope bank's on a third): a
+   proof started again with the same arguments reads it back instead of running it again
+   (nothing of value lost with a stopped run); a changed strength or rope bank alone is run
+   again alone (a bank kept before the rope had one gets it). */
 static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, unsigned long long h,
                            const char *dir, ad_rig_bank *bank, int kept_only)
 {
-    char bdir[1100], key[1200], path[1300], want[256], want2[256], have[256] = "", have2[256] = "";
+    char bdir[1100], key[1200], path[1300], want[256], want2[256], want3[256], have[256] = "", have2[256] = "",
+        have3[256] = "";
     snprintf(bdir, sizeof bdir, "%s/bank", dir);
     snprintf(key, sizeof key, "%s/key.txt", bdir);
     snprintf(want, sizeof want, "model %016llx seeds %d first %lu runs %d effects %u\n", h, d->diagnose.seeds,
              d->diagnose.first_seed, d->diagnose.bank_runs, d->diagnose.diagnosis.effects);
     snprintf(want2, sizeof want2, "strength runs %d sd %.17g\n", d->diagnose.strength_runs,
              d->diagnose.diagnosis.strength_prior_sd);
+    const int n_rope = d->diagnose.diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(&d->diagnose) : 0;
+    /* the rope's runs: their count, the soft side in ln f, the pull lengthened by 1/f */
+    snprintf(want3, sizeof want3, "rope runs %d soft ln-even pull/f\n", n_rope);
     FILE *f = fopen(key, "r");
     if (f) {
         if (!fgets(have, sizeof have, f))
             have[0] = 0;
         if (!fgets(have2, sizeof have2, f))
             have2[0] = 0;
+        if (!fgets(have3, sizeof have3, f))
+            have3[0] = 0;
         fclose(f);
     }
     if (!strcmp(want, have)) {
@@ -470,16 +492,17 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
                 bank->runs[e] = k + 1;
             }
         }
-        const int n_rope = d->diagnose.diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(&d->diagnose)
-                                                                                     : 0;
-        if (st == AD_OK && n_rope > 0)
-            st = ad_rig_bank_values(AD_EFFECT_ROPE, n_rope, bank->rope_value);
-        for (int s = 0; s < bank->seeds && st == AD_OK; s++)
-            for (int k = 0; k < n_rope && st == AD_OK; k++) {
-                snprintf(path, sizeof path, "%s/rope_%d_%d.csv", bdir, s, k);
-                st = ad_recording_read(path, &bank->rope_run[s][k], &re);
-            }
-        bank->rope_runs = n_rope;
+        int rope_ok = st == AD_OK && !strcmp(want3, have3);
+        if (rope_ok && n_rope > 0) {
+            ad_status s3 = ad_rig_bank_values(AD_EFFECT_ROPE, n_rope, bank->rope_value);
+            for (int s = 0; s < bank->seeds && s3 == AD_OK; s++)
+                for (int k = 0; k < n_rope && s3 == AD_OK; k++) {
+                    snprintf(path, sizeof path, "%s/rope_%d_%d.csv", bdir, s, k);
+                    s3 = ad_recording_read(path, &bank->rope_run[s][k], &re);
+                }
+            bank->rope_runs = n_rope;
+            rope_ok = s3 == AD_OK;
+        }
         int strength_ok = st == AD_OK && !strcmp(want2, have2);
         if (strength_ok && d->diagnose.strength_runs > 0) {
             ad_status s2 = ad_rig_strength_values(d->diagnose.diagnosis.strength_prior_sd, d->diagnose.strength_runs,
@@ -492,10 +515,16 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
             bank->strength_runs = d->diagnose.strength_runs;
             strength_ok = s2 == AD_OK;
         }
-        if (st == AD_OK && !strength_ok) {
-            say(d, "proof: the model's bank read back from bank/; its strength bank is run again");
-            st = ad_rig_strength_bank_make(&d->diagnose, model, bank);
-            return keep_strength_and_key(st, bank, bdir, key, want, want2);
+        if (st == AD_OK && (!strength_ok || !rope_ok)) {
+            if (!strength_ok) {
+                say(d, "proof: the model's bank read back from bank/; its strength bank is run again");
+                st = ad_rig_strength_bank_make(&d->diagnose, model, bank);
+            }
+            if (st == AD_OK && !rope_ok) {
+                say(d, "proof: the model's bank read back from bank/; its rope bank is run again");
+                st = ad_rig_rope_bank_make(&d->diagnose, model, bank);
+            }
+            return keep_parts_and_key(st, bank, bdir, key, want, want2, want3);
         }
         if (st == AD_OK) {
             say(d, "proof: the model's bank read back from bank/ (same model and settings)");
@@ -517,12 +546,7 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
             snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
             st = ad_recording_write(bank->run[e][k], path);
         }
-    for (int s = 0; s < bank->seeds && st == AD_OK; s++)
-        for (int k = 0; k < bank->rope_runs && st == AD_OK; k++) {
-            snprintf(path, sizeof path, "%s/rope_%d_%d.csv", bdir, s, k);
-            st = ad_recording_write(bank->rope_run[s][k], path);
-        }
-    return keep_strength_and_key(st, bank, bdir, key, want, want2);
+    return keep_parts_and_key(st, bank, bdir, key, want, want2, want3);
 }
 
 /* Pilot cast j's rig (j = 0 .. floor_pilots − 1): the model as a lab without effects, bond

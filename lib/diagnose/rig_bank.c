@@ -241,6 +241,52 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     return st;
 }
 
+ad_status ad_rig_rope_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *b)
+{
+    if (!d || !rig || !b)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_rig_rope_bank_make: NULL argument");
+    if (d->seeds < 1 || d->seeds > 16 || d->bank_runs < 2 || d->bank_runs > 8)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: seeds = %d, bank_runs = %d; must be in 1..16, 2..8",
+                       d->seeds, d->bank_runs);
+    for (int s = 0; s < 16; s++)
+        for (int i = 0; i < 8; i++) {
+            ad_recording_destroy(b->rope_run[s][i]);
+            b->rope_run[s][i] = NULL;
+        }
+    b->rope_runs = 0;
+    const int k = d->diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(d) : 0;
+    if (k == 0)
+        return AD_OK;
+    AD_TRY(ad_rig_bank_values(AD_EFFECT_ROPE, k, b->rope_value));
+    bank_jobs *j = calloc(1, sizeof *j);
+    if (!j)
+        return ad_fail(NULL, AD_ERR_NOMEM, "ad_rig_rope_bank_make: out of memory");
+    int n = 0;
+    ad_status st = AD_OK;
+    for (int s = 0; s < d->seeds && st == AD_OK; s++)
+        for (int i = 0; i < k && st == AD_OK; i++, n++) {
+            j->jobs[n] = *rig;
+            j->jobs[n].bed.seed = d->first_seed + (unsigned long)s;
+            const double p[AD_EFFECT_MAX_PARAMS] = {b->rope_value[i], 0};
+            st = ad_rig_set_effect(&j->jobs[n], NULL, AD_EFFECT_ROPE, p);
+            snprintf(j->what[n], sizeof j->what[n], "model: bank of rope at %.4g, depth %.0f mm, packing seed %lu",
+                     p[0], 1e3 * rig->probe.anchor_depth_m, j->jobs[n].bed.seed);
+            j->wp[n] = j->what[n];
+        }
+    if (st == AD_OK)
+        st = ad_rig_simulate_many(d, j->jobs, j->wp, n, j->res);
+    for (int q = 0; q < n; q++) {
+        if (st == AD_OK)
+            b->rope_run[q / k][q % k] = j->res[q];
+        else
+            ad_recording_destroy(j->res[q]);
+    }
+    if (st == AD_OK)
+        b->rope_runs = k;
+    free(j);
+    return st;
+}
+
 ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *b)
 {
     if (!d || !rig || !b)

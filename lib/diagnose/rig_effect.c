@@ -42,6 +42,14 @@ ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, 
             return bad(effect, 1, p[1], ">= 0");
         rig->rope_stiffness_N_m *= p[0];
         rig->rope_slack_m = p[1];
+        /* the pull long enough to reach the states the model's reaches: a state at tension F
+           and displacement x comes at t = (slack + x + F/k)/v, so at most 1/f as late on a rope
+           f as stiff, and slack/v later with the slack (a rope 0.05 as stiff at test scale
+           peaks after the model's 0.1 s); a run still ends when the anchors are out */
+        if (p[0] < 1)
+            rig->max_time_s /= p[0];
+        if (rig->rope_speed_m_s > 0)
+            rig->max_time_s += p[1] / rig->rope_speed_m_s;
         return AD_OK;
     case AD_EFFECT_ANCHOR_COMPLIANCE: {
         if (!(p[0] >= 0))
