@@ -241,11 +241,11 @@ int ad_diagnosis_condition_count(const ad_diagnosis *d);
 /* Adds the bank of a banked effect (ad_effect_banked: an R effect, or the rope's stiffness)
  * for condition (0-based, in order of adding): k >= 2 DEM runs at parameter values
  * values[0..k) of its first parameter (distinct, within the catalogue's bounds; the rope's
- * slack 0), with the baseline's columns. The baseline itself stands for the null value when no run has it. The
- * emulator interpolates the curves in the parameter (gsl_interp_steffen with >= 3 values,
- * linear otherwise) at each point of a grid of normalised time (t/t_peak before each run's
- * force peak, 1 + (t − t_peak)/(t_end − t_peak) after it), and the peak time and duration
- * themselves; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (an effect
+ * slack 0), with the baseline's columns. The baseline itself stands for the null value when
+ * no run has it. The emulator interpolates the curves in the parameter (the rope's: in 1/f)
+ * (gsl_interp_steffen with >= 3 values, linear otherwise) at each point of a grid of
+ * normalised time (t/t_peak before each run's force peak, 1 + (t − t_peak)/(t_end − t_peak)
+ * after it), and the peak time and duration themselves; the fit may go 10 % of the bank's span beyond it. AD_ERR_INVALID (an effect
  * without a bank, k < 2, a value out of bounds or repeated, a missing column), AD_ERR_STATE
  * (a bank for this effect and condition exists; after run), AD_ERR_NULL, AD_ERR_NOMEM. */
 ad_status ad_diagnosis_add_bank(ad_diagnosis *d, int condition, int effect,
