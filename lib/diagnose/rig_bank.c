@@ -141,6 +141,18 @@ static void strength_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, i
              1e3 * rig->probe.anchor_depth_m, job->bed.seed);
 }
 
+/* The model rig of packing seed index s with a rope f as stiff (slack 0), and its label. */
+static ad_status rope_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, int s, double f, ad_rig_def *job,
+                          char *what, size_t cap)
+{
+    *job = *rig;
+    job->bed.seed = d->first_seed + (unsigned long)s;
+    const double p[AD_EFFECT_MAX_PARAMS] = {f, 0};
+    snprintf(what, cap, "model: bank of rope at %.4g, depth %.0f mm, packing seed %lu", f,
+             1e3 * rig->probe.anchor_depth_m, job->bed.seed);
+    return ad_rig_set_effect(job, NULL, AD_EFFECT_ROPE, p);
+}
+
 enum { BANK_MAXJ = 16 + AD_EFFECT_COUNT * 8 + 2 * 16 * 8 };
 typedef struct bank_jobs {
     ad_rig_def jobs[BANK_MAXJ]; /* 1.2 MB: on the heap */
@@ -178,14 +190,8 @@ static ad_status bank_jobs_fill(const ad_rig_diagnosis_def *d, const ad_rig_def 
     if (b->n_rope > 0)
         AD_TRY(ad_rig_bank_values(AD_EFFECT_ROPE, b->n_rope, out->rope_value));
     for (int s = 0; s < d->seeds; s++)
-        for (int i = 0; i < b->n_rope; i++, n++) {
-            b->jobs[n] = *rig;
-            b->jobs[n].bed.seed = d->first_seed + (unsigned long)s;
-            const double p[AD_EFFECT_MAX_PARAMS] = {out->rope_value[i], 0};
-            AD_TRY(ad_rig_set_effect(&b->jobs[n], NULL, AD_EFFECT_ROPE, p));
-            snprintf(b->what[n], sizeof b->what[n], "model: bank of rope at %.4g, depth %.0f mm, packing seed %lu",
-                     p[0], 1e3 * rig->probe.anchor_depth_m, b->jobs[n].bed.seed);
-        }
+        for (int i = 0; i < b->n_rope; i++, n++)
+            AD_TRY(rope_job(d, rig, s, out->rope_value[i], &b->jobs[n], b->what[n], sizeof b->what[n]));
     b->n_strength = d->strength_runs;
     if (b->n_strength < 0 || b->n_strength > 8)
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: strength_runs = %d; must be in 0..8", b->n_strength);
@@ -265,12 +271,7 @@ ad_status ad_rig_rope_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def 
     ad_status st = AD_OK;
     for (int s = 0; s < d->seeds && st == AD_OK; s++)
         for (int i = 0; i < k && st == AD_OK; i++, n++) {
-            j->jobs[n] = *rig;
-            j->jobs[n].bed.seed = d->first_seed + (unsigned long)s;
-            const double p[AD_EFFECT_MAX_PARAMS] = {b->rope_value[i], 0};
-            st = ad_rig_set_effect(&j->jobs[n], NULL, AD_EFFECT_ROPE, p);
-            snprintf(j->what[n], sizeof j->what[n], "model: bank of rope at %.4g, depth %.0f mm, packing seed %lu",
-                     p[0], 1e3 * rig->probe.anchor_depth_m, j->jobs[n].bed.seed);
+            st = rope_job(d, rig, s, b->rope_value[i], &j->jobs[n], j->what[n], sizeof j->what[n]);
             j->wp[n] = j->what[n];
         }
     if (st == AD_OK)
