@@ -19,6 +19,8 @@
  *     --floor-dem (--prove): the simulator options' floors measured on pilots run in DEM with
  *       the option on, as the labs are made (the default since 2026-12-24); --floor-transform:
  *       through the fitter's transform of the pilot cast (the default before)
+ *     --rope-bank: the rope's stiffness emulated over 6 DEM runs per seed, its slack through
+ *       the transform (default: the transform alone; docs/diagnosis.md §3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
  *            [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects ...]
  *
@@ -77,10 +79,12 @@ static void usage(void)
     fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
                     "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
                     "                [--strength-runs K] [--first-seed S] [--noise-scale K] [--no-anchor-pooling]\n"
+                    "                [--rope-bank]\n"
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
                     "                [--bank-runs K] [--strength-runs K] [--noise-scale K] [--no-anchor-pooling]\n"
-                    "                [--noise-calibration | --no-noise-calibration] [--floor-pilots N] [--floor-dem | --floor-transform]\n");
+                    "                [--noise-calibration | --no-noise-calibration] [--floor-pilots N] [--floor-dem | --floor-transform]\n"
+                    "                [--rope-bank]\n");
 }
 
 static int diagnose_main(int argc, char **argv)
@@ -93,7 +97,7 @@ static int diagnose_main(int argc, char **argv)
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1, first_seed = 0;
     double noise_scale = 1.0;
-    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1;
+    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1, rope_bank = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -139,6 +143,8 @@ static int diagnose_main(int argc, char **argv)
             floor_dem = 0;
         else if (!strcmp(a, "--no-anchor-pooling"))
             anchor_pooling = 0;
+        else if (!strcmp(a, "--rope-bank"))
+            rope_bank = 1;
         else if (!strcmp(a, "--effects") && v)
             effects = argv[++i];
         else if (!strcmp(a, "--bootstrap") && v)
@@ -176,6 +182,7 @@ static int diagnose_main(int argc, char **argv)
         dd.bank_runs = bank_runs;
     if (strength_runs >= 0)
         dd.strength_runs = strength_runs;
+    dd.rope_bank = rope_bank;
     dd.diagnosis.emulator_noise_scale = noise_scale; /* checked by the library */
     dd.diagnosis.emulator_noise_pool_anchors = anchor_pooling;
     if (effects) {

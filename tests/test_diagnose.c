@@ -2173,9 +2173,22 @@ START_TEST(test_rig_bank_values)
     ck_assert_rel(v[1], pow(0.05, 2.0 / 3.0), 1e-12, "a rope 0.136 as stiff");
     ck_assert_rel(v[2], pow(0.05, 1.0 / 3.0), 1e-12, "a rope 0.368 as stiff");
     ad_rig_diagnosis_def rd = ad_rig_diagnosis_def_default();
+    ck_assert_int_eq(ad_rig_rope_bank_runs(&rd), 0); /* off by default */
+    rd.rope_bank = 1;
     ck_assert_int_eq(ad_rig_rope_bank_runs(&rd), 6); /* twice bank_runs */
     rd.bank_runs = 5;
     ck_assert_int_eq(ad_rig_rope_bank_runs(&rd), 8); /* at most 8 */
+    rd.diagnosis.effects &= ~(1u << AD_EFFECT_ROPE);
+    ck_assert_int_eq(ad_rig_rope_bank_runs(&rd), 0); /* the rope not a candidate */
+    /* a switch that is neither 0 nor 1: refused before any run */
+    ad_rig_def rig;
+    memset(&rig, 0, sizeof rig);
+    ad_rig_bank bank;
+    rd = ad_rig_diagnosis_def_default();
+    rd.rope_bank = 2;
+    ck_assert_int_eq(ad_rig_bank_make(&rd, &rig, &bank), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "rope_bank = 2; must be 0 or 1"));
+    ck_assert_int_eq(ad_rig_rope_bank_make(&rd, &rig, &bank), AD_ERR_INVALID);
 }
 END_TEST
 

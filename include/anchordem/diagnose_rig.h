@@ -59,6 +59,13 @@ typedef struct ad_rig_diagnosis_def {
                                     error large between them, docs/diagnosis.md §13) */
     int final_run;               /* 1 (default): a real DEM run at the fitted values of the
                                     chosen effect, and the fit re-scored on it */
+    int rope_bank;               /* 1: the rope's stiffness emulated over a bank of DEM runs
+                                    (ad_rig_rope_bank_runs per seed; docs/diagnosis.md §3);
+                                    0 (default): through its transform alone. Off by default
+                                    until the proof's floors are measured with it: on the
+                                    session-14 labs it names 9 ropes of 26 against 4, but on
+                                    two of the three pilots it does not accept a rope 0.09 as
+                                    stiff (docs/diagnosis.md §13, session 15) */
     int threads;                 /* OpenMP threads per DEM run (0: all) */
     ad_log_fn log;
     void *user;
@@ -88,7 +95,7 @@ typedef struct ad_rig_bank {
 } ad_rig_bank;
 /* The rope's runs per seed: 2 bank_runs, at most 8 (its bank spans a factor 20 in stiffness,
  * and a softer rope changes the curve's shape along all of it: nodes 0.5 apart in ln f at the
- * default 3). */
+ * default 3); 0 without def->rope_bank or with the rope not in def->diagnosis.effects. */
 int ad_rig_rope_bank_runs(const ad_rig_diagnosis_def *def);
 ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_def *rig, ad_rig_bank *out);
 void ad_rig_bank_free(ad_rig_bank *bank);

@@ -459,7 +459,7 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
              d->diagnose.first_seed, d->diagnose.bank_runs, d->diagnose.diagnosis.effects);
     snprintf(want2, sizeof want2, "strength runs %d sd %.17g\n", d->diagnose.strength_runs,
              d->diagnose.diagnosis.strength_prior_sd);
-    const int n_rope = d->diagnose.diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(&d->diagnose) : 0;
+    const int n_rope = ad_rig_rope_bank_runs(&d->diagnose);
     /* the rope's runs: their count, the soft side in ln f, the pull lengthened by 1/f */
     snprintf(want3, sizeof want3, "rope runs %d soft ln-even pull/f\n", n_rope);
     FILE *f = fopen(key, "r");

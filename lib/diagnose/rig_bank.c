@@ -24,6 +24,8 @@ ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void)
 
 int ad_rig_rope_bank_runs(const ad_rig_diagnosis_def *d)
 {
+    if (!d->rope_bank || !(d->diagnosis.effects & (1u << AD_EFFECT_ROPE)))
+        return 0;
     const int k = 2 * d->bank_runs;
     return k > 8 ? 8 : k;
 }
@@ -186,7 +188,7 @@ static ad_status bank_jobs_fill(const ad_rig_diagnosis_def *d, const ad_rig_def 
                      1e3 * rig->probe.anchor_depth_m);
         }
     }
-    b->n_rope = d->diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(d) : 0;
+    b->n_rope = ad_rig_rope_bank_runs(d);
     if (b->n_rope > 0)
         AD_TRY(ad_rig_bank_values(AD_EFFECT_ROPE, b->n_rope, out->rope_value));
     for (int s = 0; s < d->seeds; s++)
@@ -215,6 +217,8 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: seeds = %d; must be in 1..16", d->seeds);
     if (d->bank_runs < 2 || d->bank_runs > 8)
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: bank_runs = %d; must be in 2..8", d->bank_runs);
+    if (d->rope_bank != 0 && d->rope_bank != 1)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: rope_bank = %d; must be 0 or 1", d->rope_bank);
     bank_jobs *b = calloc(1, sizeof *b);
     if (!b)
         return ad_fail(NULL, AD_ERR_NOMEM, "ad_rig_bank_make: out of memory");
@@ -254,13 +258,15 @@ ad_status ad_rig_rope_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def 
     if (d->seeds < 1 || d->seeds > 16 || d->bank_runs < 2 || d->bank_runs > 8)
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: seeds = %d, bank_runs = %d; must be in 1..16, 2..8",
                        d->seeds, d->bank_runs);
+    if (d->rope_bank != 0 && d->rope_bank != 1)
+        return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: rope_bank = %d; must be 0 or 1", d->rope_bank);
     for (int s = 0; s < 16; s++)
         for (int i = 0; i < 8; i++) {
             ad_recording_destroy(b->rope_run[s][i]);
             b->rope_run[s][i] = NULL;
         }
     b->rope_runs = 0;
-    const int k = d->diagnosis.effects & (1u << AD_EFFECT_ROPE) ? ad_rig_rope_bank_runs(d) : 0;
+    const int k = ad_rig_rope_bank_runs(d);
     if (k == 0)
         return AD_OK;
     AD_TRY(ad_rig_bank_values(AD_EFFECT_ROPE, k, b->rope_value));
