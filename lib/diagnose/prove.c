@@ -387,29 +387,17 @@ static int readable(const char *path)
     return ok;
 }
 
-/* The model's bank, kept in dir/bank/ with a key (the model def's hash and the bank's
-   settings): a proof started again with the same arguments reads it back instead of running
-   it again (nothing of value lost with a stopped run). */
-static ad_status write_strength(const ad_rig_bank *bank, const char *bdir)
+/* A bank's per-seed runs run[s][k] (s < seeds, k < k_runs) as bdir/<name>_<s>_<k>.csv: the
+   strength's and the rope's. */
+static ad_status write_seed_runs(const char *bdir, const char *name, ad_recording *run[16][8], int seeds,
+                                 int k_runs)
 {
     char path[1300];
     ad_status st = AD_OK;
-    for (int s = 0; s < bank->seeds && st == AD_OK; s++)
-        for (int k = 0; k < bank->strength_runs && st == AD_OK; k++) {
-            snprintf(path, sizeof path, "%s/strength_%d_%d.csv", bdir, s, k);
-            st = ad_recording_write(bank->strength_run[s][k], path);
-        }
-    return st;
-}
-
-static ad_status write_rope(const ad_rig_bank *bank, const char *bdir)
-{
-    char path[1300];
-    ad_status st = AD_OK;
-    for (int s = 0; s < bank->seeds && st == AD_OK; s++)
-        for (int k = 0; k < bank->rope_runs && st == AD_OK; k++) {
-            snprintf(path, sizeof path, "%s/rope_%d_%d.csv", bdir, s, k);
-            st = ad_recording_write(bank->rope_run[s][k], path);
+    for (int s = 0; s < seeds && st == AD_OK; s++)
+        for (int k = 0; k < k_runs && st == AD_OK; k++) {
+            snprintf(path, sizeof path, "%s/%s_%d_%d.csv", bdir, name, s, k);
+            st = ad_recording_write(run[s][k], path);
         }
     return st;
 }
@@ -433,9 +421,9 @@ static ad_status keep_parts_and_key(ad_status st, ad_rig_bank *bank, const char 
                                     const char *l1, const char *l2, const char *l3)
 {
     if (st == AD_OK)
-        st = write_strength(bank, bdir);
+        st = write_seed_runs(bdir, "strength", bank->strength_run, bank->seeds, bank->strength_runs);
     if (st == AD_OK)
-        st = write_rope(bank, bdir);
+        st = write_seed_runs(bdir, "rope", bank->rope_run, bank->seeds, bank->rope_runs);
     if (st == AD_OK)
         st = write_key(key, l1, l2, l3);
     if (st != AD_OK)
