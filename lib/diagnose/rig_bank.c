@@ -132,8 +132,8 @@ ad_status ad_rig_simulate_many(const ad_rig_diagnosis_def *d, ad_rig_def *rigs, 
 }
 
 /* The model rig of packing seed index s with its bond strengths scaled by f, and its label. */
-static void strength_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, int s, double f,
-                         ad_rig_def *job, char *what, size_t cap)
+static ad_status strength_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, int s, double f,
+                              ad_rig_def *job, char *what, size_t cap)
 {
     *job = *rig;
     job->bed.seed = d->first_seed + (unsigned long)s;
@@ -141,6 +141,7 @@ static void strength_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, i
     job->soil.bond.critical_shear_stress_Pa *= f;
     snprintf(what, cap, "model: bond strength x %.4g, depth %.0f mm, packing seed %lu", f,
              1e3 * rig->probe.anchor_depth_m, job->bed.seed);
+    return AD_OK;
 }
 
 /* The model rig of packing seed index s with a rope f as stiff (slack 0), and its label. */
@@ -201,7 +202,7 @@ static ad_status bank_jobs_fill(const ad_rig_diagnosis_def *d, const ad_rig_def 
         AD_TRY(ad_rig_strength_values(d->diagnosis.strength_prior_sd, b->n_strength, out->strength_value));
     for (int s = 0; s < d->seeds && b->n_strength > 0; s++)
         for (int i = 0; i < b->n_strength; i++, n++)
-            strength_job(d, rig, s, out->strength_value[i], &b->jobs[n], b->what[n], sizeof b->what[n]);
+            AD_TRY(strength_job(d, rig, s, out->strength_value[i], &b->jobs[n], b->what[n], sizeof b->what[n]));
     for (int i = 0; i < n; i++)
         b->wp[i] = b->what[i];
     b->n = n;
@@ -251,6 +252,46 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     return st;
 }
 
+typedef ad_status (*seed_job_fn)(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, int s, double v,
+                                  ad_rig_def *job, char *what, size_t cap);
+
+/* k runs per seed at values[0..k) made by job, simulated side by side into run[seed][value]
+   (the strength's and the rope's part of a bank; run[][] left empty on a failure). */
+static ad_status seed_runs_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, int k, const double *values,
+                                seed_job_fn job, ad_recording *run[16][8])
+{
+    bank_jobs *j = calloc(1, sizeof *j);
+    if (!j)
+        return ad_fail(NULL, AD_ERR_NOMEM, "rig diagnosis: out of memory for a bank");
+    int n = 0;
+    ad_status st = AD_OK;
+    for (int s = 0; s < d->seeds && st == AD_OK; s++)
+        for (int i = 0; i < k && st == AD_OK; i++, n++) {
+            st = job(d, rig, s, values[i], &j->jobs[n], j->what[n], sizeof j->what[n]);
+            j->wp[n] = j->what[n];
+        }
+    if (st == AD_OK)
+        st = ad_rig_simulate_many(d, j->jobs, j->wp, n, j->res);
+    for (int q = 0; q < n; q++) {
+        if (st == AD_OK)
+            run[q / k][q % k] = j->res[q];
+        else
+            ad_recording_destroy(j->res[q]);
+    }
+    free(j);
+    return st;
+}
+
+/* Empties run[16][8]. */
+static void seed_runs_free(ad_recording *run[16][8])
+{
+    for (int s = 0; s < 16; s++)
+        for (int i = 0; i < 8; i++) {
+            ad_recording_destroy(run[s][i]);
+            run[s][i] = NULL;
+        }
+}
+
 ad_status ad_rig_rope_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *b)
 {
     if (!d || !rig || !b)
@@ -260,38 +301,15 @@ ad_status ad_rig_rope_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def 
                        d->seeds, d->bank_runs);
     if (d->rope_bank != 0 && d->rope_bank != 1)
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: rope_bank = %d; must be 0 or 1", d->rope_bank);
-    for (int s = 0; s < 16; s++)
-        for (int i = 0; i < 8; i++) {
-            ad_recording_destroy(b->rope_run[s][i]);
-            b->rope_run[s][i] = NULL;
-        }
+    seed_runs_free(b->rope_run);
     b->rope_runs = 0;
     const int k = ad_rig_rope_bank_runs(d);
     if (k == 0)
         return AD_OK;
     AD_TRY(ad_rig_bank_values(AD_EFFECT_ROPE, k, b->rope_value));
-    bank_jobs *j = calloc(1, sizeof *j);
-    if (!j)
-        return ad_fail(NULL, AD_ERR_NOMEM, "ad_rig_rope_bank_make: out of memory");
-    int n = 0;
-    ad_status st = AD_OK;
-    for (int s = 0; s < d->seeds && st == AD_OK; s++)
-        for (int i = 0; i < k && st == AD_OK; i++, n++) {
-            st = rope_job(d, rig, s, b->rope_value[i], &j->jobs[n], j->what[n], sizeof j->what[n]);
-            j->wp[n] = j->what[n];
-        }
-    if (st == AD_OK)
-        st = ad_rig_simulate_many(d, j->jobs, j->wp, n, j->res);
-    for (int q = 0; q < n; q++) {
-        if (st == AD_OK)
-            b->rope_run[q / k][q % k] = j->res[q];
-        else
-            ad_recording_destroy(j->res[q]);
-    }
-    if (st == AD_OK)
-        b->rope_runs = k;
-    free(j);
-    return st;
+    AD_TRY(seed_runs_make(d, rig, k, b->rope_value, rope_job, b->rope_run));
+    b->rope_runs = k;
+    return AD_OK;
 }
 
 ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *b)
@@ -301,35 +319,13 @@ ad_status ad_rig_strength_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_
     if (d->strength_runs < 0 || d->strength_runs > 8 || d->seeds < 1 || d->seeds > 16)
         return ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: strength_runs = %d, seeds = %d; must be in 0..8, 1..16",
                        d->strength_runs, d->seeds);
-    for (int s = 0; s < 16; s++)
-        for (int i = 0; i < 8; i++) {
-            ad_recording_destroy(b->strength_run[s][i]);
-            b->strength_run[s][i] = NULL;
-        }
+    seed_runs_free(b->strength_run);
     b->strength_runs = 0;
     const int k = d->strength_runs;
     if (k == 0)
         return AD_OK;
     AD_TRY(ad_rig_strength_values(d->diagnosis.strength_prior_sd, k, b->strength_value));
-    enum { MAXJ = 16 * 8 };
-    ad_rig_def jobs[MAXJ];
-    char what[MAXJ][128];
-    const char *wp[MAXJ];
-    ad_recording *res[MAXJ] = {0};
-    int n = 0;
-    for (int s = 0; s < d->seeds; s++)
-        for (int i = 0; i < k; i++, n++) {
-            strength_job(d, rig, s, b->strength_value[i], &jobs[n], what[n], sizeof what[n]);
-            wp[n] = what[n];
-        }
-    const ad_status st = ad_rig_simulate_many(d, jobs, wp, n, res);
-    for (int j = 0; j < n; j++) {
-        if (st == AD_OK)
-            b->strength_run[j / k][j % k] = res[j];
-        else
-            ad_recording_destroy(res[j]);
-    }
-    if (st == AD_OK)
-        b->strength_runs = k;
-    return st;
+    AD_TRY(seed_runs_make(d, rig, k, b->strength_value, strength_job, b->strength_run));
+    b->strength_runs = k;
+    return AD_OK;
 }
