@@ -730,8 +730,9 @@ START_TEST(test_null_data)
     ad_diagnosis_summary s;
     ad_diagnosis *d = diagnose(rec, base, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "null data: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
-    /* no banks: the three R effects are skipped, every T effect fitted */
-    ck_assert_uint_eq(s.skipped, (1u << AD_EFFECT_RATE) | (1u << AD_EFFECT_CLEARANCE) | (1u << AD_EFFECT_SITE_STRENGTH));
+    /* no banks: the four R effects are skipped, every T effect fitted */
+    ck_assert_uint_eq(s.skipped, (1u << AD_EFFECT_RATE) | (1u << AD_EFFECT_CLEARANCE) |
+                                     (1u << AD_EFFECT_SITE_STRENGTH) | (1u << AD_EFFECT_ANCHOR_BENDING));
     ck_assert_int_eq(ad_diagnosis_candidate_count(d), 7);
     double sigma, rho, ss;
     ck_assert_int_eq(ad_diagnosis_noise(d, 0, "force_N", &sigma, &rho, &ss), AD_OK);
@@ -2004,7 +2005,7 @@ START_TEST(test_bad_input)
     ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_SITE_STRENGTH, bank, v1, 1), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "k = 1 runs; must be in 2..64"));
     ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_DELAY, bank, v1, 2), AD_ERR_INVALID);
-    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "must be an R effect (rate, clearance, site_strength) or the rope"));
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "must be an R effect (rate, clearance, site_strength, anchor_bending) or the rope"));
     ck_assert_int_eq(ad_diagnosis_add_bank_on(d, 0, AD_EFFECT_SITE_STRENGTH, base, bank, v1, 2), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "a bank on another cast is the rope's only"));
     ck_assert_int_eq(ad_diagnosis_add_bank(d, 0, AD_EFFECT_SITE_STRENGTH, bank, vbad, 2), AD_ERR_INVALID);
@@ -2109,7 +2110,30 @@ START_TEST(test_rig_effects_set_simulator_options)
     ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_COMPLIANCE, c), AD_OK);
     ck_assert_rel(r.probe.anchor_joint_stiffness_N_m, 2e5, 1e-12, "mount stiffness 1/(2c) (N/m)");
     ck_assert_msg(r.probe.anchor_joint_damping_N_s_m > 0 && r.probe.anchor_joint_rot_stiffness_Nm_rad == 0,
-                  "damped, rotations rigid");
+                  "damped, rotations left as they were (rigid)");
+    /* the bending: k_r = 1/c on each anchor, damped at 0.3 of critical for the rod about its
+       root, I = m (L²/3 + r²/4) with m = ρ π r² L: a 4 mm steel rod, L = 12 mm stickout +
+       10 mm depth, 2.17 g, I = 3.52e-7 kg m² */
+    const double bend[1] = {0.02}, rigid[1] = {0};
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_BENDING, bend), AD_OK);
+    ck_assert_rel(r.probe.anchor_joint_rot_stiffness_Nm_rad, 50.0, 1e-12, "rotational stiffness 1/c (N m/rad)");
+    const double rr = 0.5 * r.probe.anchor_diameter_m, len = r.probe.anchor_stickout_m + r.probe.anchor_depth_m;
+    const double mrod = r.probe.anchor_density_kg_m3 * 3.14159265358979323846 * rr * rr * len;
+    const double irod = mrod * (len * len / 3 + rr * rr / 4);
+    ck_assert_rel(irod, 3.523e-7, 1e-3, "rod inertia about its root (kg m²)");
+    ck_assert_rel(r.probe.anchor_joint_rot_damping_Nm_s_rad, 0.6 * sqrt(50.0 * irod), 1e-12,
+                  "rotational damping 0.3 of critical (N m s/rad)");
+    ck_assert_rel(r.probe.anchor_joint_stiffness_N_m, 2e5, 1e-12, "the translational mount left as it was");
+    /* the two compose either way round: the compliance leaves the rotation alone */
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_COMPLIANCE, c), AD_OK);
+    ck_assert_rel(r.probe.anchor_joint_rot_stiffness_Nm_rad, 50.0, 1e-12, "rotation kept by the compliance");
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_BENDING, rigid), AD_OK);
+    ck_assert_msg(r.probe.anchor_joint_rot_stiffness_Nm_rad == 0 && r.probe.anchor_joint_rot_damping_Nm_s_rad == 0 &&
+                      r.probe.anchor_joint_stiffness_N_m > 0,
+                  "0: rigid in rotation, the translation kept");
+    const double neg_bend[1] = {-0.01};
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_BENDING, neg_bend), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "rot_compliance_rad_N_m"));
     const double bear[2] = {0.01, 3.0}, tilt[1] = {0.5}, rate[1] = {2.0}, clr[1] = {5e-4}, site[1] = {0.7};
     ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_BEARING, bear), AD_OK);
     ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_TILT, tilt), AD_OK);

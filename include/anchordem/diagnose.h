@@ -49,7 +49,11 @@ typedef enum ad_effect {
                                      baseline's (loading-rate dependence) */
     AD_EFFECT_CLEARANCE = 7,      /* R: clearance_m — drilled-hole clearance */
     AD_EFFECT_SITE_STRENGTH = 8,  /* R: anchor2_factor — strength factor at anchor 2 */
-    AD_EFFECT_COUNT = 9
+    AD_EFFECT_ANCHOR_BENDING = 9, /* R: rot_compliance_rad_N_m = 1/k_r (k_r the anchor joint's
+                                     rotational stiffness, N m/rad) — the anchor rotates at
+                                     its drill connection and loads the bed along another
+                                     path */
+    AD_EFFECT_COUNT = 10
 } ad_effect;
 #define AD_EFFECT_NONE (-1)             /* no effect: the null model / "no mismatch" */
 #define AD_EFFECT_OUT_OF_CATALOGUE (-2) /* a truth label for ad_score_add */
@@ -76,7 +80,8 @@ typedef struct ad_effect_param {
 } ad_effect_param;
 
 /* "sensor", "delay", "rope", "anchor_compliance", "bearing", "tilt", "rate", "clearance",
- * "site_strength"; "none" for AD_EFFECT_NONE, "out_of_catalogue", "?" otherwise. */
+ * "site_strength", "anchor_bending"; "none" for AD_EFFECT_NONE, "out_of_catalogue", "?"
+ * otherwise. */
 const char *ad_effect_name(int effect);
 /* The effect's kind; AD_EFFECT_TRANSFORM for an unknown effect. */
 ad_effect_kind ad_effect_kind_of(int effect);

@@ -30,13 +30,17 @@ extern "C" {
  *                      that the pull reaches the states the model's does
  *   anchor_compliance  compliant anchor mounts: translational stiffness k = 1/(2 c) per
  *                      anchor (two anchors in parallel give the probe the series compliance
- *                      c), rotations rigid, damped at 0.3 of critical for the probe's body
- *                      on the two mounts (c = 0.3 sqrt(2 k m_body) each)
+ *                      c), damped at 0.3 of critical for the probe's body on the two mounts
+ *                      (c = 0.3 sqrt(2 k m_body) each); the rotations left as they are
  *   bearing            bearing_coulomb, bearing_viscous_N_s_m
  *   tilt               tilt_deg
  *   rate               the bond damping ratio × damping_factor
  *   clearance          bed.clearance_m (a drilled-hole gap)
  *   site_strength      bed.site_strength_factor[1] (anchor 2's site) = anchor2_factor
+ *   anchor_bending     each anchor's rotational stiffness 1/rot_compliance_rad_N_m about
+ *                      its root (0: rigid), damped at 0.3 of critical for the rod about its
+ *                      root, 0.6 sqrt(k_r I), I = m (L²/3 + r²/4); the translation left as
+ *                      it is
  * sensor may be NULL unless the effect is sensor or delay. Parameters out of the effect's
  * physical range (a gain <= 0, a negative slack, ...) are AD_ERR_INVALID, naming them. */
 ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, const double *params);

@@ -385,7 +385,7 @@ ad_status ad_diagnosis_add_bank_on(ad_diagnosis *d, int condition, int effect, c
     if (!ad_effect_banked(effect))
         return ad_fail(&d->err, AD_ERR_INVALID,
                        "ad_diagnosis_add_bank: effect = %d (%s); must be an R effect (rate, clearance, "
-                       "site_strength) or the rope", effect, ad_effect_name(effect));
+                       "site_strength, anchor_bending) or the rope", effect, ad_effect_name(effect));
     if (bank_baseline && effect != AD_EFFECT_ROPE)
         return ad_fail(&d->err, AD_ERR_INVALID,
                        "ad_diagnosis_add_bank_on: effect = %d (%s); a bank on another cast is the rope's only "

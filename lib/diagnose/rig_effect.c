@@ -4,6 +4,7 @@
 
 #include "anchordem/diagnose_rig.h"
 #include "common/error.h"
+#include "common/vec3.h"
 
 static ad_status bad(int effect, int k, double v, const char *range)
 {
@@ -63,7 +64,25 @@ ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, 
         const double k = 1.0 / (2.0 * p[0]);
         pd->anchor_joint_stiffness_N_m = k;
         pd->anchor_joint_damping_N_s_m = 0.3 * sqrt(2.0 * k * pd->body_mass_kg);
-        pd->anchor_joint_rot_stiffness_Nm_rad = pd->anchor_joint_rot_damping_Nm_s_rad = 0;
+        return AD_OK;
+    }
+    case AD_EFFECT_ANCHOR_BENDING: {
+        if (!(p[0] >= 0))
+            return bad(effect, 0, p[0], ">= 0 (0: rigid in rotation)");
+        ad_probe_def *pd = &rig->probe;
+        if (p[0] == 0) {
+            pd->anchor_joint_rot_stiffness_Nm_rad = pd->anchor_joint_rot_damping_Nm_s_rad = 0;
+            return AD_OK;
+        }
+        /* each anchor turns about its root on k_r = 1/c, damped at 0.3 of critical for the
+           rod about its root: I = m (L²/3 + r²/4), m = ρ π r² L, L = stickout + depth (the
+           rod as built, lib/probe/builder.c) */
+        const double kr = 1.0 / p[0], r = 0.5 * pd->anchor_diameter_m;
+        const double len = pd->anchor_stickout_m + pd->anchor_depth_m;
+        const double m = pd->anchor_density_kg_m3 * AD_PI * r * r * len;
+        const double inertia = m * (len * len / 3.0 + r * r / 4.0);
+        pd->anchor_joint_rot_stiffness_Nm_rad = kr;
+        pd->anchor_joint_rot_damping_Nm_s_rad = 0.3 * 2.0 * sqrt(kr * inertia);
         return AD_OK;
     }
     case AD_EFFECT_BEARING:
