@@ -2124,6 +2124,10 @@ START_TEST(test_rig_effects_set_simulator_options)
     ck_assert_rel(r.probe.anchor_joint_rot_damping_Nm_s_rad, 0.6 * sqrt(50.0 * irod), 1e-12,
                   "rotational damping 0.3 of critical (N m s/rad)");
     ck_assert_rel(r.probe.anchor_joint_stiffness_N_m, 2e5, 1e-12, "the translational mount left as it was");
+    /* the joints add c L²/2 = 0.02 x 0.017² / 2 m/N in series with the rope (1e5 N/m since
+       the rope above; the lever L = 12 + 10/2 mm): the rope's pull 1.289 times as long */
+    const double rope_pull = r0.max_time_s / 0.5 + 1e-4 / r0.rope_speed_m_s;
+    ck_assert_rel(r.max_time_s, rope_pull * (1 + 1e5 * 0.02 * 0.017 * 0.017 / 2), 1e-12, "the pull's length (s)");
     /* the two compose either way round: the compliance leaves the rotation alone */
     ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_COMPLIANCE, c), AD_OK);
     ck_assert_rel(r.probe.anchor_joint_rot_stiffness_Nm_rad, 50.0, 1e-12, "rotation kept by the compliance");

@@ -40,7 +40,8 @@ extern "C" {
  *   anchor_bending     each anchor's rotational stiffness 1/rot_compliance_rad_N_m about
  *                      its root (0: rigid), damped at 0.3 of critical for the rod about its
  *                      root, 0.6 sqrt(k_r I), I = m (L²/3 + r²/4); the translation left as
- *                      it is
+ *                      it is; max_time_s × (1 + rope_stiffness_N_m c L_a²/2), L_a = stickout
+ *                      + depth/2, so that the pull passes the peak
  * sensor may be NULL unless the effect is sensor or delay. Parameters out of the effect's
  * physical range (a gain <= 0, a negative slack, ...) are AD_ERR_INVALID, naming them. */
 ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, const double *params);

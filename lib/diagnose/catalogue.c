@@ -56,10 +56,10 @@ static const dg_effect_row rows[AD_EFFECT_COUNT] = {
         "asymmetry between anchor1_force_N and anchor2_force_N; peak lowered",
         "strength scale (whole-bed)",
         "anchor1_force_N and anchor2_force_N (only anchor 2 changes)"},
-    /* 0.06 rad/(N m) is a joint of 17 N m/rad; the rod's own bending over its 12 mm
+    /* 0.03 rad/(N m) is a joint of 33 N m/rad; the rod's own bending over its 12 mm
        stickout is L/(E I) = 0.005 rad/(N m) for a 4 mm steel rod */
     [AD_EFFECT_ANCHOR_BENDING] = {"anchor_bending", R, 1,
-        {{"rot_compliance_rad_N_m", "rad/(N m)", "1", 0.0, 0.06, 0.0, 0}},
+        {{"rot_compliance_rad_N_m", "rad/(N m)", "1", 0.0, 0.03, 0.0, 0}},
         "initial stiffness lowered and the peak changed: an inclined anchor turns at its drill "
         "connection under the pull's moment and presses the bed along another path; the two "
         "anchors load one after the other",

@@ -83,6 +83,12 @@ ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, 
         const double inertia = m * (len * len / 3.0 + r * r / 4.0);
         pd->anchor_joint_rot_stiffness_Nm_rad = kr;
         pd->anchor_joint_rot_damping_Nm_s_rad = 0.3 * 2.0 * sqrt(kr * inertia);
+        /* the pull long enough to pass the peak: at the lever L = stickout + depth/2 (root to
+           the middle of the embedded part) the two joints in parallel add c L²/2 in series
+           with the rope, so a state at tension F comes up to 1 + k_rope c L²/2 times as late
+           (a joint of 17 N m/rad at 30 mm ended at its peak within the model's 0.1 s) */
+        const double lever = pd->anchor_stickout_m + 0.5 * pd->anchor_depth_m;
+        rig->max_time_s *= 1.0 + rig->rope_stiffness_N_m * p[0] * lever * lever / 2.0;
         return AD_OK;
     }
     case AD_EFFECT_BEARING:
