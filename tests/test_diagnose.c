@@ -2135,9 +2135,12 @@ START_TEST(test_rig_effects_set_simulator_options)
     ck_assert_msg(r.probe.anchor_joint_rot_stiffness_Nm_rad == 0 && r.probe.anchor_joint_rot_damping_Nm_s_rad == 0 &&
                       r.probe.anchor_joint_stiffness_N_m > 0,
                   "0: rigid in rotation, the translation kept");
-    const double neg_bend[1] = {-0.01};
+    const double neg_bend[1] = {-0.01}, tiny[1] = {4e-320}; /* 1/c overflows */
     ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_BENDING, neg_bend), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_last_error(), "rot_compliance_rad_N_m"));
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_BENDING, tiny), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_ANCHOR_COMPLIANCE, tiny), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "compliance_m_N"));
     const double bear[2] = {0.01, 3.0}, tilt[1] = {0.5}, rate[1] = {2.0}, clr[1] = {5e-4}, site[1] = {0.7};
     ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_BEARING, bear), AD_OK);
     ck_assert_int_eq(ad_rig_set_effect(&r, NULL, AD_EFFECT_TILT, tilt), AD_OK);

@@ -53,8 +53,8 @@ ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, 
             rig->max_time_s += p[1] / rig->rope_speed_m_s;
         return AD_OK;
     case AD_EFFECT_ANCHOR_COMPLIANCE: {
-        if (!(p[0] >= 0))
-            return bad(effect, 0, p[0], ">= 0 (0: rigid mounts)");
+        if (!(p[0] >= 0) || (p[0] > 0 && !isfinite(1.0 / p[0])))
+            return bad(effect, 0, p[0], "0 (rigid mounts) or a positive normal number");
         ad_probe_def *pd = &rig->probe;
         if (p[0] == 0) {
             pd->anchor_joint_stiffness_N_m = pd->anchor_joint_damping_N_s_m = 0;
@@ -67,8 +67,8 @@ ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, 
         return AD_OK;
     }
     case AD_EFFECT_ANCHOR_BENDING: {
-        if (!(p[0] >= 0))
-            return bad(effect, 0, p[0], ">= 0 (0: rigid in rotation)");
+        if (!(p[0] >= 0) || (p[0] > 0 && !isfinite(1.0 / p[0])))
+            return bad(effect, 0, p[0], "0 (rigid in rotation) or a positive normal number");
         ad_probe_def *pd = &rig->probe;
         if (p[0] == 0) {
             pd->anchor_joint_rot_stiffness_Nm_rad = pd->anchor_joint_rot_damping_Nm_s_rad = 0;
