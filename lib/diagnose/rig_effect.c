@@ -14,6 +14,12 @@ static ad_status bad(int effect, int k, double v, const char *range)
                    name, v, range);
 }
 
+/* A compliance the mounts can take: 0 (rigid) or positive with a finite stiffness 1/c. */
+static int compliance_valid(double c)
+{
+    return c == 0 || (c > 0 && isfinite(1.0 / c));
+}
+
 ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, const double *p)
 {
     if (!rig || !p)
@@ -53,7 +59,7 @@ ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, 
             rig->max_time_s += p[1] / rig->rope_speed_m_s;
         return AD_OK;
     case AD_EFFECT_ANCHOR_COMPLIANCE: {
-        if (!(p[0] >= 0) || (p[0] > 0 && !isfinite(1.0 / p[0])))
+        if (!compliance_valid(p[0]))
             return bad(effect, 0, p[0], "0 (rigid mounts) or a positive normal number");
         ad_probe_def *pd = &rig->probe;
         if (p[0] == 0) {
@@ -67,7 +73,7 @@ ad_status ad_rig_set_effect(ad_rig_def *rig, ad_sensor_def *sensor, int effect, 
         return AD_OK;
     }
     case AD_EFFECT_ANCHOR_BENDING: {
-        if (!(p[0] >= 0) || (p[0] > 0 && !isfinite(1.0 / p[0])))
+        if (!compliance_valid(p[0]))
             return bad(effect, 0, p[0], "0 (rigid in rotation) or a positive normal number");
         ad_probe_def *pd = &rig->probe;
         if (p[0] == 0) {
