@@ -2194,6 +2194,16 @@ START_TEST(test_rig_bank_values)
     ck_assert_rel(v[1], exp(a + (b - a) / 3), 1e-12, "one third");
     ck_assert_rel(v[2], 1.5, 1e-12, "upper bound (the point at 2/3, nearest the null, left out)");
     ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_CLEARANCE, 1, v), AD_ERR_INVALID);
+    /* the bending's compliance, absent at its lower bound 0: geometric from 1/16 of the bound
+       (0.03/16, 0.03/4, 0.03), the first node below its floor 0.0022 (docs §13) */
+    ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_ANCHOR_BENDING, 3, v), AD_OK);
+    ck_assert_rel(v[0], 0.03 / 16, 1e-12, "bending: a sixteenth of the bound");
+    ck_assert_rel(v[1], 0.03 / 4, 1e-12, "bending: a quarter of the bound");
+    ck_assert_msg(v[2] == 0.03, "bending: the bound exactly: %.17g", v[2]);
+    double w[5];
+    ck_assert_int_eq(ad_rig_bank_values(AD_EFFECT_CLEARANCE, 5, w), AD_OK);
+    for (int k = 0; k < 5; k++)
+        ck_assert_rel(w[k], 1e-3 * pow(1.0 / 16.0, (4 - k) / 4.0), 1e-12, "clearance: a factor 2 apart");
     /* the rope, a T effect with a bank: its stiffness from the bound 0.05 up to the null 1 in
        ln, the null left out (0.05, 0.05^(2/3), 0.05^(1/3)) */
     ck_assert_int_eq(ad_effect_banked(AD_EFFECT_ROPE), 1);
@@ -2220,6 +2230,113 @@ START_TEST(test_rig_bank_values)
     ck_assert_int_eq(ad_rig_bank_make(&rd, &rig, &bank), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_last_error(), "rope_bank = 2; must be 0 or 1"));
     ck_assert_int_eq(ad_rig_rope_bank_make(&rd, &rig, &bank), AD_ERR_INVALID);
+}
+END_TEST
+
+/* The R effects' bank on every seed (ad_rig_bank_make), and a lab of a model's cast compared
+ * with its own cast's runs (ad_rig_diagnose).
+ * - In DEM: a tiny, short rig (coarse 12 mm grains, 5 ms of settling, a pull of at most 30 ms;
+ *   the regolith of data/materials.txt, about 2 s of CPU a run), two seeds, the bending alone
+ *   at its two values 0.03/16 and 0.03: six runs. Each seed's runs are that seed's:
+ *   run[e][1][0] is bit for bit a run of the second packing seed made alone.
+ * - The diagnosis, on a synthetic bank whose two casts answer the effect in opposite ways (the
+ *   analytic rig: anchor 2 carries 1 − 10c of its share on cast 1, 1 + 10c on cast 2, at the
+ *   bank's values c = 0.03/16, 0.03/4, 0.03): a lab of each cast at c = 0.005, naming its cast,
+ *   is fitted at 0.005 within TOL_PARAM_REL. Carried over from the first cast's runs (the bank
+ *   before 2026-12-24, session 17), the second cast's lab could not be fitted: its effect has
+ *   the other sign. */
+START_TEST(test_rig_bank_per_seed)
+{
+    ad_material_record recs[8];
+    int n = 0;
+    ck_assert_int_eq(ad_materials_read("data/materials.txt", recs, 8, &n), AD_OK);
+    const ad_material_record *soil = ad_materials_find(recs, n, "regolith");
+    ck_assert_ptr_nonnull(soil);
+    ad_rig_def rig;
+    ck_assert_int_eq(ad_rig_def_init(&rig, AD_SCALE_TEST, soil, 0.01), AD_OK);
+    rig.bed.coarse = ad_radius_constant(0.012);
+    rig.bed.half_width_m = 0.075;
+    rig.bed.settle_time_s = 0.005;
+    rig.max_time_s = 0.03;
+    rig.rope_speed_m_s = 0.2;
+    rig.sample_rate_Hz = 10000;
+    ad_rig_diagnosis_def rd = ad_rig_diagnosis_def_default();
+    rd.seeds = 2;
+    rd.bank_runs = 2;
+    rd.strength_runs = 0;
+    rd.final_run = 0;
+    rd.threads = 2;
+    rd.diagnosis = test_def();
+    rd.diagnosis.effects = 1u << AD_EFFECT_ANCHOR_BENDING;
+    ad_rig_bank bank;
+    ck_assert_msg(ad_rig_bank_make(&rd, &rig, &bank) == AD_OK, "%s", ad_last_error());
+    const int e = AD_EFFECT_ANCHOR_BENDING;
+    ck_assert_int_eq(bank.seeds, 2);
+    ck_assert_int_eq(bank.runs[e], 2);
+    ck_assert_int_eq(bank.runs[AD_EFFECT_SITE_STRENGTH], 0);
+    for (int s = 0; s < 2; s++)
+        for (int k = 0; k < 2; k++) {
+            ck_assert_ptr_nonnull(bank.run[e][s][k]);
+            long seed = 0;
+            ck_assert_int_eq(ad_recording_meta_int(bank.run[e][s][k], "packing_seed", &seed), AD_OK);
+            ck_assert_int_eq(seed, (long)rd.first_seed + s);
+        }
+    ck_assert_ptr_null(bank.run[e][2][0]);
+    ad_rig_def alone = rig;
+    alone.bed.seed = rd.first_seed + 1;
+    alone.threads = 1;
+    const double p0[AD_EFFECT_MAX_PARAMS] = {0.03 / 16, 0};
+    ck_assert_int_eq(ad_rig_set_effect(&alone, NULL, e, p0), AD_OK);
+    ad_recording *ref;
+    ck_assert_msg(ad_rig_simulate(&alone, "alone", &ref, NULL) == AD_OK, "%s", ad_last_error());
+    const size_t rows = ad_recording_row_count(ref);
+    ck_assert_uint_eq(ad_recording_row_count(bank.run[e][1][0]), rows);
+    const double *fa = ad_recording_column_named(ref, "force_N");
+    const double *fb = ad_recording_column_named(bank.run[e][1][0], "force_N");
+    for (size_t i = 0; i < rows; i++)
+        ck_assert_msg(fa[i] == fb[i], "row %zu: %.17g against %.17g", i, fa[i], fb[i]);
+    ad_recording_destroy(ref);
+    ad_rig_bank_free(&bank);
+
+    /* the synthetic bank: the casts answer in opposite ways */
+    ad_rig_bank syn;
+    memset(&syn, 0, sizeof syn);
+    syn.seeds = 2;
+    syn.runs[e] = 3;
+    ck_assert_int_eq(ad_rig_bank_values(e, 3, syn.value[e]), AD_OK);
+    char seed_txt[2][24];
+    for (int s = 0; s < 2; s++) {
+        snprintf(seed_txt[s], sizeof seed_txt[s], "%lu", rd.first_seed + (unsigned long)s);
+        gen g = gen_default();
+        syn.baseline[s] = gen_run(&g);
+        ck_assert_int_eq(ad_recording_set_meta(syn.baseline[s], "packing_seed", seed_txt[s]), AD_OK);
+        for (int k = 0; k < 3; k++) {
+            g.a2_factor = 1 + (s ? 10 : -10) * syn.value[e][k];
+            syn.run[e][s][k] = gen_run(&g);
+            ck_assert_int_eq(ad_recording_set_meta(syn.run[e][s][k], "packing_seed", seed_txt[s]), AD_OK);
+        }
+    }
+    rd.seeds = 2;
+    rd.threads = 1;
+    const double truth = 0.005;
+    for (int s = 0; s < 2; s++) {
+        gen gr = gen_noisy();
+        gr.a2_factor = 1 + (s ? 10 : -10) * truth;
+        ad_recording *lab = gen_run(&gr);
+        ck_assert_int_eq(ad_recording_set_meta(lab, "packing_seed", seed_txt[s]), AD_OK);
+        const ad_recording *labs[1] = {lab};
+        ad_diagnosis *g = NULL;
+        ck_assert_msg(ad_rig_diagnose(&rd, &rig, &syn, labs, NULL, 1, NULL, &g, NULL) == AD_OK, "%s", ad_last_error());
+        ad_diagnosis_summary sm;
+        ck_assert_int_eq(ad_diagnosis_summary_get(g, &sm), AD_OK);
+        ck_assert_msg(sm.verdict == AD_VERDICT_EXPLAINED && sm.effect == e, "cast %d: verdict %s, effect %s (%s)", s,
+                      ad_verdict_name(sm.verdict), ad_effect_name(sm.effect), sm.message);
+        ck_assert_msg(fabs(sm.params[0] - truth) <= TOL_PARAM_REL * truth, "cast %d: %g rad/(N m), planted %g", s,
+                      sm.params[0], truth);
+        ad_diagnosis_destroy(g);
+        ad_recording_destroy(lab);
+    }
+    ad_rig_bank_free(&syn);
 }
 END_TEST
 
@@ -2271,5 +2388,9 @@ Suite *suite_diagnose(void)
     tcase_add_test(rig, test_rig_effects_set_simulator_options);
     tcase_add_test(rig, test_rig_bank_values);
     suite_add_tcase(s, rig);
+    TCase *rb = tcase_create("rig bank");
+    tcase_set_timeout(rb, AD_TEST_TIMEOUT_S);
+    tcase_add_test(rb, test_rig_bank_per_seed);
+    suite_add_tcase(s, rb);
     return s;
 }

@@ -84,9 +84,13 @@ ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void);
 typedef struct ad_rig_bank {
     int seeds;
     ad_recording *baseline[16];
+    /* the R effects' bank, on every seed as the rope's and the strength's are, so that a lab
+       of a model's cast is compared with its own cast's runs (the test-scale rig's response to
+       a joint of 830 N m/rad: a peak 1.08, 1.03 and 2.06 times the rigid one on casts 1, 2
+       and 3; docs/diagnosis.md §13): runs[e] per seed at the values ad_rig_bank_values gives */
     int runs[AD_EFFECT_COUNT];               /* 0 for T effects and disabled ones */
     double value[AD_EFFECT_COUNT][8];
-    ad_recording *run[AD_EFFECT_COUNT][8];
+    ad_recording *run[AD_EFFECT_COUNT][16][8]; /* [effect][seed][value] */
     int strength_runs;                       /* per seed; 0 if none */
     double strength_value[8];                /* the bond-strength factors */
     ad_recording *strength_run[16][8];       /* [seed][value] */
@@ -125,7 +129,9 @@ ad_status ad_rig_rope_bank_make(const ad_rig_diagnosis_def *def, const ad_rig_de
 ad_status ad_rig_strength_values(double sd, int k, double *factors);
 
 /* The bank's values for an R effect: k points evenly spaced over its bounds (on a log scale
- * for a factor) from k + 1 candidates, the one nearest the null value left out. For the rope
+ * for a factor) from k + 1 candidates, the one nearest the null value left out. For an effect
+ * absent at zero, its lower bound (the bending's compliance, the clearance): k points
+ * geometric from 1/16 of the upper bound up to it (hi/16, hi/4, hi at k = 3). For the rope
  * (its stiffness factor): k points evenly in ln f from the soft bound 0.05 up to the null 1
  * left out, the soft side only (a rig adds compliance in series; it does not stiffen the
  * rope). */

@@ -443,7 +443,9 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
         have3[256] = "";
     snprintf(bdir, sizeof bdir, "%s/bank", dir);
     snprintf(key, sizeof key, "%s/key.txt", bdir);
-    snprintf(want, sizeof want, "model %016llx seeds %d first %lu runs %d effects %u\n", h, d->diagnose.seeds,
+    /* "r per seed": the R effects' runs on every seed, at ad_rig_bank_values (geometric toward
+       a null at zero) since 2026-12-24, session 17 */
+    snprintf(want, sizeof want, "model %016llx seeds %d first %lu runs %d effects %u r per seed\n", h, d->diagnose.seeds,
              d->diagnose.first_seed, d->diagnose.bank_runs, d->diagnose.diagnosis.effects);
     snprintf(want2, sizeof want2, "strength runs %d sd %.17g\n", d->diagnose.strength_runs,
              d->diagnose.diagnosis.strength_prior_sd);
@@ -474,11 +476,12 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
             if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnose.diagnosis.effects & (1u << e)))
                 continue;
             st = ad_rig_bank_values(e, d->diagnose.bank_runs, bank->value[e]);
-            for (int k = 0; k < d->diagnose.bank_runs && st == AD_OK; k++) {
-                snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
-                st = ad_recording_read(path, &bank->run[e][k], &re);
-                bank->runs[e] = k + 1;
-            }
+            for (int s = 0; s < bank->seeds && st == AD_OK; s++)
+                for (int k = 0; k < d->diagnose.bank_runs && st == AD_OK; k++) {
+                    snprintf(path, sizeof path, "%s/%s_%d_%d.csv", bdir, ad_effect_name(e), s, k);
+                    st = ad_recording_read(path, &bank->run[e][s][k], &re);
+                }
+            bank->runs[e] = d->diagnose.bank_runs;
         }
         int rope_ok = st == AD_OK && !strcmp(want3, have3);
         if (rope_ok && n_rope > 0) {
@@ -530,10 +533,11 @@ static ad_status bank_kept(const ad_rig_proof_def *d, const ad_rig_def *model, u
         st = ad_recording_write(bank->baseline[s], path);
     }
     for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++)
-        for (int k = 0; k < bank->runs[e] && st == AD_OK; k++) {
-            snprintf(path, sizeof path, "%s/%s_%d.csv", bdir, ad_effect_name(e), k);
-            st = ad_recording_write(bank->run[e][k], path);
-        }
+        for (int s = 0; s < bank->seeds && st == AD_OK; s++)
+            for (int k = 0; k < bank->runs[e] && st == AD_OK; k++) {
+                snprintf(path, sizeof path, "%s/%s_%d_%d.csv", bdir, ad_effect_name(e), s, k);
+                st = ad_recording_write(bank->run[e][s][k], path);
+            }
     return keep_parts_and_key(st, bank, bdir, key, want, want2, want3);
 }
 
@@ -616,7 +620,9 @@ static ad_status floors_kept(const ad_rig_proof_def *d, const ad_rig_def *model,
 {
     char txt[512], path[1300];
     /* the bank's settings are in the diagnosis def's bytes, hashed below */
-    snprintf(txt, sizeof txt, "floors: pilots %d dem %d calibrate %d theta_sd %.17g", d->floor_pilots, d->floor_dem,
+    /* "r per seed": since 2026-12-24 (session 17) the R effects' bank is on every seed at
+       values geometric toward a null at zero, and their floors are DEM-planted with floor_dem */
+    snprintf(txt, sizeof txt, "floors: pilots %d dem %d calibrate %d theta_sd %.17g r per seed", d->floor_pilots, d->floor_dem,
              d->calibrate_emulator_noise, d->theta_sd);
     unsigned long long key = fnv(h, txt, strlen(txt));
     for (int j = 0; j < d->floor_pilots; j++) {

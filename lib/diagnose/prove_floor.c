@@ -226,7 +226,9 @@ typedef struct pilot {
     const ad_rig_proof_def *d;
     const ad_rig_def *model;
     const ad_rig_bank *bank;
-    const ad_recording *cast; /* the model's first cast (the R effects' emulators) */
+    const ad_recording *cast; /* the model's cast the pilot is of, else its first (the R
+                                 effects' emulators, over that cast's bank runs) */
+    int seed;                 /* that cast's index in the bank */
     const ad_recording *real; /* the pilot cast: a lab without effects (above) */
     const ad_rig_def *rig;    /* its rig (run again with a simulator option: floor_dem) */
     dg_trace cast_tr, real_tr; /* the two as traces (the R effects' pilot: emulated effect
@@ -243,7 +245,7 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
     sn.seed = 7777;
     ad_recording *sim = NULL;
     const ad_recording *src = pl->real;
-    if (e >= 0 && ad_effect_kind_of(e) == AD_EFFECT_RERUN) {
+    if (e >= 0 && ad_effect_kind_of(e) == AD_EFFECT_RERUN && !pl->d->floor_dem) {
         dg_trace tr, sum;
         int has[DG_NCH] = {1, 1, 1, 1};
         AD_TRY(dg_trace_alloc(&tr, DG_EMU_MAX_POINTS, has));
@@ -363,7 +365,7 @@ static ad_status pilot_emulators(pilot *pl)
         dg_trace tr[8];
         memset(tr, 0, sizeof tr);
         for (int i = 0; i < k && st == AD_OK; i++)
-            st = dg_trace_from_recording(pl->bank->run[e][i], "a bank run", &tr[i]);
+            st = dg_trace_from_recording(pl->bank->run[e][pl->seed][i], "a bank run", &tr[i]);
         ad_effect_param p;
         if (st == AD_OK)
             st = ad_effect_param_info(e, 0, &p);
@@ -507,21 +509,22 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
             for (int j = 0; j < AD_RIG_PROOF_MAX_PILOTS; j++)
                 rep->floor_pilot[j][e][k] = NAN;
         }
-    /* the pilots share the R effects' emulators (over the bank, on the model's first cast) */
+    /* each pilot's R effects' emulators over its own cast's bank runs (a pilot of a model's
+       cast; the first cast's otherwise) */
     pilot pl[AD_RIG_PROOF_MAX_PILOTS];
     memset(pl, 0, sizeof pl);
     ad_status st = AD_OK;
     for (int j = 0; j < npil && st == AD_OK; j++) {
-        pl[j] = (pilot){.d = d, .model = model, .bank = bank, .cast = bank->baseline[0], .real = casts[j],
-                        .rig = &rigs[j], .threads = d->diagnose.threads};
+        const long s = (long)rigs[j].bed.seed - (long)d->diagnose.first_seed;
+        const int seed = s >= 0 && s < bank->seeds ? (int)s : 0;
+        pl[j] = (pilot){.d = d, .model = model, .bank = bank, .cast = bank->baseline[seed], .seed = seed,
+                        .real = casts[j], .rig = &rigs[j], .threads = d->diagnose.threads};
         st = dg_trace_from_recording(pl[j].cast, "the model's cast", &pl[j].cast_tr);
         if (st == AD_OK)
             st = dg_trace_from_recording(pl[j].real, "a pilot cast", &pl[j].real_tr);
+        if (st == AD_OK)
+            st = pilot_emulators(&pl[j]);
     }
-    if (st == AD_OK)
-        st = pilot_emulators(&pl[0]);
-    for (int j = 1; j < npil; j++)
-        memcpy(pl[j].emu, pl[0].emu, sizeof pl[0].emu);
     ad_recording *null_rec[AD_RIG_PROOF_MAX_PILOTS] = {NULL};
     for (int j = 0; j < npil && st == AD_OK; j++)
         st = pilot_recording(&pl[j], AD_EFFECT_NONE, NULL, &null_rec[j]);
@@ -585,7 +588,10 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
         if (!(d->diagnose.diagnosis.effects & (1u << e)))
             continue;
         const int rerun = ad_effect_kind_of(e) == AD_EFFECT_RERUN;
-        if (rerun && !pl[0].emu[e])
+        int usable = 1; /* every pilot's bank usable by the emulator */
+        for (int j = 0; j < npil; j++)
+            usable &= pl[j].emu[e] != NULL;
+        if (rerun && !usable)
             continue;
         if (e == AD_EFFECT_BEARING || e == AD_EFFECT_TILT) {
             double m = d->diagnose.diagnosis.rig.probe_mass_kg;
@@ -636,9 +642,9 @@ ad_status pv_floors(const ad_rig_proof_def *def, const ad_rig_def *model, const 
                      ad_effect_name(q->e), q->p.name, npil);
         say_line(d, line);
     }
-    for (int e = 0; e < AD_EFFECT_COUNT; e++)
-        dg_emulator_destroy(pl[0].emu[e]);
     for (int j = 0; j < npil; j++) {
+        for (int e = 0; e < AD_EFFECT_COUNT; e++)
+            dg_emulator_destroy(pl[j].emu[e]);
         dg_trace_free(&pl[j].cast_tr);
         dg_trace_free(&pl[j].real_tr);
     }

@@ -30,6 +30,9 @@ int ad_rig_rope_bank_runs(const ad_rig_diagnosis_def *d)
     return k > 8 ? 8 : k;
 }
 
+/* The first run of a bank geometric toward a null at zero, as a fraction of the bound. */
+#define BANK_NEAR_NULL (1.0 / 16.0)
+
 ad_status ad_rig_bank_values(int effect, int k, double *values)
 {
     if (!values)
@@ -48,6 +51,15 @@ ad_status ad_rig_bank_values(int effect, int k, double *values)
            spring within the bank's 10 % beyond */
         for (int j = 0; j < k; j++)
             values[j] = j == 0 ? p.lo : exp(log(p.lo) + (log(p.null_value) - log(p.lo)) * j / k);
+        return AD_OK;
+    }
+    if (!p.log_scale && p.null_value == p.lo && p.lo == 0 && p.hi > 0) {
+        /* a compliance or a gap whose effect grows from nothing at the null (the bending, the
+           clearance): k points geometric from the bound down to 1/16 of it, so that the
+           emulator's segment from the baseline to the first run is short where the floors lie
+           (the bending's, 0.0022, is 1/14 of its bound: docs/diagnosis.md §13) */
+        for (int j = 0; j < k; j++)
+            values[j] = j == k - 1 ? p.hi : p.hi * pow(BANK_NEAR_NULL, (double)(k - 1 - j) / (k - 1));
         return AD_OK;
     }
     /* k + 1 points evenly over the bounds (a factor: on a log scale), the one nearest the null
@@ -76,8 +88,9 @@ void ad_rig_bank_free(ad_rig_bank *b)
     for (int i = 0; i < 16; i++)
         ad_recording_destroy(b->baseline[i]);
     for (int e = 0; e < AD_EFFECT_COUNT; e++)
-        for (int i = 0; i < 8; i++)
-            ad_recording_destroy(b->run[e][i]);
+        for (int s = 0; s < 16; s++)
+            for (int i = 0; i < 8; i++)
+                ad_recording_destroy(b->run[e][s][i]);
     for (int s = 0; s < 16; s++)
         for (int i = 0; i < 8; i++) {
             ad_recording_destroy(b->strength_run[s][i]);
@@ -156,9 +169,9 @@ static ad_status rope_job(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, 
     return ad_rig_set_effect(job, NULL, AD_EFFECT_ROPE, p);
 }
 
-enum { BANK_MAXJ = 16 + AD_EFFECT_COUNT * 8 + 2 * 16 * 8 };
+enum { BANK_MAXJ = 16 + (AD_EFFECT_COUNT + 2) * 16 * 8 };
 typedef struct bank_jobs {
-    ad_rig_def jobs[BANK_MAXJ]; /* 1.2 MB: on the heap */
+    ad_rig_def jobs[BANK_MAXJ]; /* 6 MB: on the heap */
     char what[BANK_MAXJ][128];
     const char *wp[BANK_MAXJ];
     ad_recording *res[BANK_MAXJ];
@@ -166,7 +179,7 @@ typedef struct bank_jobs {
 } bank_jobs;
 
 /* The bank's runs as jobs, in the order they go into the bank: the baselines, the R effects'
-   runs, the rope's per seed, the strength's per seed; the values into out. */
+   per seed, the rope's per seed, the strength's per seed; the values into out. */
 static ad_status bank_jobs_fill(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, ad_rig_bank *out, bank_jobs *b)
 {
     int n = 0;
@@ -180,14 +193,15 @@ static ad_status bank_jobs_fill(const ad_rig_diagnosis_def *d, const ad_rig_def 
         if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnosis.effects & (1u << e)))
             continue;
         AD_TRY(ad_rig_bank_values(e, d->bank_runs, out->value[e]));
-        for (int i = 0; i < d->bank_runs; i++, n++) {
-            b->jobs[n] = *rig;
-            b->jobs[n].bed.seed = d->first_seed;
-            const double p[AD_EFFECT_MAX_PARAMS] = {out->value[e][i], 0};
-            AD_TRY(ad_rig_set_effect(&b->jobs[n], NULL, e, p));
-            snprintf(b->what[n], sizeof b->what[n], "model: bank of %s at %g, depth %.0f mm", ad_effect_name(e), p[0],
-                     1e3 * rig->probe.anchor_depth_m);
-        }
+        for (int s = 0; s < d->seeds; s++)
+            for (int i = 0; i < d->bank_runs; i++, n++) {
+                b->jobs[n] = *rig;
+                b->jobs[n].bed.seed = d->first_seed + (unsigned long)s;
+                const double p[AD_EFFECT_MAX_PARAMS] = {out->value[e][i], 0};
+                AD_TRY(ad_rig_set_effect(&b->jobs[n], NULL, e, p));
+                snprintf(b->what[n], sizeof b->what[n], "model: bank of %s at %g, depth %.0f mm, packing seed %lu",
+                         ad_effect_name(e), p[0], 1e3 * rig->probe.anchor_depth_m, b->jobs[n].bed.seed);
+            }
     }
     b->n_rope = ad_rig_rope_bank_runs(d);
     if (b->n_rope > 0)
@@ -234,8 +248,9 @@ ad_status ad_rig_bank_make(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     for (int e = 0; e < AD_EFFECT_COUNT; e++) {
         if (ad_effect_kind_of(e) != AD_EFFECT_RERUN || !(d->diagnosis.effects & (1u << e)))
             continue;
-        for (int i = 0; i < d->bank_runs; i++)
-            out->run[e][i] = b->res[j++];
+        for (int s = 0; s < d->seeds; s++)
+            for (int i = 0; i < d->bank_runs; i++)
+                out->run[e][s][i] = b->res[j++];
         out->runs[e] = d->bank_runs;
     }
     for (int s = 0; s < d->seeds; s++)

@@ -23,9 +23,8 @@ static double value_at(const ad_recording *r, const double *y, double t, size_t 
     return y[*j] + fmin(1.0, w) * (y[*j + 1] - y[*j]);
 }
 
-/* The bank run of one packing seed carried over to the seeds' mean: run + (mean − base),
- * channel by channel at the run's own times, so that the emulator changes with the effect
- * alone and not with the realisation (the bank is run on the first seed only). */
+/* A run of one packing seed carried over to the seeds' mean: run + (mean − base), channel by
+ * channel at the run's own times (with base = run: the seeds' mean itself, at run's times). */
 static ad_status shifted(const ad_recording *run, const ad_recording *base, const ad_recording *const *seeds,
                          int n_seeds, ad_recording **out)
 {
@@ -209,9 +208,20 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         for (int e = 0; e < AD_EFFECT_COUNT && st == AD_OK; e++) {
             if (b->runs[e] < 2)
                 continue;
+            /* the cast's own runs (a lab of a model's cast), else the seeds' mean at each value
+               against the seeds' mean baseline */
             ad_recording *sh[8] = {0};
-            for (int k = 0; k < b->runs[e] && st == AD_OK; k++)
-                st = shifted(b->run[e][k], b->baseline[0], base, n_base, &sh[k]);
+            for (int k = 0; k < b->runs[e] && st == AD_OK; k++) {
+                const ad_recording *per_seed[16];
+                for (int s = 0; s < b->seeds; s++)
+                    if (!(per_seed[s] = b->run[e][s][k]))
+                        st = ad_fail(NULL, AD_ERR_INVALID, "rig diagnosis: the bank of %s lacks seed %d's run %d",
+                                     ad_effect_name(e), s, k);
+                if (st == AD_OK && casts[i] >= 0)
+                    st = shifted(per_seed[casts[i]], per_seed[casts[i]], &per_seed[casts[i]], 1, &sh[k]);
+                else if (st == AD_OK)
+                    st = shifted(per_seed[0], per_seed[0], per_seed, b->seeds, &sh[k]);
+            }
             if (st == AD_OK) {
                 st = ad_diagnosis_add_bank(g, i, e, (const ad_recording *const *)sh, b->value[e], b->runs[e]);
                 /* a bank the emulator cannot use (a run that never passes its peak, say) leaves
