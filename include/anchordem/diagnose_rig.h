@@ -214,10 +214,12 @@ typedef struct ad_rig_proof_def {
        calibration takes the median of the pilots' ratios. */
     int floor_pilots;
     /* 1 (the default since 2026-12-24): the simulator options' floors (rope, anchor
-       compliance, bearing, tilt) measured on pilots made by DEM, as the labs are: at each
+       compliance, bearing, tilt, and since session 17 the R effects: rate, clearance, site
+       strength, bending) measured on pilots made by DEM, as the labs are: at each
        step of the floor search the pilot cast is run again with the option switched on
-       (ad_rig_set_effect); 0 applies the catalogue's transform to it, the fitter's own model,
-       which put the rope stiffness's floor 30 times too low (docs/diagnosis.md §12.2, §13).
+       (ad_rig_set_effect); 0 applies the catalogue's transform to it (an R effect: the
+       emulator over the pilot's cast's bank runs), the fitter's own model, which put the rope
+       stiffness's floor 30 times too low (docs/diagnosis.md §12.2, §13).
        One DEM run per step, about 12 per parameter and pilot, the pilots side by side on
        diagnose.threads; the floors are kept with the bank (bank/floors.txt) and read back
        by any proof with the same bank, pilots and settings. */

@@ -173,9 +173,11 @@ int pv_plant_sign(int effect, int k)
 /* ---- the floors: what the selection can detect (a pilot) ----
  * The pilot recording of an effect at distance delta from its null value is the pilot cast
  * (below) with the effect and read through the proof's sensor (one fixed noise realisation,
- * so that the search is deterministic): the sensor effects through the sensor model, the
- * other T effects through the catalogue's transform, the R effects through an emulator over
- * the bank plus the pilot cast's difference from the model's first cast (the floors only
+ * so that the search is deterministic): the sensor effects through the sensor model; the
+ * others, with floor_dem (the default), by running the pilot cast again in DEM with the
+ * simulator option switched on, as a lab is made; without it the T effects through the
+ * catalogue's transform and the R effects through an emulator over the bank runs of the
+ * pilot's cast plus the pilot cast's difference from that cast's baseline (the floors only
  * choose the strengths; no case is made this way). It is diagnosed as a case would be
  * (ad_rig_diagnose, the same model, bank and strength bank), with that effect the only
  * candidate, the proof's threshold from a bootstrap on the null pilot, and no final run. The
@@ -185,8 +187,8 @@ int pv_plant_sign(int effect, int k)
  *
  * The pilot cast is a DEM run of a lab without effects as the cases' labs are made: bond
  * strength × exp(θ_sd) (one standard deviation of the labs' strength factor) and the cast a
- * case would have (the model's first seed with lab_casts_from_model, else a seed no case
- * uses). A floor measured on the model's own run at the calibrated strength (the node of the
+ * case would have (the model's seed j mod seeds with lab_casts_from_model, else a seed no
+ * case uses). A floor measured on the model's own run at the calibrated strength (the node of the
  * strength emulator: no realisation error at all) is the floor of a world without the
  * realisation error every case carries; the cases planted at "2x" such a floor were below
  * what the selection can see through it (session 7's proof: 0 of 8 single effects named). */
