@@ -57,7 +57,8 @@ ad_status ad_rig_bank_values(int effect, int k, double *values)
         /* a compliance or a gap whose effect grows from nothing at the null (the bending, the
            clearance): k points geometric from the bound down to 1/16 of it, so that the
            emulator's segment from the baseline to the first run is short where the floors lie
-           (the bending's, 0.0022, is 1/14 of its bound: docs/diagnosis.md §13) */
+           (the bending's was 0.0022 emulated, 1/14 of its bound, and is 0.00074 in DEM, 1/40:
+           docs/diagnosis.md §13) */
         for (int j = 0; j < k; j++)
             values[j] = j == k - 1 ? p.hi : p.hi * pow(BANK_NEAR_NULL, (double)(k - 1 - j) / (k - 1));
         return AD_OK;
