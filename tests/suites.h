@@ -23,6 +23,12 @@ Suite *suite_journal(void);
 Suite *suite_diagnose(void);
 TCase *tcase_repose(void); /* added to the calib suite */
 
+/* A tiny, short validation rig (test_journal.c): the regolith of data/materials.txt at 10 mm,
+ * coarse 12 mm grains, a 75 mm half-width, 5 ms of settling, a pull of at most 30 ms at
+ * 0.2 m/s sampled at 10 kHz; about 2 s of CPU a DEM run. */
+struct ad_rig_def;
+void test_tiny_rig(struct ad_rig_def *rig);
+
 /* Per-case timeout in seconds (Check's default of 4 s is too short for physics cases);
  * CK_TIMEOUT_MULTIPLIER stretches it under sanitizers. */
 #define AD_TEST_TIMEOUT_S 300

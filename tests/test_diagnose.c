@@ -2247,19 +2247,8 @@ END_TEST
  *   the other sign. */
 START_TEST(test_rig_bank_per_seed)
 {
-    ad_material_record recs[8];
-    int n = 0;
-    ck_assert_int_eq(ad_materials_read("data/materials.txt", recs, 8, &n), AD_OK);
-    const ad_material_record *soil = ad_materials_find(recs, n, "regolith");
-    ck_assert_ptr_nonnull(soil);
     ad_rig_def rig;
-    ck_assert_int_eq(ad_rig_def_init(&rig, AD_SCALE_TEST, soil, 0.01), AD_OK);
-    rig.bed.coarse = ad_radius_constant(0.012);
-    rig.bed.half_width_m = 0.075;
-    rig.bed.settle_time_s = 0.005;
-    rig.max_time_s = 0.03;
-    rig.rope_speed_m_s = 0.2;
-    rig.sample_rate_Hz = 10000;
+    test_tiny_rig(&rig);
     ad_rig_diagnosis_def rd = ad_rig_diagnosis_def_default();
     rd.seeds = 2;
     rd.bank_runs = 2;

@@ -756,7 +756,7 @@ static void proof_logged(const char *line, void *user)
    about 2 s of CPU a DEM run. One model seed and the two T effects sensor and rope keep the
    bank to one run, so a proof of 4 cases is 5 DEM runs. Not a meaningful proof: its resuming
    is tested. */
-static ad_rig_proof_def tiny_proof(ad_rig_def *rig, proof_log *log)
+void test_tiny_rig(ad_rig_def *rig)
 {
     ad_material_record recs[8];
     int n = 0;
@@ -770,6 +770,11 @@ static ad_rig_proof_def tiny_proof(ad_rig_def *rig, proof_log *log)
     rig->max_time_s = 0.03;
     rig->rope_speed_m_s = 0.2;
     rig->sample_rate_Hz = 10000; /* enough points in the ~10 ms until the anchors are out */
+}
+
+static ad_rig_proof_def tiny_proof(ad_rig_def *rig, proof_log *log)
+{
+    test_tiny_rig(rig);
     ad_rig_proof_def d = ad_rig_proof_def_default();
     d.model = rig;
     d.cases = 4;
