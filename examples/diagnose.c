@@ -19,6 +19,9 @@
  *     --floor-dem (--prove): the simulator options' floors measured on pilots run in DEM with
  *       the option on, as the labs are made (the default since 2026-12-24); --floor-transform:
  *       through the fitter's transform of the pilot cast (the default before)
+ *     --floor-named (--prove): a floor where the pilot's diagnosis names the effect (explained
+ *       as it; the default since session 18); --floor-accepted: where its candidate is
+ *       accepted, whatever the verdict (the default before)
  *     --rope-bank: the rope's stiffness emulated over 6 DEM runs per seed, its slack through
  *       the transform (default: the transform alone; docs/diagnosis.md §3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
@@ -84,6 +87,7 @@ static void usage(void)
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
                     "                [--bank-runs K] [--strength-runs K] [--noise-scale K] [--no-anchor-pooling]\n"
                     "                [--noise-calibration | --no-noise-calibration] [--floor-pilots N] [--floor-dem | --floor-transform]\n"
+                    "                [--floor-named | --floor-accepted]\n"
                     "                [--rope-bank]\n");
 }
 
@@ -97,7 +101,7 @@ static int diagnose_main(int argc, char **argv)
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1, first_seed = 0;
     double noise_scale = 1.0;
-    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1, rope_bank = 0;
+    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1, floor_named = -1, rope_bank = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -141,6 +145,10 @@ static int diagnose_main(int argc, char **argv)
             floor_dem = 1;
         else if (!strcmp(a, "--floor-transform"))
             floor_dem = 0;
+        else if (!strcmp(a, "--floor-named"))
+            floor_named = 1;
+        else if (!strcmp(a, "--floor-accepted"))
+            floor_named = 0;
         else if (!strcmp(a, "--no-anchor-pooling"))
             anchor_pooling = 0;
         else if (!strcmp(a, "--rope-bank"))
@@ -216,6 +224,8 @@ static int diagnose_main(int argc, char **argv)
             pd.floor_pilots = floor_pilots; /* out of range: ad_rig_prove says so */
         if (floor_dem >= 0)
             pd.floor_dem = floor_dem;
+        if (floor_named >= 0)
+            pd.floor_named = floor_named;
         if (theta_sd >= 0)
             pd.theta_sd = theta_sd;
         ad_rig_proof_report rep;

@@ -1068,7 +1068,9 @@ END_TEST
  * 163 against 79.4 µm on the third pilot, a cast 1.05 as strong: docs/diagnosis.md §13). The rope stiffness's floors differ fivefold here (0.084
  * against 0.016, log) and are not compared: DEM changes the break sequence. The floors are
  * kept in bank/floors.txt: read back bit for bit by a proof with the same settings, measured
- * again when a setting they depend on changes (floor_dem here). */
+ * again when a setting they depend on changes (floor_dem, floor_named here). The figures above
+ * are the floors where the candidate is accepted; named (the default since session 18), the
+ * slack's are the same in DEM. */
 START_TEST(dem_planted_floors_kept)
 {
     char dir[64];
@@ -1101,6 +1103,18 @@ START_TEST(dem_planted_floors_kept)
                       same_bits(again.pilot_excess_N, dem.pilot_excess_N),
                   "the kept floors' threshold and noise scale");
     ck_assert_str_eq(again.answers_hash, dem.answers_hash);
+    /* the floors where the candidate is only accepted (floor_named = 0): named implies
+       accepted at every step of the same bisection, so a named floor is never below it. The
+       slack's transform (a shift in time) is exact: named where accepted, 2.26 µm both. The
+       stiffness's spring leaves DEM's break sequence in the residual: accepted at 0.084 (log),
+       never named within its bounds */
+    d.floor_named = 0;
+    ad_rig_proof_report acc;
+    ck_assert_msg(ad_rig_prove(&d, NULL, dir, &acc) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(log.floors_read, 1); /* another setting: measured again */
+    const double *fn = dem.floor_pilot[0][AD_EFFECT_ROPE], *fa = acc.floor_pilot[0][AD_EFFECT_ROPE];
+    ck_assert_msg(isfinite(fa[0]) && fn[0] > fa[0], "stiffness floor %.4g named, %.4g accepted", fn[0], fa[0]);
+    ck_assert_msg(isfinite(fn[1]) && fn[1] >= fa[1], "slack floor %.4g m named, %.4g m accepted", fn[1], fa[1]);
     remove_tree(dir);
 }
 END_TEST

@@ -224,14 +224,24 @@ typedef struct ad_rig_proof_def {
        diagnose.threads; the floors are kept with the bank (bank/floors.txt) and read back
        by any proof with the same bank, pilots and settings. */
     int floor_dem;
+    /* 1 (the default since 2026-12-24, session 18): a step of the floor search counts as a
+       detection when the pilot's diagnosis names the effect (verdict explained as it: accepted
+       and its residual unstructured), the same verdict a case is scored on; 0: when the
+       effect's candidate is accepted (ΔBIC beyond the threshold, interval excluding the null,
+       a feature moved), whatever the verdict. On the test-scale rig the clearance was accepted
+       at 17 µm, but its cases at 2× that were named 1 time in 7: the cast's own response to a
+       small change of the bed was accepted as the effect, and left the residual structured
+       (docs/diagnosis.md §13). A named floor is never below the accepted one (named implies
+       accepted at every step of the same bisection). */
+    int floor_named;
 } ad_rig_proof_def;
 ad_rig_proof_def ad_rig_proof_def_default(void);
 
 typedef struct ad_rig_proof_report {
     ad_score_result score;
     /* detection floor of each effect parameter: the smallest distance from its null value
-       (on a log scale for a factor: |ln(p / null)|) at which the selection accepts it in a
-       pilot (a pilot cast with the effect, read through the proof's sensor, diagnosed as a
+       (on a log scale for a factor: |ln(p / null)|) at which the selection names it (with
+       floor_named; else accepts it) in a pilot (a pilot cast with the effect, read through the proof's sensor, diagnosed as a
        case is with that effect the only candidate at that pilot's bootstrap threshold:
        ΔBIC over the re-tuned null beyond it, interval excluding the null, a feature moved),
        the median over the pilots (below); NaN when there is none (not planted then) */

@@ -40,6 +40,7 @@ ad_rig_proof_def ad_rig_proof_def_default(void)
     d.calibrate_emulator_noise = 1; /* on 120 cases: no false alarm, one mistake: docs/diagnosis.md §13 */
     d.floor_pilots = 3;
     d.floor_dem = 1;
+    d.floor_named = 1;
     return d;
 }
 
@@ -622,8 +623,8 @@ static ad_status floors_kept(const ad_rig_proof_def *d, const ad_rig_def *model,
     /* the bank's settings are in the diagnosis def's bytes, hashed below */
     /* "r per seed": since 2026-12-24 (session 17) the R effects' bank is on every seed at
        values geometric toward a null at zero, and their floors are DEM-planted with floor_dem */
-    snprintf(txt, sizeof txt, "floors: pilots %d dem %d calibrate %d theta_sd %.17g r per seed", d->floor_pilots, d->floor_dem,
-             d->calibrate_emulator_noise, d->theta_sd);
+    snprintf(txt, sizeof txt, "floors: pilots %d dem %d calibrate %d theta_sd %.17g r per seed%s", d->floor_pilots,
+             d->floor_dem, d->calibrate_emulator_noise, d->theta_sd, d->floor_named ? " named" : "");
     unsigned long long key = fnv(h, txt, strlen(txt));
     for (int j = 0; j < d->floor_pilots; j++) {
         snprintf(txt, sizeof txt, " pilot %lu %.17g", rep->pilot_seed[j], rep->pilot_strength[j]);
@@ -680,6 +681,8 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
                        d->calibrate_emulator_noise);
     if (d->floor_dem != 0 && d->floor_dem != 1)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: floor_dem = %d; must be 0 or 1", d->floor_dem);
+    if (d->floor_named != 0 && d->floor_named != 1)
+        return ad_fail(NULL, AD_ERR_INVALID, "proof: floor_named = %d; must be 0 or 1", d->floor_named);
     if (d->floor_pilots < 1 || d->floor_pilots > AD_RIG_PROOF_MAX_PILOTS)
         return ad_fail(NULL, AD_ERR_INVALID, "proof: floor_pilots = %d; must be in 1..%d", d->floor_pilots,
                        AD_RIG_PROOF_MAX_PILOTS);

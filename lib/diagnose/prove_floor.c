@@ -181,9 +181,13 @@ int pv_plant_sign(int effect, int k)
  * choose the strengths; no case is made this way). It is diagnosed as a case would be
  * (ad_rig_diagnose, the same model, bank and strength bank), with that effect the only
  * candidate, the proof's threshold from a bootstrap on the null pilot, and no final run. The
- * floor is the smallest distance at which that candidate is accepted: its ΔBIC over the
- * re-tuned null beyond the threshold, its interval excluding the null value, in bounds, and a
- * feature moved by feature_sigma beyond the re-tuned baseline.
+ * floor is the smallest distance at which the diagnosis names the effect (floor_named, the
+ * default): the verdict a case is scored on, explained as the effect, which needs its candidate
+ * accepted and the residual it leaves unstructured. Without floor_named, the smallest
+ * distance at which that candidate is accepted: its ΔBIC over the re-tuned null beyond the
+ * threshold, its interval excluding the null value, in bounds, and a feature moved by
+ * feature_sigma beyond the re-tuned baseline, whatever the verdict (on the test-scale rig that
+ * took a cast's own response to a small clearance for a detection: docs/diagnosis.md §13).
  *
  * The pilot cast is a DEM run of a lab without effects as the cases' labs are made: bond
  * strength × exp(θ_sd) (one standard deviation of the labs' strength factor) and the cast a
@@ -283,7 +287,8 @@ static ad_status pilot_recording(const pilot *pl, int e, const double *val, ad_r
 }
 
 /* Diagnoses a pilot recording with effect e the only candidate (e < 0: all, with the
- * bootstrap); *accepted: e's candidate accepted; *threshold: the threshold used; excess and
+ * bootstrap); *accepted: e named (floor_named: the verdict explained as e), else e's
+ * candidate accepted; *threshold: the threshold used; excess and
  * term (may be NULL): the null's residual beyond the sensor and the emulator term at its
  * strength, pooled RMS over the force channels (ad_diagnosis_null_excess). */
 static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec, int *accepted, double *threshold,
@@ -328,7 +333,10 @@ static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec,
         *excess = sqrt(xx);
         *term = sqrt(tt);
     }
-    for (int k = 0; st == AD_OK && e >= 0 && k < ad_diagnosis_candidate_count(g); k++) {
+    if (e >= 0 && pl->d->floor_named)
+        /* named as a case is scored: explained as e (accepted, its residual unstructured) */
+        *accepted = st == AD_OK && s.verdict == AD_VERDICT_EXPLAINED && s.effect == e;
+    for (int k = 0; st == AD_OK && e >= 0 && !pl->d->floor_named && k < ad_diagnosis_candidate_count(g); k++) {
         ad_candidate c;
         st = ad_diagnosis_candidate_get(g, k, &c);
         if (st == AD_OK && c.effect == e)
@@ -399,8 +407,8 @@ static ad_status pilot_floor(const pilot *pl, int j, int e, int k, const ad_effe
     AD_TRY(pilot_accepts(pl, e, val, &acc));
     if (!acc) {
         *out = INFINITY; /* not detectable within its bounds */
-        snprintf(line, sizeof line, "proof: pilot %d: %s.%s not accepted within its bounds", j, ad_effect_name(e),
-                 p->name);
+        snprintf(line, sizeof line, "proof: pilot %d: %s.%s not %s within its bounds", j, ad_effect_name(e),
+                 p->name, d->floor_named ? "named" : "accepted");
         say_line(d, line);
         return AD_OK;
     }
@@ -409,8 +417,8 @@ static ad_status pilot_floor(const pilot *pl, int j, int e, int k, const ad_effe
     AD_TRY(pilot_accepts(pl, e, val, &acc));
     if (acc) {
         *out = NAN;
-        snprintf(line, sizeof line, "proof: pilot %d: %s.%s accepted at 1e-4 of its bound (its null taken for it)", j,
-                 ad_effect_name(e), p->name);
+        snprintf(line, sizeof line, "proof: pilot %d: %s.%s %s at 1e-4 of its bound (its null taken for it)", j,
+                 ad_effect_name(e), p->name, d->floor_named ? "named" : "accepted");
         say_line(d, line);
         return AD_OK;
     }

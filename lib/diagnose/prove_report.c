@@ -93,17 +93,21 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
     fprintf(f, "```\n\nTargets (issue, fixed before the run): attribution ≥ 90 %% at ≥ 2× floor; null "
                "false positives ≤ 5 %%; out-of-catalogue flagged (unexplained or ambiguous) ≥ 80 %%; median "
                "parameter error ≤ 15 %%.\n\n");
+    const char *what = d->floor_named ? "named" : "accepted";
     fprintf(f, "## Detection floors\n\nDistance from the null value (a factor: |ln(p/null)|) at which "
-               "the selection accepts the effect in a pilot: a pilot cast (a DEM lab without effects, its "
+               "the selection %s the effect in a pilot: a pilot cast (a DEM lab without effects, its "
                "bonds exp(±θ_sd) off the model's: the realisation error a case carries) with the effect, read "
                "through the proof's sensor, diagnosed as a case is with that effect the only candidate "
                "against the re-tuned null, at that pilot's bootstrap threshold (accepted: ΔBIC beyond it, "
-               "interval excluding the null, in bounds, a feature moved by %.3g σ). The floor is the median "
-               "over the pilots whose null is not already taken for the effect (∞: not accepted within the "
-               "bounds; ×: accepted at 1e-4 of them, or an R effect's floor not resolved by its bank), if they "
+               "interval excluding the null, in bounds, a feature moved by %.3g σ%s). The floor is the median "
+               "over the pilots whose null is not already taken for the effect (∞: not %s within the "
+               "bounds; ×: %s at 1e-4 of them, or an R effect's floor not resolved by its bank), if they "
                "are at least half; a parameter without one (—) is not planted. A case's strength is capped at "
                "the largest distance planted, 0.8 of the catalogue's bound (an R effect: its bank's end), "
-               "given as a multiple of the floor.\n\nPilots:", d->diagnose.diagnosis.feature_sigma);
+               "given as a multiple of the floor.\n\nPilots:", d->floor_named ? "names" : "accepts",
+            d->diagnose.diagnosis.feature_sigma,
+            d->floor_named ? "; named: the verdict explained as the effect, accepted and its residual unstructured" : "",
+            what, what);
     for (int j = 0; j < rep->floor_pilots; j++)
         fprintf(f, "%s %d: packing seed %lu, bonds × %.4g, threshold ΔBIC %.3g", j ? ";" : "", j, rep->pilot_seed[j],
                 rep->pilot_strength[j], rep->pilot_threshold[j]);
