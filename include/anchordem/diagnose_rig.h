@@ -241,13 +241,14 @@ typedef struct ad_rig_proof_report {
     ad_score_result score;
     /* detection floor of each effect parameter: the smallest distance from its null value
        (on a log scale for a factor: |ln(p / null)|) at which the selection names it (with
-       floor_named; else accepts it) in a pilot (a pilot cast with the effect, read through the proof's sensor, diagnosed as a
-       case is with that effect the only candidate at that pilot's bootstrap threshold:
-       ΔBIC over the re-tuned null beyond it, interval excluding the null, a feature moved),
-       the median over the pilots (below); NaN when there is none (not planted then) */
+       floor_named: explained as it; else accepts it: ΔBIC over the re-tuned null beyond the
+       threshold, interval excluding the null, a feature moved) in a pilot (a pilot cast with
+       the effect, read through the proof's sensor, diagnosed as a case is with that effect the
+       only candidate at that pilot's bootstrap threshold), the median over the pilots
+       (below); NaN when there is none (not planted then) */
     double floor[AD_EFFECT_COUNT][AD_EFFECT_MAX_PARAMS];
-    /* each pilot's own: the distance, INFINITY when not accepted within the bounds, NaN when
-       the pilot's null is already taken for the effect (accepted at 1e-4 of the bound) or an
+    /* each pilot's own: the distance, INFINITY when not named (accepted) within the bounds,
+       NaN when the pilot's null is already taken for the effect (at 1e-4 of the bound) or an
        R effect's floor is not resolved by its bank. floor is the median of the pilots that
        are not NaN (the upper median of an even count; INFINITY counts as the largest), given
        that they are at least half of the pilots and the median is finite */
