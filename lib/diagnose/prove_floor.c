@@ -333,15 +333,15 @@ static ad_status pilot_diagnose(const pilot *pl, int e, const ad_recording *rec,
         *excess = sqrt(xx);
         *term = sqrt(tt);
     }
-    if (e >= 0 && pl->d->floor_named)
-        /* named as a case is scored: explained as e (accepted, its residual unstructured) */
+    if (e >= 0 && pl->d->floor_named) /* named as a case is scored: explained as e */
         *accepted = st == AD_OK && s.verdict == AD_VERDICT_EXPLAINED && s.effect == e;
-    for (int k = 0; st == AD_OK && e >= 0 && !pl->d->floor_named && k < ad_diagnosis_candidate_count(g); k++) {
-        ad_candidate c;
-        st = ad_diagnosis_candidate_get(g, k, &c);
-        if (st == AD_OK && c.effect == e)
-            *accepted = c.accepted;
-    }
+    else
+        for (int k = 0; st == AD_OK && e >= 0 && k < ad_diagnosis_candidate_count(g); k++) {
+            ad_candidate c;
+            st = ad_diagnosis_candidate_get(g, k, &c);
+            if (st == AD_OK && c.effect == e)
+                *accepted = c.accepted;
+        }
     ad_diagnosis_destroy(g);
     return st;
 }
@@ -399,6 +399,7 @@ static ad_status pilot_floor(const pilot *pl, int j, int e, int k, const ad_effe
 {
     const ad_rig_proof_def *d = pl->d;
     const int rerun = ad_effect_kind_of(e) == AD_EFFECT_RERUN;
+    const char *found = d->floor_named ? "named" : "accepted";
     char line[240];
     double val[AD_EFFECT_MAX_PARAMS];
     null_params(e, val);
@@ -408,7 +409,7 @@ static ad_status pilot_floor(const pilot *pl, int j, int e, int k, const ad_effe
     if (!acc) {
         *out = INFINITY; /* not detectable within its bounds */
         snprintf(line, sizeof line, "proof: pilot %d: %s.%s not %s within its bounds", j, ad_effect_name(e),
-                 p->name, d->floor_named ? "named" : "accepted");
+                 p->name, found);
         say_line(d, line);
         return AD_OK;
     }
@@ -418,7 +419,7 @@ static ad_status pilot_floor(const pilot *pl, int j, int e, int k, const ad_effe
     if (acc) {
         *out = NAN;
         snprintf(line, sizeof line, "proof: pilot %d: %s.%s %s at 1e-4 of its bound (its null taken for it)", j,
-                 ad_effect_name(e), p->name, d->floor_named ? "named" : "accepted");
+                 ad_effect_name(e), p->name, found);
         say_line(d, line);
         return AD_OK;
     }
