@@ -22,6 +22,8 @@
  *     --floor-named (--prove): a floor where the pilot's diagnosis names the effect (explained
  *       as it; the default since session 18); --floor-accepted: where its candidate is
  *       accepted, whatever the verdict (the default before)
+ *     --no-null-run: no DEM run of the model without the effect at its fitted strength to
+ *       judge a named effect by (the default since session 19: ad_diagnosis_judge_by_null_run)
  *     --rope-bank: the rope's stiffness emulated over 6 DEM runs per seed, its slack through
  *       the transform (default: the transform alone; docs/diagnosis.md §3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
@@ -82,13 +84,13 @@ static void usage(void)
     fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
                     "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
                     "                [--strength-runs K] [--first-seed S] [--noise-scale K] [--no-anchor-pooling]\n"
-                    "                [--rope-bank]\n"
+                    "                [--rope-bank] [--no-null-run]\n"
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
                     "                [--bank-runs K] [--strength-runs K] [--noise-scale K] [--no-anchor-pooling]\n"
                     "                [--noise-calibration | --no-noise-calibration] [--floor-pilots N] [--floor-dem | --floor-transform]\n"
                     "                [--floor-named | --floor-accepted]\n"
-                    "                [--rope-bank]\n");
+                    "                [--rope-bank] [--no-null-run]\n");
 }
 
 static int diagnose_main(int argc, char **argv)
@@ -101,7 +103,7 @@ static int diagnose_main(int argc, char **argv)
     int prove = 0, cases = 40, seeds = 0, threads = 0, bootstrap = 0, bank_runs = 0, strength_runs = -1;
     unsigned long seed = 1, first_seed = 0;
     double noise_scale = 1.0;
-    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1, floor_named = -1, rope_bank = 0;
+    int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1, floor_named = -1, rope_bank = 0, null_run = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -153,6 +155,8 @@ static int diagnose_main(int argc, char **argv)
             anchor_pooling = 0;
         else if (!strcmp(a, "--rope-bank"))
             rope_bank = 1;
+        else if (!strcmp(a, "--no-null-run"))
+            null_run = 0;
         else if (!strcmp(a, "--effects") && v)
             effects = argv[++i];
         else if (!strcmp(a, "--bootstrap") && v)
@@ -191,6 +195,7 @@ static int diagnose_main(int argc, char **argv)
     if (strength_runs >= 0)
         dd.strength_runs = strength_runs;
     dd.rope_bank = rope_bank;
+    dd.null_run = null_run;
     dd.diagnosis.emulator_noise_scale = noise_scale; /* checked by the library */
     dd.diagnosis.emulator_noise_pool_anchors = anchor_pooling;
     if (effects) {

@@ -899,6 +899,108 @@ START_TEST(test_refute_by_rerun)
 }
 END_TEST
 
+/* The null's DEM run as the judge (ad_diagnosis_judge_by_null_run): a gain of 0.9 explained
+ * and borne out by its re-run (the model's run through the fitted sensor) must also beat the
+ * model's run without it, at the same strength, by the threshold.
+ * (a) the model's own run as the null's: it misses the gain by 10 % of the peak, far beyond
+ *     the threshold; the gain stands, the null run's RMS that of the calibrated simulation.
+ * (b) a null run that reproduces the recording (what a DEM run at a re-tuned strength does
+ *     where the emulator could not: the break sequence between two bank nodes): the gain's
+ *     run fits no better, its two parameters cost 2 ln n, so it is refuted and, the null
+ *     run's residual being the sensor's noise, the verdict is no mismatch.
+ * (c) the same with a wave both runs lack: refuted, the residual structured, unexplained. */
+static ad_diagnosis *gain_explained_and_confirmed(const ad_recording *rec, const ad_recording *base,
+                                                  double wave_amp, ad_diagnosis_summary *s)
+{
+    ad_diagnosis *d = diagnose(rec, base, s);
+    ck_assert_msg(s->verdict == AD_VERDICT_EXPLAINED && s->effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
+                  ad_verdict_name(s->verdict), ad_effect_name(s->effect), s->message);
+    ck_assert_msg(!isfinite(s->null_run_margin_bic) && !isfinite(s->rms_null_run_N) && !s->refuted_by_null_run,
+                  "not judged yet: margin %g", s->null_run_margin_bic);
+    ad_rescore rs;
+    /* before the effect's re-runs are scored: nothing to judge against */
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, &rec, 1, 1.0, &rs), AD_ERR_STATE);
+    gen same = gen_default();
+    same.offset = s->params[0];
+    same.gain = s->params[1];
+    same.wave_amp = wave_amp;
+    same.wave_period = 0.02;
+    ad_recording *run = gen_run(&same);
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ad_recording_destroy(run);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, s), AD_OK);
+    ck_assert_msg(s->verdict == AD_VERDICT_EXPLAINED && !s->refuted_by_rerun, "re-run: verdict %s (%s)",
+                  ad_verdict_name(s->verdict), s->message);
+    return d;
+}
+
+START_TEST(test_judge_by_null_run)
+{
+    gen gb = gen_default();
+    ad_recording *base = gen_run(&gb);
+    gen g = gen_noisy();
+    g.gain = 0.9;
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_rescore nr;
+    /* (a) */
+    ad_diagnosis *d = gain_explained_and_confirmed(rec, base, 0.0, &s);
+    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&base, 1, 1.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR && !s.refuted_by_null_run,
+                  "the model's run as the null's: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    ck_assert_msg(s.null_run_margin_bic > s.threshold, "margin %g, threshold %g", s.null_run_margin_bic, s.threshold);
+    ck_assert_msg(fabs(s.rms_null_run_N - nr.rms_rerun_N) < 1e-12, "summary %g, re-score %g N", s.rms_null_run_N,
+                  nr.rms_rerun_N);
+    /* the null's run is the baseline itself: re-scored as the null, its RMS is the re-tuned
+       baseline's (the same fit on the same curve, to the fit's tolerance) */
+    ck_assert_msg(fabs(s.rms_null_run_N / s.rms_null_N - 1) < 1e-3, "null run RMS %g N, re-tuned null %g N",
+                  s.rms_null_run_N, s.rms_null_N);
+    ck_assert_int_eq(nr.effect, AD_EFFECT_NONE);
+    /* the diagnosis keeps the effect's re-score */
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&base, 1, 1.0, &nr), AD_ERR_STATE); /* judged */
+    ad_diagnosis_destroy(d);
+    /* (b) */
+    gen repro = gen_default();
+    repro.gain = g.gain;
+    ad_recording *null_run = gen_run(&repro);
+    d = gain_explained_and_confirmed(rec, base, 0.0, &s);
+    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH && s.refuted_by_null_run && s.effect == AD_EFFECT_NONE &&
+                  s.partial_effect == AD_EFFECT_NONE && s.n_params == 0, "a null run as good: verdict %s (%s)",
+                  ad_verdict_name(s.verdict), s.message);
+    /* both runs fit to the noise: the margin is the gain's two parameters' penalty, within
+       the noise's chi-square scatter of a few units */
+    ck_assert_msg(s.null_run_margin_bic <= s.threshold && s.null_run_margin_bic < 0, "margin %g, threshold %g",
+                  s.null_run_margin_bic, s.threshold);
+    ck_assert_msg(fabs(nr.rms_rerun_N / g.noise_F - 1) < 2 * TOL_SIGMA_REL, "null run RMS %g N, noise %g N",
+                  nr.rms_rerun_N, g.noise_F);
+    ck_assert_ptr_nonnull(strstr(s.message, "re-tuning explains the recording"));
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(null_run);
+    /* (c) */
+    repro.wave_amp = 3.0;
+    repro.wave_period = 0.02;
+    null_run = gen_run(&repro);
+    d = gain_explained_and_confirmed(rec, base, repro.wave_amp, &s);
+    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_by_null_run && s.partial_effect == AD_EFFECT_SENSOR,
+                  "a null run as poor: verdict %s, partial %s (%s)", ad_verdict_name(s.verdict),
+                  ad_effect_name(s.partial_effect), s.message);
+    ck_assert_int_eq(nr.residual_structured, 1);
+    /* bad input */
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(NULL, (const ad_recording *const *)&null_run, 1, 1.0, &nr), AD_ERR_NULL);
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, &nr), AD_ERR_STATE); /* not named now */
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(null_run);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* ---- the mismatch map ---- */
 static const ad_mismatch *map_find(const ad_diagnosis *d, int cond, const char *kind, ad_mismatch *m)
 {
@@ -2329,6 +2431,73 @@ START_TEST(test_rig_bank_per_seed)
 }
 END_TEST
 
+/* The null's judge on the rig (ad_rig_diagnose with null_run): the tiny rig, one cast, its
+ * strength bank at exp(±1.25 sd), exp(±2.5 sd).
+ * - A lab that is the model's run through a sensor 3 N off (noise 0.3 N): the offset is named,
+ *   its "run" is the null's DEM run at the fitted strength read through the fitted sensor, so
+ *   that run reproduces the lab to the noise (RMS within 2 σ); the null's run misses by the
+ *   offset (RMS above 2/3 of it) and the margin is beyond the threshold.
+ * (The refutation itself is test_judge_by_null_run's: on the tiny rig a null lab at bonds
+ * × 1.04 is the run at 1 to 0.3 N, no mismatch already on the emulator.) */
+START_TEST(test_rig_null_run_judge)
+{
+    ad_rig_def rig;
+    test_tiny_rig(&rig);
+    ad_rig_diagnosis_def rd = ad_rig_diagnosis_def_default();
+    rd.seeds = 1;
+    rd.strength_runs = 4;
+    rd.threads = 2;
+    rd.diagnosis = test_def();
+    rd.diagnosis.effects = 1u << AD_EFFECT_SENSOR;
+    ck_assert_int_eq(rd.final_run, 1);
+    ck_assert_int_eq(rd.null_run, 1);
+    ad_rig_bank bank;
+    ck_assert_msg(ad_rig_bank_make(&rd, &rig, &bank) == AD_OK, "%s", ad_last_error());
+    const double noise = 0.3, offset = 3.0;
+    ad_sensor_def sn = ad_sensor_def_default();
+    sn.sample_rate_Hz = rig.sample_rate_Hz;
+    sn.noise_sd_N = noise;
+    sn.seed = 11;
+    sn.offset_N = offset;
+    ad_recording *lab = NULL;
+    ck_assert_msg(ad_sensor_read(&sn, bank.baseline[0], "lab", &lab) == AD_OK, "%s", ad_last_error());
+    char seed_txt[24];
+    snprintf(seed_txt, sizeof seed_txt, "%lu", rd.first_seed);
+    ck_assert_int_eq(ad_recording_set_meta(lab, "packing_seed", seed_txt), AD_OK);
+    const ad_recording *labs[1] = {lab};
+    ad_diagnosis *g = NULL;
+    ad_rescore fin;
+    ck_assert_msg(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin) == AD_OK, "%s", ad_last_error());
+    ad_diagnosis_summary sm;
+    ck_assert_int_eq(ad_diagnosis_summary_get(g, &sm), AD_OK);
+    ck_assert_msg(sm.verdict == AD_VERDICT_EXPLAINED && sm.effect == AD_EFFECT_SENSOR && !sm.refuted_by_null_run,
+                  "offset: verdict %s, effect %s (%s)", ad_verdict_name(sm.verdict), ad_effect_name(sm.effect),
+                  sm.message);
+    ck_assert_msg(sm.null_run_margin_bic > sm.threshold, "offset: margin %g, threshold %g", sm.null_run_margin_bic,
+                  sm.threshold);
+    ck_assert_msg(sm.rms_null_run_N > offset * 2.0 / 3.0, "offset: the null's run RMS %g N", sm.rms_null_run_N);
+    ck_assert_int_eq(fin.effect, AD_EFFECT_SENSOR);
+    ck_assert_msg(fin.rms_rerun_N < 2.0 * noise, "offset: its run off the null's, RMS %g N (noise %g N)",
+                  fin.rms_rerun_N, noise);
+    /* without the judge: no null run */
+    ad_diagnosis_destroy(g);
+    rd.null_run = 0;
+    ck_assert_msg(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(ad_diagnosis_summary_get(g, &sm), AD_OK);
+    ck_assert_msg(sm.verdict == AD_VERDICT_EXPLAINED && !isfinite(sm.null_run_margin_bic), "null_run 0: margin %g",
+                  sm.null_run_margin_bic);
+    ad_diagnosis_destroy(g);
+    /* bad input */
+    rd.null_run = 2;
+    g = NULL;
+    ck_assert_int_eq(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "null_run = 2; must be 0 or 1"));
+    ck_assert_ptr_null(g);
+    ad_recording_destroy(lab);
+    ad_rig_bank_free(&bank);
+}
+END_TEST
+
 Suite *suite_diagnose(void)
 {
     Suite *s = suite_create("diagnose");
@@ -2355,6 +2524,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_out_of_catalogue);
     tcase_add_test(fit, test_confirm_by_rerun);
     tcase_add_test(fit, test_refute_by_rerun);
+    tcase_add_test(fit, test_judge_by_null_run);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_rope_bank);
@@ -2380,6 +2550,7 @@ Suite *suite_diagnose(void)
     TCase *rb = tcase_create("rig bank");
     tcase_set_timeout(rb, AD_TEST_TIMEOUT_S);
     tcase_add_test(rb, test_rig_bank_per_seed);
+    tcase_add_test(rb, test_rig_null_run_judge);
     suite_add_tcase(s, rb);
     return s;
 }

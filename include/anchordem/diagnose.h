@@ -338,6 +338,14 @@ typedef struct ad_diagnosis_summary {
                                     the recording through its transform or emulator, but its
                                     DEM re-run fits no better than the calibrated simulation
                                     (force RMS not below rms_before_N); partial_effect names it */
+    int refuted_by_null_run;     /* by ad_diagnosis_judge_by_null_run: the model's DEM run with
+                                    no effect at the effect's fitted strength fits the recording
+                                    as well, within the threshold: the effect does not beat the
+                                    re-tuning in DEM; the verdict NO_MISMATCH (that run's residual
+                                    unstructured) or UNEXPLAINED, partial_effect the effect */
+    double null_run_margin_bic;  /* ΔBIC of the effect's DEM re-runs less that of the null's
+                                    runs at the same strength (NaN: not judged) */
+    double rms_null_run_N;       /* force RMS of the null's DEM runs (NaN: not judged) */
     double residual_term_kappa;  /* with the emulator's term, where the term as estimated finds
                                     structure: the residual is read a second time with the
                                     term at the final model's strength and the amplitude the
@@ -466,6 +474,25 @@ ad_status ad_diagnosis_rescore_at(ad_diagnosis *d, int effect, const ad_recordin
  * AD_ERR_INVALID as ad_diagnosis_rescore. */
 ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs, int n,
                                double strength, ad_rescore *out);
+
+/* The null's DEM run as the judge of the chosen effect: "an effect counts only if it beats
+ * re-tuning the calibrated parameters" taken in DEM. runs[i] are the model's DEM runs with no
+ * effect, bonds × strength (the strength the effect's re-runs were made at), re-scored as the
+ * null (its strength fitted again from there). Called after the effect's own re-runs were
+ * scored (ad_diagnosis_confirm or ad_diagnosis_rescore_at) on an EXPLAINED or AMBIGUOUS
+ * verdict: the effect stands only if its re-runs' ΔBIC exceeds the null runs' by the
+ * threshold. An emulator mixes the bank's runs between its nodes; where a bonded bed's break
+ * sequence changes between them (cast 1: peak 74 N at 1, 96 N at 1.065), a null recording
+ * leaves a residual that an effect's emulated curve absorbs, while the effect's DEM re-run at
+ * the fitted strength fits only because the strength is right — the null's run there fits as
+ * well. Otherwise the verdict becomes NO_MISMATCH if the null runs leave the residual
+ * unstructured (re-tuning explains it), else UNEXPLAINED with the effect as partial_effect;
+ * refuted_by_null_run is set and the curves stay the fit's. *out (may be NULL) is the null
+ * runs' re-score; the diagnosis keeps the effect's. AD_ERR_STATE before run, without a
+ * re-score of the effect, for any other verdict, or once judged; AD_ERR_INVALID as
+ * ad_diagnosis_rescore. */
+ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n,
+                                         double strength, ad_rescore *out);
 
 /* The size of effect at params (absolute, ad_effect_param_info order) on the conditions added
  * so far: the largest shift of a feature (peak, its time and displacement, stiffness, onset,

@@ -74,6 +74,15 @@ typedef struct ad_rig_diagnosis_def {
     int threads;                 /* OpenMP threads per DEM run (0: all) */
     ad_log_fn log;
     void *user;
+    int null_run;                /* 1 (default): with final_run and strength banks, the model
+                                    is run in DEM without the effect too, at the effect's fitted
+                                    strength, and an explained or ambiguous effect stands only if
+                                    its own run beats that one by the threshold
+                                    (ad_diagnosis_judge_by_null_run; the instrument's effects are
+                                    then read off that run, not the baseline); 0: not (the
+                                    behaviour until 2026-12-24, session 19). Last in the struct:
+                                    the proof's floors, whose pilots make no final run, hash the
+                                    fields before it alone */
 } ad_rig_diagnosis_def;
 ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void);
 
@@ -277,6 +286,8 @@ typedef struct ad_rig_proof_report {
                                         transform left structure (ad_diagnosis_confirm) */
     int refuted_by_rerun;            /* cases whose explanation the DEM re-run did not bear
                                         out (no better than the calibrated simulation) */
+    int refuted_by_null_run;         /* cases whose named effect the model's DEM run without it,
+                                        at the same strength, fitted as well (the null's judge) */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */
     double seconds;                  /* wall time of the whole proof */
     char answers_hash[20];           /* FNV-1a 64-bit hash of answers.csv (hex), printed

@@ -3,6 +3,7 @@
  * diagnosis never reads, a blind diagnosis of each, and the score. */
 #include <errno.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -635,7 +636,9 @@ static ad_status floors_kept(const ad_rig_proof_def *d, const ad_rig_def *model,
     dd.threads = 0;
     dd.log = NULL;
     dd.user = NULL;
-    key = fnv(key, &dd, sizeof dd);
+    /* the pilots make no final run: the null-run judge (the last field) is not hashed, so
+       floors measured before it existed are read back */
+    key = fnv(key, &dd, offsetof(ad_rig_diagnosis_def, null_run));
     snprintf(path, sizeof path, "%s/bank/floors.txt", dir);
     if (pv_floors_read(path, key, d->floor_pilots, rep)) {
         say(d, "proof: the floors read back from bank/floors.txt (same bank, pilots and settings)");
@@ -867,6 +870,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         const ad_diagnosis_summary *s = &sum[i];
         rep->confirmed_by_rerun += s->confirmed_by_rerun;
         rep->refuted_by_rerun += s->refuted_by_rerun;
+        rep->refuted_by_null_run += s->refuted_by_null_run;
         if (s->verdict == AD_VERDICT_EXPLAINED) {
             before[n_expl] = s->rms_before_N;
             after[n_expl++] = fin[i].effect >= 0 ? fin[i].rms_rerun_N : s->rms_after_N;

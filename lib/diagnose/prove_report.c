@@ -42,6 +42,7 @@ void ad_rig_proof_print(const ad_rig_proof_report *r, FILE *f)
     fprintf(f, "pair_one_named: %d of %d\n", r->pair_one_named, r->pair_cases);
     fprintf(f, "confirmed_by_rerun_cases: %d\n", r->confirmed_by_rerun);
     fprintf(f, "refuted_by_rerun_cases: %d\n", r->refuted_by_rerun);
+    fprintf(f, "refuted_by_null_run_cases: %d\n", r->refuted_by_null_run);
     fprintf(f, "emulator_noise_scale: %.4g\n", r->emulator_noise_scale);
     fprintf(f, "rms_before_median_N: %.4g\n", r->rms_before_median_N);
     fprintf(f, "rms_after_median_N: %.4g\n", r->rms_after_median_N);
@@ -198,7 +199,8 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
             rep->pair_one_named, rep->pair_cases);
     /* the cases */
     fprintf(f, "\n## Cases\n\n| case | kind | truth | planted | strength | θ | verdict | estimate [95 %% CI] | "
-               "RMS before | after (fit) | after (DEM re-run) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+               "RMS before | after (fit) | after (DEM re-run) | null's DEM run |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (int i = 0; i < d->cases; i++) {
         const pv_case *c = &cs[i];
         const ad_diagnosis_summary *s = &sum[i];
@@ -218,9 +220,14 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
         char rerun[32] = "—";
         if (fin[i].effect >= 0)
             snprintf(rerun, sizeof rerun, "%.4g", fin[i].rms_rerun_N);
-        fprintf(f, "| %d | %s | %s | %s | %.2g | %.3f | %s | %s | %.4g | %.4g | %s |\n", i, kind_name[c->kind], truth,
-                planted, c->kind == PV_SINGLE || c->kind == PV_PAIR ? c->strength[0] : 0.0, c->theta,
-                verdict_label(s->verdict, s->effect), est, s->rms_before_N, s->rms_after_N, rerun);
+        /* the null's judge: its run's RMS, and whether it refuted the effect */
+        char null_run[48] = "—";
+        if (isfinite(s->rms_null_run_N))
+            snprintf(null_run, sizeof null_run, "%.4g%s", s->rms_null_run_N,
+                     s->refuted_by_null_run ? " (refutes)" : "");
+        fprintf(f, "| %d | %s | %s | %s | %.2g | %.3f | %s | %s | %.4g | %.4g | %s | %s |\n", i, kind_name[c->kind],
+                truth, planted, c->kind == PV_SINGLE || c->kind == PV_PAIR ? c->strength[0] : 0.0, c->theta,
+                verdict_label(s->verdict, s->effect), est, s->rms_before_N, s->rms_after_N, rerun, null_run);
     }
     fprintf(f, "\nWall time: %.0f s.\n", rep->seconds);
     if (fclose(f) != 0 || rename(tmp, path) != 0)

@@ -259,3 +259,54 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
         AD_TRY(dg_loco(d, c->effect, s));
     return AD_OK;
 }
+
+ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n, double strength,
+                                         ad_rescore *out)
+{
+    if (!d || !runs)
+        return ad_fail(d ? &d->err : NULL, AD_ERR_NULL, "ad_diagnosis_judge_by_null_run: NULL argument");
+    if (!d->ran)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_judge_by_null_run: call ad_diagnosis_run first");
+    ad_diagnosis_summary *s = &d->summary;
+    if ((s->verdict != AD_VERDICT_EXPLAINED && s->verdict != AD_VERDICT_AMBIGUOUS) || !d->rescored ||
+        d->rescore.effect != s->effect || isfinite(s->null_run_margin_bic))
+        return ad_fail(&d->err, AD_ERR_STATE,
+                       "ad_diagnosis_judge_by_null_run: needs an explained or ambiguous verdict whose effect's "
+                       "DEM re-runs were scored (ad_diagnosis_confirm or ad_diagnosis_rescore_at), not judged yet");
+    /* the null's re-score, the effect's kept as the diagnosis's */
+    const ad_rescore eff = d->rescore;
+    ad_rescore nul;
+    final_curves was;
+    AD_TRY(rescore_on(d, 0, runs, n, strength, &was, &nul));
+    final_put_back(d, &was);
+    d->rescore = eff;
+    if (out)
+        *out = nul;
+    /* both re-scores are against the same BIC of the emulated null: their difference is the
+       effect's gain over the null's DEM run, its parameters' penalty included */
+    s->null_run_margin_bic = eff.delta_bic - nul.delta_bic;
+    s->rms_null_run_N = nul.rms_rerun_N;
+    if (s->null_run_margin_bic > s->threshold)
+        return AD_OK;
+    const int effect = s->effect;
+    const int no_mismatch = !nul.residual_structured;
+    dg_summary_partial(s, effect);
+    s->refuted_by_null_run = 1;
+    s->confirmed_by_rerun = 0;
+    s->effect2 = AD_EFFECT_NONE;
+    s->n_params2 = 0;
+    s->loco_conditions = 0;
+    if (no_mismatch) {
+        s->verdict = AD_VERDICT_NO_MISMATCH;
+        s->partial_effect = AD_EFFECT_NONE;
+    }
+    snprintf(s->message, sizeof s->message,
+             "%s fits (DEM re-run force RMS %.4g N) but the model's DEM run without it at the same bond "
+             "strength (x %.4g) fits as well (%.4g N; ΔBIC margin %.3g, threshold %.3g): re-tuning explains "
+             "%s; %s",
+             ad_effect_name(effect), eff.rms_rerun_N, strength, nul.rms_rerun_N, s->null_run_margin_bic,
+             s->threshold, no_mismatch ? "the recording" : "as much",
+             no_mismatch ? "no mismatch (the null run's residual is at the noise level)"
+                         : "the residual it leaves is structured: not explained by the catalogue");
+    return AD_OK;
+}

@@ -79,11 +79,13 @@ static ad_status shifted(const ad_recording *run, const ad_recording *base, cons
 /* The instrument's effects: exact transforms, "run" by reading the baseline through a sensor. */
 static int instrument(int effect) { return effect == AD_EFFECT_SENSOR || effect == AD_EFFECT_DELAY; }
 
-/* The sensor effects are the instrument's: their "real run" is the baseline read through a
- * noiseless sensor with the fitted settings. Every other effect is a DEM run with the option
- * switched on. */
+/* The sensor effects are the instrument's: their "real run" is the baseline (or, given, the
+ * null's DEM run at the fitted strength) read through a noiseless sensor with the fitted
+ * settings. Every other effect is a DEM run with the option switched on; AD_EFFECT_NONE, the
+ * model's DEM run at the strength alone. */
 static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, const ad_rig_bank *bank,
-                           int cast, int effect, const double *params, double strength, ad_recording **out)
+                           int cast, int effect, const double *params, double strength,
+                           const ad_recording *null_run, ad_recording **out)
 {
     ad_sensor_def sn = ad_sensor_def_default();
     sn.noise_sd_N = 0.0;
@@ -98,11 +100,14 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
         AD_TRY(ad_effect_param_info(effect, k, &info));
         p[k] = !info.log_scale && info.lo >= 0 && params[k] < 0 ? 0.0 : params[k];
     }
-    AD_TRY(ad_rig_set_effect(&r, &sn, effect, p));
+    if (effect != AD_EFFECT_NONE)
+        AD_TRY(ad_rig_set_effect(&r, &sn, effect, p));
     const ad_recording *base = bank->baseline[cast >= 0 ? cast : 0];
     if (instrument(effect)) {
         sn.sample_rate_Hz = r.sample_rate_Hz;
         sn.anchor_channels = ad_recording_column_index(base, "anchor1_force_N") >= 0;
+        if (null_run) /* already the cast's, or carried over to the seeds' mean */
+            return ad_sensor_read(&sn, null_run, "final run: the null's DEM run through the fitted sensor", out);
         if (cast >= 0)
             return ad_sensor_read(&sn, base, "final run: the cast's run through the fitted sensor", out);
         /* the seeds' mean through the sensor: the mean first (a zero effect), then read */
@@ -120,8 +125,10 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     if (d->log) {
         char line[200];
         snprintf(line, sizeof line,
-                 "model: final run with %s at its fitted values, bond strength x %.4g, depth %.0f mm, packing seed %lu",
-                 ad_effect_name(effect), strength, 1e3 * r.probe.anchor_depth_m, r.bed.seed);
+                 "model: final run with %s%s, bond strength x %.4g, depth %.0f mm, packing seed %lu",
+                 effect == AD_EFFECT_NONE ? "no effect (the null's judge)" : ad_effect_name(effect),
+                 effect == AD_EFFECT_NONE ? "" : " at its fitted values", strength, 1e3 * r.probe.anchor_depth_m,
+                 r.bed.seed);
         d->log(line, d->user);
     }
     ad_recording *run;
@@ -149,6 +156,8 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
     }
     if (n < 1 || n > 64)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: n = %d recordings; must be in 1..64", n);
+    if (d->null_run != 0 && d->null_run != 1)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: null_run = %d; must be 0 or 1", d->null_run);
     ad_diagnosis *g;
     AD_TRY(ad_diagnosis_create(&d->diagnosis, &g));
     ad_status st = AD_OK;
@@ -282,11 +291,20 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
                 break;
             }
         /* the fitted strength where it is a bond-strength factor (strength banks); the
-           instrument's "runs" are the baseline's, at the calibrated strength */
-        const double strength = idx >= 0 && !instrument(chosen) && s.strength_banked ? c.strength_scale : 1.0;
-        ad_recording *runs[64] = {0};
+           instrument's "runs" are the baseline's at the calibrated strength, or with the
+           null's judge the null's DEM runs at the fitted strength read through the sensor */
+        const int judge = d->null_run && s.strength_banked && idx >= 0;
+        const double strength =
+            idx >= 0 && s.strength_banked && (judge || !instrument(chosen)) ? c.strength_scale : 1.0;
+        ad_recording *runs[64] = {0}, *nulls[64] = {0};
+        int have_nulls = 0;
+        if (judge && instrument(chosen)) {
+            for (int i = 0; i < n && st == AD_OK; i++)
+                st = final_run(d, &rigs[i], &banks[i], casts[i], AD_EFFECT_NONE, NULL, strength, NULL, &nulls[i]);
+            have_nulls = 1;
+        }
         for (int i = 0; i < n && st == AD_OK && idx >= 0; i++)
-            st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, strength, &runs[i]);
+            st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, strength, nulls[i], &runs[i]);
         ad_rescore rs;
         if (st == AD_OK && idx >= 0)
             st = s.verdict == AD_VERDICT_AMBIGUOUS
@@ -294,8 +312,29 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
                      : ad_diagnosis_confirm(g, (const ad_recording *const *)runs, n, strength, &rs);
         if (st == AD_OK && idx >= 0 && final)
             *final = rs;
-        for (int i = 0; i < n; i++)
+        /* the null's judge: an effect still named (explained, confirmed or ambiguous) must
+           beat the model's DEM run without it at the same strength (docs/diagnosis.md §6) */
+        ad_diagnosis_summary now;
+        if (st == AD_OK && judge)
+            st = ad_diagnosis_summary_get(g, &now);
+        if (st == AD_OK && judge && (now.verdict == AD_VERDICT_EXPLAINED || now.verdict == AD_VERDICT_AMBIGUOUS)) {
+            for (int i = 0; i < n && st == AD_OK && !have_nulls; i++)
+                st = final_run(d, &rigs[i], &banks[i], casts[i], AD_EFFECT_NONE, NULL, strength, NULL, &nulls[i]);
+            if (st == AD_OK)
+                st = ad_diagnosis_judge_by_null_run(g, (const ad_recording *const *)nulls, n, strength, NULL);
+            if (st == AD_OK && d->log && ad_diagnosis_summary_get(g, &now) == AD_OK) {
+                char line[512];
+                snprintf(line, sizeof line, "diagnosis: the null's DEM run at bond strength x %.4g: force RMS %.4g N, "
+                         "the effect's margin ΔBIC %.4g (threshold %.4g): %s", strength, now.rms_null_run_N,
+                         now.null_run_margin_bic, now.threshold, now.refuted_by_null_run ? "refuted" : "stands");
+#pragma omp critical(ad_rig_log)
+                d->log(line, d->user);
+            }
+        }
+        for (int i = 0; i < n; i++) {
             ad_recording_destroy(runs[i]);
+            ad_recording_destroy(nulls[i]);
+        }
     }
     if (st == AD_OK && out_dir)
         st = ad_diagnosis_write(g, out_dir);

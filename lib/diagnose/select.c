@@ -276,6 +276,8 @@ ad_status dg_select(ad_diagnosis *d)
     s->effect = AD_EFFECT_NONE;
     s->effect2 = AD_EFFECT_NONE;
     s->partial_effect = AD_EFFECT_NONE;
+    s->null_run_margin_bic = NAN;
+    s->rms_null_run_N = NAN;
     /* acceptance: ΔBIC beyond the threshold, CI excluding the null, a feature moved */
     int best = -1;
     for (int k = 1; k < d->n_cand; k++) {

@@ -187,6 +187,11 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                 : s->refuted_by_rerun ? ": the re-run fits no better than the calibrated simulation (before), "
                                         "so the fit has not improved and the effect is not taken"
                                       : "");
+    if (isfinite(s->null_run_margin_bic))
+        fprintf(f, "\nThe model's DEM run without the effect at the same bond strength: force RMS %.4g N; the "
+                   "effect's margin over it ΔBIC %.4g (threshold %.4g)%s.\n",
+                s->rms_null_run_N, s->null_run_margin_bic, s->threshold,
+                s->refuted_by_null_run ? ": re-tuning in DEM does as well, so the effect is not taken" : ": it stands");
     fprintf(f, "\n## Curves\n\n");
     for (int i = 0; i < d->n_cond; i++)
         fprintf(f, "- `%s_curves.csv` (time_s, recorded, baseline, null fit, final, residuals of force_N); "
