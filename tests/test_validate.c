@@ -294,6 +294,57 @@ static ad_recording *ramp_recording(size_t n, double dt, double slope)
     return r;
 }
 
+/* The instrument applied at the run's own times (ad_sensor_apply, the diagnosis's final run
+ * of a sensor effect): gain · F(t − delay) + offset exactly on an irregular time base whose end
+ * is no multiple of any rate (ad_sensor_read at 2 kHz ends up to 0.5 ms early), every row kept;
+ * the other columns copied; noise or a disturbance refused by name. */
+START_TEST(sensor_applied_at_the_runs_own_times)
+{
+    static const char *const cols[] = {"time_s", "force_N", "displacement_m", "anchor1_force_N"};
+    ad_recording *sim;
+    ck_assert_int_eq(ad_recording_create(cols, 4, &sim), AD_OK);
+    for (size_t i = 0; i < 36; i++) {
+        const double t = i * 0.00049994929470120741, row[4] = {t, 1000.0 * t, 1e-3 * t, 0.5 + t};
+        ck_assert_int_eq(ad_recording_append(sim, row), AD_OK);
+    }
+    ad_sensor_def sn = ad_sensor_def_default();
+    sn.gain = 0.9, sn.offset_N = 3.0, sn.delay_s = 0.002, sn.noise_sd_N = 0.0;
+    ad_recording *r;
+    ck_assert_msg(ad_sensor_apply(&sn, sim, &r) == AD_OK, "%s", ad_last_error());
+    ck_assert_uint_eq(ad_recording_row_count(r), 36);
+    ck_assert_int_eq(ad_recording_column_count(r), 4);
+    const double *t = ad_recording_column_named(r, "time_s"), *f = ad_recording_column_named(r, "force_N");
+    const double *x = ad_recording_column_named(r, "displacement_m"), *a1 = ad_recording_column_named(r, "anchor1_force_N");
+    const double *ts = ad_recording_column_named(sim, "time_s");
+    for (size_t i = 0; i < 36; i++) {
+        ck_assert_msg(t[i] == ts[i], "row %zu: time %.17g, the run's %.17g", i, t[i], ts[i]);
+        ck_assert_close(f[i], 0.9 * 1000.0 * fmax(0.0, t[i] - 0.002) + 3.0, 1e-9, "gain · F(t − delay) + offset (N)");
+        ck_assert_close(x[i], 1e-3 * t[i], 1e-18, "displacement copied (m)");
+        ck_assert_close(a1[i], 0.5 + t[i], 1e-15, "anchor copied (N)");
+    }
+    ad_recording_destroy(r);
+    /* ad_sensor_read of the same run at 2 kHz: one row short of its end */
+    sn.sample_rate_Hz = 2000;
+    ck_assert_int_eq(ad_sensor_read(&sn, sim, NULL, &r), AD_OK);
+    ck_assert_uint_eq(ad_recording_row_count(r), 35);
+    ad_recording_destroy(r);
+    sn.noise_sd_N = 0.2;
+    r = NULL;
+    ck_assert_int_eq(ad_sensor_apply(&sn, sim, &r), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "noise_sd_N must be 0"));
+    ck_assert_ptr_null(r);
+    sn.noise_sd_N = 0.0;
+    sn.creep_fraction = 0.05, sn.creep_time_s = 1e-3;
+    ck_assert_int_eq(ad_sensor_apply(&sn, sim, &r), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "creep_fraction must be 0"));
+    sn.creep_fraction = 0.0;
+    sn.gain = -1.0;
+    ck_assert_int_eq(ad_sensor_apply(&sn, sim, &r), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_sensor_apply(NULL, sim, &r), AD_ERR_NULL);
+    ad_recording_destroy(sim);
+}
+END_TEST
+
 START_TEST(sensor_reads_gain_offset_delay_and_correlated_noise)
 {
     ad_recording *sim = ramp_recording(1001, 1e-4, 1000.0); /* F = 1000 N/s · t over 0.1 s */
@@ -402,6 +453,7 @@ Suite *suite_validate(void)
     tcase_add_test(t, rig_misuse);
     tcase_add_test(t, bearing_friction_law);
     tcase_add_test(t, sensor_reads_gain_offset_delay_and_correlated_noise);
+    tcase_add_test(t, sensor_applied_at_the_runs_own_times);
     suite_add_tcase(s, t);
     TCase *r = tcase_create("rig");
     tcase_set_timeout(r, AD_TEST_TIMEOUT_S);

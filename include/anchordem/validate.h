@@ -180,6 +180,14 @@ ad_sensor_def ad_sensor_def_default(void);
  * of range, or a missing column. */
 ad_status ad_sensor_read(const ad_sensor_def *sensor, const ad_recording *sim, const char *note,
                          ad_recording **out);
+/* The instrument's catalogue effects applied to a simulated recording at its own times, for a
+ * model curve (the diagnosis's final run of a sensor effect): force_N becomes
+ * gain·F(t − delay_s) + offset_N (0 before the start), the other columns are copied. Unlike
+ * ad_sensor_read nothing is resampled, so the curve keeps the run's whole span (read at k/rate
+ * it ends up to one sample early, and a model held past its end misses the probe's last
+ * motion). noise_sd_N and the disturbances (clip, stick-slip, creep) must be 0
+ * (AD_ERR_INVALID names the field); sample_rate_Hz, anchor_channels and seed are not used. */
+ad_status ad_sensor_apply(const ad_sensor_def *sensor, const ad_recording *sim, ad_recording **out);
 
 /* Runs the rig def as the "laboratory" (prepare, rope pull) and reads the rope tension
  * through the sensor (ad_sensor_read): a recording labelled synthetic in its metadata

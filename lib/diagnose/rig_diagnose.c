@@ -106,8 +106,9 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     if (instrument(effect)) {
         sn.sample_rate_Hz = r.sample_rate_Hz;
         sn.anchor_channels = ad_recording_column_index(base, "anchor1_force_N") >= 0;
-        if (null_run) /* already the cast's, or carried over to the seeds' mean */
-            return ad_sensor_read(&sn, null_run, "final run: the null's DEM run through the fitted sensor", out);
+        if (null_run) /* already the cast's, or carried over to the seeds' mean; at its own
+                         times, its whole span (ad_sensor_apply) */
+            return ad_sensor_apply(&sn, null_run, out);
         if (cast >= 0)
             return ad_sensor_read(&sn, base, "final run: the cast's run through the fitted sensor", out);
         /* the seeds' mean through the sensor: the mean first (a zero effect), then read */

@@ -117,6 +117,48 @@ static double at_time(const double *t, const double *y, size_t n, double ts, siz
     return y[a] + w * (y[b] - y[a]);
 }
 
+ad_status ad_sensor_apply(const ad_sensor_def *sn, const ad_recording *sim, ad_recording **out)
+{
+    if (!sn || !sim || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_sensor_apply: NULL argument");
+    *out = NULL;
+    AD_TRY(check_sensor(sn));
+    const char *bad = sn->noise_sd_N != 0 ? "noise_sd_N" : sn->clip_N != 0 ? "clip_N"
+                      : sn->stick_slip_N != 0 ? "stick_slip_N" : sn->creep_fraction != 0 ? "creep_fraction" : NULL;
+    if (bad)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_sensor_apply: %s must be 0 (a model curve has no noise and no "
+                       "disturbance outside the catalogue)", bad);
+    const size_t n = ad_recording_row_count(sim);
+    const double *t = ad_recording_column_named(sim, "time_s"), *f = ad_recording_column_named(sim, "force_N");
+    if (!t || !f || n < 1)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_sensor_apply: the simulated recording has no %s",
+                       !t ? "column time_s" : !f ? "column force_N" : "rows");
+    const int nc = ad_recording_column_count(sim);
+    const char *names[AD_RECORDING_MAX_COLUMNS];
+    for (int c = 0; c < nc; c++)
+        names[c] = ad_recording_column_name(sim, c);
+    ad_recording *r;
+    AD_TRY(ad_recording_create(names, nc, &r));
+    ad_status st = AD_OK;
+    for (int i = 0; i < ad_recording_meta_count(sim) && st == AD_OK; i++)
+        st = ad_recording_set_meta(r, ad_recording_meta_key(sim, i), ad_recording_meta_value(sim, i));
+    const int fc = ad_recording_column_index(sim, "force_N");
+    double row[AD_RECORDING_MAX_COLUMNS];
+    size_t j = 0;
+    for (size_t i = 0; i < n && st == AD_OK; i++) {
+        for (int c = 0; c < nc; c++)
+            row[c] = ad_recording_column(sim, c)[i];
+        row[fc] = sn->gain * at_time(t, f, n, t[i] - sn->delay_s, &j) + sn->offset_N;
+        st = ad_recording_append(r, row);
+    }
+    if (st != AD_OK) {
+        ad_recording_destroy(r);
+        return st;
+    }
+    *out = r;
+    return AD_OK;
+}
+
 ad_status ad_sensor_read(const ad_sensor_def *sn, const ad_recording *sim, const char *note,
                          ad_recording **out)
 {
