@@ -1127,6 +1127,33 @@ START_TEST(test_set_compare_trend)
 }
 END_TEST
 
+/* The frame of a derived curve: src's columns (names and order) and metadata, no rows. */
+START_TEST(test_create_like)
+{
+    static const char *const cols[] = {"time_s", "force_N", "displacement_m"};
+    ad_recording *src, *r;
+    ck_assert_int_eq(ad_recording_create(cols, 3, &src), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta(src, "packing_seed", "2"), AD_OK);
+    ck_assert_int_eq(ad_recording_set_meta(src, "depth_m", "0.01"), AD_OK);
+    const double row[3] = {0.0, 1.5, 2e-6};
+    ck_assert_int_eq(ad_recording_append(src, row), AD_OK);
+    ck_assert_int_eq(ad_recording_create_like(src, &r), AD_OK);
+    ck_assert_uint_eq(ad_recording_row_count(r), 0);
+    ck_assert_int_eq(ad_recording_column_count(r), 3);
+    for (int c = 0; c < 3; c++)
+        ck_assert_str_eq(ad_recording_column_name(r, c), cols[c]);
+    ck_assert_int_eq(ad_recording_meta_count(r), 2);
+    ck_assert_str_eq(ad_recording_meta(r, "packing_seed"), "2");
+    ck_assert_str_eq(ad_recording_meta(r, "depth_m"), "0.01");
+    ad_recording_destroy(r);
+    r = src;
+    ck_assert_int_eq(ad_recording_create_like(NULL, &r), AD_ERR_NULL);
+    ck_assert_ptr_null(r);
+    ck_assert_int_eq(ad_recording_create_like(src, NULL), AD_ERR_NULL);
+    ad_recording_destroy(src);
+}
+END_TEST
+
 Suite *suite_recording(void)
 {
     Suite *s = suite_create("recording");
@@ -1136,6 +1163,7 @@ Suite *suite_recording(void)
     tcase_add_test(rd, test_malformed_table);
     tcase_add_test(rd, test_malformed_generated);
     tcase_add_test(rd, test_line_limit_exact);
+    tcase_add_test(rd, test_create_like);
     tcase_add_test(rd, test_reader_accepts);
     tcase_add_test(rd, test_round_trip_bit_exact);
     tcase_add_test(rd, test_handle_rules);

@@ -84,6 +84,9 @@ typedef struct ad_recording ad_recording;
  * no name twice. The names are copied. AD_ERR_NULL, AD_ERR_INVALID (the message names the
  * column and the rule), AD_ERR_NOMEM. *out is NULL on failure. */
 ad_status ad_recording_create(const char *const *columns, int n_columns, ad_recording **out);
+/* An empty recording with src's columns and metadata (no rows): the frame of a curve derived
+ * from src row by row. AD_ERR_NULL, AD_ERR_NOMEM; *out is NULL on failure. */
+ad_status ad_recording_create_like(const ad_recording *src, ad_recording **out);
 /* Accepts NULL. */
 void ad_recording_destroy(ad_recording *rec);
 /* The message of the last failing non-const call on this handle ("" if none); const calls

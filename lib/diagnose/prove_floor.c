@@ -74,18 +74,13 @@ ad_status pv_noise_make(const ad_rig_bank *b, double sd, int with_scatter, pv_no
     }
     /* the mean as a recording on the first seed's times */
     const int nc = ad_recording_column_count(r0);
-    const char *names[AD_RECORDING_MAX_COLUMNS];
-    for (int c = 0; c < nc; c++)
-        names[c] = ad_recording_column_name(r0, c);
-    ad_status st = ad_recording_create(names, nc, &o->mean_rec);
-    for (int i = 0; i < ad_recording_meta_count(r0) && st == AD_OK; i++)
-        st = ad_recording_set_meta(o->mean_rec, ad_recording_meta_key(r0, i), ad_recording_meta_value(r0, i));
+    ad_status st = ad_recording_create_like(r0, &o->mean_rec);
     double row[AD_RECORDING_MAX_COLUMNS];
     for (size_t i = 0; i < o->n && st == AD_OK; i++) {
         for (int c = 0; c < nc; c++) {
             row[c] = ad_recording_column(r0, c)[i];
             for (int k = 0; k < 3; k++)
-                if (!strcmp(names[c], chan[k]))
+                if (!strcmp(ad_recording_column_name(r0, c), chan[k]))
                     row[c] = o->mean[k][i];
         }
         st = ad_recording_append(o->mean_rec, row);

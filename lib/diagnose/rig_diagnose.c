@@ -29,14 +29,9 @@ static ad_status shifted(const ad_recording *run, const ad_recording *base, cons
                          int n_seeds, ad_recording **out)
 {
     const int nc = ad_recording_column_count(run);
-    const char *names[AD_RECORDING_MAX_COLUMNS];
-    for (int c = 0; c < nc; c++)
-        names[c] = ad_recording_column_name(run, c);
     ad_recording *r;
-    AD_TRY(ad_recording_create(names, nc, &r));
+    AD_TRY(ad_recording_create_like(run, &r));
     ad_status st = AD_OK;
-    for (int i = 0; i < ad_recording_meta_count(run) && st == AD_OK; i++)
-        st = ad_recording_set_meta(r, ad_recording_meta_key(run, i), ad_recording_meta_value(run, i));
     const size_t n = ad_recording_row_count(run);
     double *row = malloc(sizeof *row * (size_t)nc);
     size_t *jb = calloc((size_t)nc * (size_t)(n_seeds + 1), sizeof *jb);
@@ -46,7 +41,7 @@ static ad_status shifted(const ad_recording *run, const ad_recording *base, cons
         const double t = ad_recording_column(run, 0)[i];
         row[0] = t;
         for (int c = 1; c < nc; c++) {
-            const char *name = names[c];
+            const char *name = ad_recording_column_name(run, c);
             const double *yb = ad_recording_column_named(base, name);
             double v = ad_recording_column(run, c)[i];
             if (yb) {

@@ -346,3 +346,26 @@ ad_status ad_recording_meta_int(const ad_recording *r, const char *key, long *ou
     *out = l;
     return AD_OK;
 }
+
+ad_status ad_recording_create_like(const ad_recording *src, ad_recording **out)
+{
+    if (out)
+        *out = NULL;
+    if (!src || !out)
+        return ad_fail(NULL, AD_ERR_NULL, "ad_recording_create_like: %s is NULL", !src ? "src" : "out");
+    const int nc = ad_recording_column_count(src);
+    const char *names[AD_RECORDING_MAX_COLUMNS];
+    for (int c = 0; c < nc; c++)
+        names[c] = ad_recording_column_name(src, c);
+    ad_recording *r;
+    AD_TRY(ad_recording_create(names, nc, &r));
+    ad_status st = AD_OK;
+    for (int i = 0; i < ad_recording_meta_count(src) && st == AD_OK; i++)
+        st = ad_recording_set_meta(r, ad_recording_meta_key(src, i), ad_recording_meta_value(src, i));
+    if (st != AD_OK) {
+        ad_recording_destroy(r);
+        return st;
+    }
+    *out = r;
+    return AD_OK;
+}

@@ -134,14 +134,9 @@ ad_status ad_sensor_apply(const ad_sensor_def *sn, const ad_recording *sim, ad_r
         return ad_fail(NULL, AD_ERR_INVALID, "ad_sensor_apply: the simulated recording has no %s",
                        !t ? "column time_s" : !f ? "column force_N" : "rows");
     const int nc = ad_recording_column_count(sim);
-    const char *names[AD_RECORDING_MAX_COLUMNS];
-    for (int c = 0; c < nc; c++)
-        names[c] = ad_recording_column_name(sim, c);
     ad_recording *r;
-    AD_TRY(ad_recording_create(names, nc, &r));
+    AD_TRY(ad_recording_create_like(sim, &r));
     ad_status st = AD_OK;
-    for (int i = 0; i < ad_recording_meta_count(sim) && st == AD_OK; i++)
-        st = ad_recording_set_meta(r, ad_recording_meta_key(sim, i), ad_recording_meta_value(sim, i));
     const int fc = ad_recording_column_index(sim, "force_N");
     double row[AD_RECORDING_MAX_COLUMNS];
     size_t j = 0;
