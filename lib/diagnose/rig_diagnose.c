@@ -74,9 +74,9 @@ static ad_status shifted(const ad_recording *run, const ad_recording *base, cons
 /* The instrument's effects: exact transforms, "run" by reading the baseline through a sensor. */
 static int instrument(int effect) { return effect == AD_EFFECT_SENSOR || effect == AD_EFFECT_DELAY; }
 
-/* The sensor effects are the instrument's: their "real run" is the baseline (or, given, the
- * null's DEM run at the fitted strength) read through a noiseless sensor with the fitted
- * settings. Every other effect is a DEM run with the option switched on; AD_EFFECT_NONE, the
+/* The sensor effects are the instrument's: their "real run" is the baseline read through a
+ * noiseless sensor with the fitted settings or, given the null's DEM run at the fitted
+ * strength, those settings applied to it at its own times. Every other effect is a DEM run with the option switched on; AD_EFFECT_NONE, the
  * model's DEM run at the strength alone. */
 static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig, const ad_rig_bank *bank,
                            int cast, int effect, const double *params, double strength,
@@ -288,7 +288,7 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             }
         /* the fitted strength where it is a bond-strength factor (strength banks); the
            instrument's "runs" are the baseline's at the calibrated strength, or with the
-           null's judge the null's DEM runs at the fitted strength read through the sensor */
+           null's judge the null's DEM runs at the fitted strength with the sensor applied */
         const int judge = d->null_run && s.strength_banked && idx >= 0;
         const double strength =
             idx >= 0 && s.strength_banked && (judge || !instrument(chosen)) ? c.strength_scale : 1.0;
