@@ -853,13 +853,22 @@ END_TEST
  * is explained through its exact transform; a "re-run" that is the model's run read through
  * the fitted sensor keeps it, one of another soil (its peak at twice the displacement, which
  * no re-tuning reaches) fits worse than the baseline did and refutes it. */
-START_TEST(test_refute_by_rerun)
+/* The model's run and a noisy recording of it through a gain of 0.9: *g is the recording's
+ * generator. */
+static void gain_lab(ad_recording **base, ad_recording **rec, gen *g)
 {
     gen gb = gen_default();
-    ad_recording *base = gen_run(&gb);
-    gen g = gen_noisy();
-    g.gain = 0.9;
-    ad_recording *rec = gen_run(&g);
+    *base = gen_run(&gb);
+    *g = gen_noisy();
+    g->gain = 0.9;
+    *rec = gen_run(g);
+}
+
+START_TEST(test_refute_by_rerun)
+{
+    ad_recording *base, *rec;
+    gen g;
+    gain_lab(&base, &rec, &g);
     ad_diagnosis_summary s;
     ad_diagnosis *d = diagnose(rec, base, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
@@ -937,11 +946,9 @@ static ad_diagnosis *gain_explained_and_confirmed(const ad_recording *rec, const
 
 START_TEST(test_judge_by_null_run)
 {
-    gen gb = gen_default();
-    ad_recording *base = gen_run(&gb);
-    gen g = gen_noisy();
-    g.gain = 0.9;
-    ad_recording *rec = gen_run(&g);
+    ad_recording *base, *rec;
+    gen g;
+    gain_lab(&base, &rec, &g);
     ad_diagnosis_summary s;
     ad_rescore nr;
     /* (a) */

@@ -139,6 +139,17 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     return st;
 }
 
+/* The null's DEM runs at the strength, one per condition, those not made yet. */
+static ad_status null_runs(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs, const ad_rig_bank *banks,
+                           const int *casts, int n, double strength, ad_recording **nulls)
+{
+    ad_status st = AD_OK;
+    for (int i = 0; i < n && st == AD_OK; i++)
+        if (!nulls[i])
+            st = final_run(d, &rigs[i], &banks[i], casts[i], AD_EFFECT_NONE, NULL, strength, NULL, &nulls[i]);
+    return st;
+}
+
 ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs, const ad_rig_bank *banks,
                           const ad_recording *const *recs, const char *const *names, int n,
                           const char *out_dir, ad_diagnosis **out, ad_rescore *final)
@@ -293,12 +304,8 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         const double strength =
             idx >= 0 && s.strength_banked && (judge || !instrument(chosen)) ? c.strength_scale : 1.0;
         ad_recording *runs[64] = {0}, *nulls[64] = {0};
-        int have_nulls = 0;
-        if (judge && instrument(chosen)) {
-            for (int i = 0; i < n && st == AD_OK; i++)
-                st = final_run(d, &rigs[i], &banks[i], casts[i], AD_EFFECT_NONE, NULL, strength, NULL, &nulls[i]);
-            have_nulls = 1;
-        }
+        if (judge && instrument(chosen))
+            st = null_runs(d, rigs, banks, casts, n, strength, nulls);
         for (int i = 0; i < n && st == AD_OK && idx >= 0; i++)
             st = final_run(d, &rigs[i], &banks[i], casts[i], chosen, c.params, strength, nulls[i], &runs[i]);
         ad_rescore rs;
@@ -314,8 +321,7 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         if (st == AD_OK && judge)
             st = ad_diagnosis_summary_get(g, &now);
         if (st == AD_OK && judge && (now.verdict == AD_VERDICT_EXPLAINED || now.verdict == AD_VERDICT_AMBIGUOUS)) {
-            for (int i = 0; i < n && st == AD_OK && !have_nulls; i++)
-                st = final_run(d, &rigs[i], &banks[i], casts[i], AD_EFFECT_NONE, NULL, strength, NULL, &nulls[i]);
+            st = null_runs(d, rigs, banks, casts, n, strength, nulls);
             if (st == AD_OK)
                 st = ad_diagnosis_judge_by_null_run(g, (const ad_recording *const *)nulls, n, strength, NULL);
             if (st == AD_OK && d->log && ad_diagnosis_summary_get(g, &now) == AD_OK) {
