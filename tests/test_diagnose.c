@@ -2441,7 +2441,7 @@ END_TEST
 /* The null's judge on the rig (ad_rig_diagnose with null_run): the tiny rig, one cast, its
  * strength bank at exp(±1.25 sd), exp(±2.5 sd).
  * - A lab that is the model's run through a sensor 3 N off (noise 0.3 N): the offset is named,
- *   its "run" is the null's DEM run at the fitted strength read through the fitted sensor, so
+ *   its "run" is the null's DEM run at the fitted strength with the fitted sensor applied, so
  *   that run reproduces the lab to the noise (RMS within 2 σ); the null's run misses by the
  *   offset (RMS above 2/3 of it) and the margin is beyond the threshold.
  * (The refutation itself is test_judge_by_null_run's: on the tiny rig a null lab at bonds
