@@ -1515,6 +1515,80 @@ START_TEST(test_strength_bank_null)
 }
 END_TEST
 
+/* The null's strength searched along the secant between two runs (ad_diagnosis_strength_secant):
+ * the synthetic rig's curve at θ is smooth in θ (its soil law's peak and peak displacement
+ * both × θ), so a secant step from 1 and 1.06 toward a lab at 1.035 lands within the secant's
+ * second-order error (a fraction of the step), and a second step from the two nearest within
+ * the noise's resolution of the strength (TOL_STRENGTH / 5 = 0.002) */
+START_TEST(test_strength_secant)
+{
+    const double theta = 1.035;
+    double factors[2];
+    ck_assert_int_eq(ad_rig_strength_values(0.05, 2, factors), AD_OK);
+    gen gb = gen_theta(1.0), gr = gen_theta(theta);
+    gr.noise_F = 0.3;
+    gr.noise_X = 1e-6;
+    gr.noise_A = 0.2;
+    gr.seed = 11;
+    ad_recording *base = gen_run(&gb), *rec = gen_run(&gr), *bank[2];
+    for (int k = 0; k < 2; k++) {
+        gen g = gen_theta(factors[k]);
+        bank[k] = gen_run(&g);
+    }
+    ad_diagnosis_def def = test_def();
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
+    ad_strength_step st;
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, seeds, 1.0, seeds, 1.06, 1, &st), AD_ERR_STATE); /* not run */
+    ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, factors, 2), AD_OK);
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    gen ga = gen_theta(1.06);
+    ad_recording *a = gen_run(&ga);
+    const ad_recording *ra[1] = {base}, *rb[1] = {a};
+    ck_assert_msg(ad_diagnosis_strength_secant(d, ra, 1.0, rb, 1.06, 1, &st) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(st.clamped, 0);
+    ck_assert_msg(fabs(st.strength - theta) < 0.2 * 0.06, "first step: %g, lab %g", st.strength, theta);
+    /* the lab lies between them, nearer 1.06: its χ² there is the smaller */
+    ck_assert_msg(st.chi2_b < st.chi2_a, "chi2 %g at 1, %g at 1.06", st.chi2_a, st.chi2_b);
+    gen gc = gen_theta(st.strength);
+    ad_recording *c = gen_run(&gc);
+    const double s1 = st.strength;
+    const ad_recording *rc[1] = {c};
+    ad_strength_step st2;
+    ck_assert_msg(ad_diagnosis_strength_secant(d, rb, 1.06, rc, s1, 1, &st2) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(fabs(st2.strength - theta) < TOL_STRENGTH / 5, "second step: %g (first %g), lab %g", st2.strength,
+                  s1, theta);
+    /* the same pair swapped: the same line, the same minimum */
+    ad_strength_step sw;
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, rc, s1, rb, 1.06, 1, &sw), AD_OK);
+    ck_assert_msg(fabs(sw.strength - st2.strength) < 1e-9 && sw.chi2_a == st2.chi2_b && sw.chi2_b == st2.chi2_a,
+                  "swapped: %g against %g", sw.strength, st2.strength);
+    /* a step past the span's end is clamped there */
+    const ad_recording *rlo[1] = {bank[0]};
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, rlo, factors[0], ra, 1.0, 1, &st), AD_OK);
+    ck_assert_msg(st.strength >= factors[0] - 1e-12 && st.strength <= factors[1] * 1.1, "step from below: %g",
+                  st.strength);
+    /* bad input, each named */
+    ck_assert_int_eq(ad_diagnosis_strength_secant(NULL, ra, 1.0, rb, 1.06, 1, &st), AD_ERR_NULL);
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, ra, 1.0, rb, 1.06, 2, &st), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, ra, 1.0, rb, 1.0, 1, &st), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "must differ and lie within the strength banks' span"));
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, ra, 1.0, rb, 0.3, 1, &st), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, ra, 1.0, ra, 1.06, 1, &st), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "the same force curve"));
+    const ad_recording *rnull[1] = {NULL};
+    ck_assert_int_eq(ad_diagnosis_strength_secant(d, ra, 1.0, rnull, 1.06, 1, &st), AD_ERR_NULL);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(a);
+    ad_recording_destroy(c);
+    destroy_all(bank, 2);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* ---- the emulator's realisation error (docs/diagnosis.md §2) ----
  * A strength bank whose members differ by a known smooth random perturbation: the response is
  * linear in θ, B(t) + (θ − 1) D(t) (B the analytic rig at θ = 1, D the slope between the rig at
@@ -2505,6 +2579,123 @@ START_TEST(test_rig_null_run_judge)
 }
 END_TEST
 
+/* The tiny rig (test_tiny_rig) in gypsum: its bonds (9.6 MPa) break in the pull, so its curve
+ * moves with their strength, smoothly at a fixed packing (0.18 N RMS at x 0.94 against a run
+ * at 1.03, 0.061 N at 1, 0.011 N at 1.025 and 1.035; the regolith's tiny rig moves < 0.002 N) */
+/* counts the null's search steps in the rig diagnosis's log */
+static void search_logged(const char *line, void *user)
+{
+    *(int *)user += strstr(line, "the null's strength searched in DEM") != NULL;
+}
+
+static void tiny_gypsum_rig(ad_rig_def *rig)
+{
+    ad_material_record recs[8];
+    int n = 0;
+    ck_assert_int_eq(ad_materials_read("data/materials.txt", recs, 8, &n), AD_OK);
+    const ad_material_record *gyp = ad_materials_find(recs, n, "gypsum");
+    ck_assert_ptr_nonnull(gyp);
+    ad_rig_def t;
+    test_tiny_rig(&t);
+    ck_assert_int_eq(ad_rig_def_init(rig, AD_SCALE_TEST, gyp, 0.01), AD_OK);
+    rig->bed.coarse = t.bed.coarse;
+    rig->bed.half_width_m = t.bed.half_width_m;
+    rig->bed.settle_time_s = t.bed.settle_time_s;
+    rig->max_time_s = t.max_time_s;
+    rig->rope_speed_m_s = t.rope_speed_m_s;
+    rig->sample_rate_Hz = t.sample_rate_Hz;
+}
+
+/* The null's strength searched in DEM: a lab of the model's cast made at bonds × 1.03, read
+ * with a 0.1 N offset and 5 mN of noise. The strength bank's nodes are 0.06 apart; the secant
+ * steps find the lab's strength (to 0.004, a tenth of the node spacing) and the offset read
+ * off that null run fits to the noise (2σ), the null run alone missing by the offset. With no
+ * search, the null runs at the effect's fitted strength. */
+START_TEST(test_rig_null_strength_search)
+{
+    ad_rig_def rig;
+    tiny_gypsum_rig(&rig);
+    ad_rig_diagnosis_def rd = ad_rig_diagnosis_def_default();
+    int steps = 0;
+    rd.log = search_logged;
+    rd.user = &steps;
+    ck_assert_int_eq(rd.null_strength_runs, 2);
+    rd.seeds = 1;
+    rd.strength_runs = 4;
+    rd.threads = 2;
+    rd.diagnosis = test_def();
+    rd.diagnosis.effects = 1u << AD_EFFECT_SENSOR;
+    ad_rig_bank bank;
+    ck_assert_msg(ad_rig_bank_make(&rd, &rig, &bank) == AD_OK, "%s", ad_last_error());
+    const double noise = 0.005, offset = 0.1, theta = 1.03;
+    ad_rig_def lr = rig;
+    lr.bed.seed = rd.first_seed;
+    lr.threads = 2;
+    lr.soil.bond.critical_normal_stress_Pa *= theta;
+    lr.soil.bond.critical_shear_stress_Pa *= theta;
+    ad_recording *run = NULL, *lab = NULL;
+    ck_assert_msg(ad_rig_simulate(&lr, "lab", &run, NULL) == AD_OK, "%s", ad_last_error());
+    ad_sensor_def sn = ad_sensor_def_default();
+    sn.sample_rate_Hz = rig.sample_rate_Hz;
+    sn.noise_sd_N = noise;
+    sn.seed = 12;
+    sn.offset_N = offset;
+    ck_assert_msg(ad_sensor_read(&sn, run, "lab", &lab) == AD_OK, "%s", ad_last_error());
+    char seed_txt[24];
+    snprintf(seed_txt, sizeof seed_txt, "%lu", rd.first_seed);
+    ck_assert_int_eq(ad_recording_set_meta(lab, "packing_seed", seed_txt), AD_OK);
+    const ad_recording *labs[1] = {lab};
+    ad_diagnosis *g = NULL;
+    ad_rescore fin;
+    ck_assert_msg(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin) == AD_OK, "%s", ad_last_error());
+    ad_diagnosis_summary sm;
+    ck_assert_int_eq(ad_diagnosis_summary_get(g, &sm), AD_OK);
+    ck_assert_msg(sm.verdict == AD_VERDICT_EXPLAINED && sm.effect == AD_EFFECT_SENSOR && !sm.refuted_by_null_run,
+                  "offset at x %g: verdict %s, effect %s (%s)", theta, ad_verdict_name(sm.verdict),
+                  ad_effect_name(sm.effect), sm.message);
+    ck_assert_msg(fin.rms_rerun_N < 2.0 * noise, "the offset on the null's run at its strength: RMS %g N (noise %g N)",
+                  fin.rms_rerun_N, noise);
+    /* the search made its runs (one or two: it ends where the noise cannot tell two sets
+       apart); the null's best run still misses by most of the offset */
+    ck_assert_msg(steps >= 1 && steps <= rd.null_strength_runs, "%d search steps", steps);
+    const double margin_searched = sm.null_run_margin_bic;
+    ck_assert_msg(sm.rms_null_run_N > offset / 2.0, "the searched null run alone: RMS %g N", sm.rms_null_run_N);
+    ck_assert_msg(isfinite(sm.null_run_strength) && fabs(sm.null_run_strength - theta) < 0.06,
+                  "the null's searched strength %g", sm.null_run_strength);
+    ad_diagnosis_destroy(g);
+    /* no search: the effect's strength */
+    rd.null_strength_runs = 0;
+    steps = 0;
+    ck_assert_msg(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin) == AD_OK, "%s", ad_last_error());
+    ck_assert_int_eq(steps, 0);
+    ck_assert_int_eq(ad_diagnosis_summary_get(g, &sm), AD_OK);
+    ad_candidate c;
+    int found = 0;
+    for (int k = 0; k < ad_diagnosis_candidate_count(g); k++)
+        if (ad_diagnosis_candidate_get(g, k, &c) == AD_OK && c.effect == AD_EFFECT_SENSOR) {
+            found = 1;
+            break;
+        }
+    ck_assert_int_eq(found, 1);
+    ck_assert_msg(sm.null_run_strength == c.strength_scale, "no search: the null at x %g, the effect's x %g",
+                  sm.null_run_strength, c.strength_scale);
+    ck_assert_msg(sm.null_run_margin_bic >= margin_searched, "the effect's margin over the null's run at its "
+                  "strength %g, over the searched %g", sm.null_run_margin_bic, margin_searched);
+    ck_assert_msg(fabs(c.strength_scale - theta) < 0.004, "the effect's fitted strength %g, the lab's %g",
+                  c.strength_scale, theta);
+    ad_diagnosis_destroy(g);
+    /* bad input */
+    rd.null_strength_runs = 9;
+    g = NULL;
+    ck_assert_int_eq(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "null_strength_runs = 9; must be in 0..8"));
+    ck_assert_ptr_null(g);
+    ad_recording_destroy(run);
+    ad_recording_destroy(lab);
+    ad_rig_bank_free(&bank);
+}
+END_TEST
+
 Suite *suite_diagnose(void)
 {
     Suite *s = suite_create("diagnose");
@@ -2537,6 +2728,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_rope_bank);
     tcase_add_test(fit, test_emulator_beyond_its_bank);
     tcase_add_test(fit, test_strength_bank_null);
+    tcase_add_test(fit, test_strength_secant);
     tcase_add_test(fit, test_emulator_noise_estimate);
     tcase_add_test(fit, test_emulator_noise_null_and_offset);
     tcase_add_test(fit, test_emulator_noise_scale_and_pooling);
@@ -2558,6 +2750,7 @@ Suite *suite_diagnose(void)
     tcase_set_timeout(rb, AD_TEST_TIMEOUT_S);
     tcase_add_test(rb, test_rig_bank_per_seed);
     tcase_add_test(rb, test_rig_null_run_judge);
+    tcase_add_test(rb, test_rig_null_strength_search);
     suite_add_tcase(s, rb);
     return s;
 }

@@ -346,6 +346,9 @@ typedef struct ad_diagnosis_summary {
     double null_run_margin_bic;  /* ΔBIC of the effect's DEM re-runs less that of the null's
                                     runs at the same strength (NaN: not judged) */
     double rms_null_run_N;       /* force RMS of the null's DEM runs (NaN: not judged) */
+    double null_run_strength;    /* the bond-strength factor of those runs: the effect's, or
+                                    the null's searched in DEM (ad_diagnosis_strength_secant;
+                                    NaN: not judged) */
     double residual_term_kappa;  /* with the emulator's term, where the term as estimated finds
                                     structure: the residual is read a second time with the
                                     term at the final model's strength and the amplitude the
@@ -493,6 +496,35 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
  * ad_diagnosis_rescore. */
 ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n,
                                          double strength, ad_rescore *out);
+
+/* The null's re-score on the model's DEM runs with no effect, bonds × strength, as
+ * ad_diagnosis_judge_by_null_run reads them (the strength fitted again from there): delta_bic
+ * against the emulated null, rms_rerun_N, the residual's structure. The diagnosis's own
+ * re-score, verdict and curves are left as they were. AD_ERR_STATE before run; AD_ERR_INVALID
+ * as ad_diagnosis_rescore. */
+ad_status ad_diagnosis_rescore_null(ad_diagnosis *d, const ad_recording *const *runs, int n, double strength,
+                                    ad_rescore *out);
+
+/* The null's strength searched in DEM: runs_a[i], runs_b[i] are the model's DEM runs of
+ * condition i with no effect, bonds × sa and × sb (distinct, within the strength banks'
+ * span). Along the secant F(s) ≈ A + (s − sa)/(sb − sa) (B − A), on each condition's grid,
+ * the force channel weighted by 1/σ² of its noise, the least-squares s has a closed form;
+ * out->strength is it, clamped to the span (clamped set). chi2_a, chi2_b: Σ ((y − A)/σ)² and
+ * Σ ((y − B)/σ)², to keep the better set; strength_sd the step's standard error. A bonded bed's curve is smooth in the strength at a
+ * fixed packing, so a step or two finds the strength a null recording was made at, which the
+ * strength bank's emulator may miss (docs/diagnosis.md §6). AD_ERR_STATE before run or
+ * without strength banks; AD_ERR_INVALID for n, the strengths, a run without time_s and
+ * force_N, or two runs with the same curve. */
+typedef struct ad_strength_step {
+    double strength;
+    int clamped;
+    double chi2_a, chi2_b;
+    double strength_sd;  /* its standard error, |sb − sa| / √(Σ Δ²/σ²) (white noise): above
+                            |sb − sa| the two runs differ by less than the noise resolves */
+} ad_strength_step;
+ad_status ad_diagnosis_strength_secant(ad_diagnosis *d, const ad_recording *const *runs_a, double sa,
+                                       const ad_recording *const *runs_b, double sb, int n,
+                                       ad_strength_step *out);
 
 /* The size of effect at params (absolute, ad_effect_param_info order) on the conditions added
  * so far: the largest shift of a feature (peak, its time and displacement, stiffness, onset,

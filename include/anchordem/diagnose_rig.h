@@ -83,6 +83,13 @@ typedef struct ad_rig_diagnosis_def {
                                     behaviour until 2026-12-24, session 19). Last in the struct:
                                     the proof's floors, whose pilots make no final run, hash the
                                     fields before it alone */
+    int null_strength_runs;      /* 0..8 (default 2): where the effect stands against the null's
+                                    run at its strength, the null's strength is searched in DEM
+                                    by up to this many more runs per condition, secant steps
+                                    from the effect's strength toward the null's own fitted one
+                                    (ad_diagnosis_strength_secant); the best runs judge. 0: the
+                                    effect's strength alone (session 19). After null_run, also
+                                    outside the floors' hash */
 } ad_rig_diagnosis_def;
 ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void);
 

@@ -221,9 +221,9 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
         if (fin[i].effect >= 0)
             snprintf(rerun, sizeof rerun, "%.4g", fin[i].rms_rerun_N);
         /* the null's judge: its run's RMS, and whether it refuted the effect */
-        char null_run[48] = "—";
+        char null_run[64] = "—";
         if (isfinite(s->rms_null_run_N))
-            snprintf(null_run, sizeof null_run, "%.4g%s", s->rms_null_run_N,
+            snprintf(null_run, sizeof null_run, "%.4g at x %.4g%s", s->rms_null_run_N, s->null_run_strength,
                      s->refuted_by_null_run ? " (refutes)" : "");
         fprintf(f, "| %d | %s | %s | %s | %.2g | %.3f | %s | %s | %.4g | %.4g | %s | %s |\n", i, kind_name[c->kind],
                 truth, planted, c->kind == PV_SINGLE || c->kind == PV_PAIR ? c->strength[0] : 0.0, c->theta,

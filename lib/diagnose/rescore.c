@@ -260,6 +260,23 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
     return AD_OK;
 }
 
+ad_status ad_diagnosis_rescore_null(ad_diagnosis *d, const ad_recording *const *runs, int n, double strength,
+                                    ad_rescore *out)
+{
+    if (!d || !runs || !out)
+        return ad_fail(d ? &d->err : NULL, AD_ERR_NULL, "ad_diagnosis_rescore_null: NULL argument");
+    if (!d->ran)
+        return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_rescore_null: call ad_diagnosis_run first");
+    const ad_rescore kept = d->rescore;
+    const int kept_flag = d->rescored;
+    final_curves was;
+    AD_TRY(rescore_on(d, 0, runs, n, strength, &was, out));
+    final_put_back(d, &was);
+    d->rescore = kept;
+    d->rescored = kept_flag;
+    return AD_OK;
+}
+
 ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n, double strength,
                                          ad_rescore *out)
 {
@@ -276,16 +293,14 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
     /* the null's re-score, the effect's kept as the diagnosis's */
     const ad_rescore eff = d->rescore;
     ad_rescore nul;
-    final_curves was;
-    AD_TRY(rescore_on(d, 0, runs, n, strength, &was, &nul));
-    final_put_back(d, &was);
-    d->rescore = eff;
+    AD_TRY(ad_diagnosis_rescore_null(d, runs, n, strength, &nul));
     if (out)
         *out = nul;
     /* both re-scores are against the same BIC of the emulated null: their difference is the
        effect's gain over the null's DEM run, its parameters' penalty included */
     s->null_run_margin_bic = eff.delta_bic - nul.delta_bic;
     s->rms_null_run_N = nul.rms_rerun_N;
+    s->null_run_strength = strength;
     if (s->null_run_margin_bic > s->threshold)
         return AD_OK;
     const int effect = s->effect;

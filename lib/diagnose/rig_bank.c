@@ -20,6 +20,7 @@ ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void)
     d.strength_runs = 4; /* nodes at exp(±1.25 sd) and exp(±2.5 sd): docs/diagnosis.md §13 */
     d.final_run = 1;
     d.null_run = 1;
+    d.null_strength_runs = 2;
     return d;
 }
 

@@ -150,6 +150,88 @@ static ad_status null_runs(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs
     return st;
 }
 
+/* The null's strength searched in DEM (docs/diagnosis.md §6): nulls[] (made, at strength)
+ * are replaced by the best of up to d->null_strength_runs more sets of runs, by the null's
+ * re-score (ad_diagnosis_rescore_null, as the judge reads them): secant steps
+ * (ad_diagnosis_strength_secant) from the effect's strength, the first toward the null's own
+ * fitted strength s_null (or 0.01 away when they are within 0.002); *best_strength their
+ * strength. A step within 0.0005 of the last ends it, and a set the noise does not tell from
+ * the last (the step's standard error beyond their spacing: a bed whose bonds do not break)
+ * ends it untaken. */
+static ad_status null_search(const ad_rig_diagnosis_def *d, ad_diagnosis *g, const ad_rig_def *rigs,
+                             const ad_rig_bank *banks, const int *casts, int n, double strength, double s_null,
+                             ad_recording **nulls, double *best_strength)
+{
+    *best_strength = strength;
+    if (d->null_strength_runs < 1)
+        return AD_OK;
+    double lo = 1.0, hi = 1.0; /* the strength bank's nodes, the baseline's 1 among them */
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < banks[i].strength_runs; k++) {
+            lo = fmin(lo, banks[i].strength_value[k]);
+            hi = fmax(hi, banks[i].strength_value[k]);
+        }
+    double sb = s_null;
+    if (!(fabs(sb - strength) >= 0.002))
+        sb = strength + 0.01 <= hi ? strength + 0.01 : strength - 0.01;
+    if (!(sb >= lo && sb <= hi))
+        return AD_OK;
+    /* every set kept until the end: set 0 the caller's, set r + 1 the r-th step's */
+    enum { MAX_SETS = 9 };
+    ad_recording *set[MAX_SETS][64] = {{0}};
+    double at[MAX_SETS], score[MAX_SETS];
+    for (int i = 0; i < n; i++)
+        set[0][i] = nulls[i];
+    at[0] = strength;
+    ad_rescore nr;
+    ad_status st = ad_diagnosis_rescore_null(g, (const ad_recording *const *)set[0], n, strength, &nr);
+    score[0] = nr.delta_bic;
+    int made = 1, best = 0;
+    for (int r = 0; r < d->null_strength_runs && r + 1 < MAX_SETS && st == AD_OK; r++) {
+        const int k = made++;
+        at[k] = sb;
+        score[k] = -INFINITY;
+        st = null_runs(d, rigs, banks, casts, n, sb, set[k]);
+        ad_strength_step step;
+        if (st == AD_OK)
+            st = ad_diagnosis_strength_secant(g, (const ad_recording *const *)set[k - 1], at[k - 1],
+                                              (const ad_recording *const *)set[k], sb, n, &step);
+        if (st == AD_OK)
+            st = ad_diagnosis_rescore_null(g, (const ad_recording *const *)set[k], n, sb, &nr);
+        if (st != AD_OK)
+            break;
+        /* the step's standard error beyond the sets' spacing: the noise does not tell them apart */
+        const int resolved = step.strength_sd <= fabs(sb - at[k - 1]);
+        if (resolved)
+            score[k] = nr.delta_bic;
+        if (score[k] > score[best])
+            best = k;
+        if (d->log) {
+            char line[300];
+            snprintf(line, sizeof line, "diagnosis: the null's strength searched in DEM: at x %.5g ΔBIC %.5g (x %.5g: "
+                     "%.5g); the secant's step to x %.5g ± %.2g%s", sb, nr.delta_bic, at[k - 1], score[k - 1],
+                     step.strength, step.strength_sd, resolved ? "" : " (not resolved: the search ends)");
+#pragma omp critical(ad_rig_log)
+            d->log(line, d->user);
+        }
+        if (fabs(step.strength - sb) < 0.0005 || !resolved)
+            break;
+        sb = step.strength;
+    }
+    for (int k = 1; k < made; k++)
+        if (k != best)
+            for (int i = 0; i < n; i++)
+                ad_recording_destroy(set[k][i]);
+    if (best != 0) {
+        for (int i = 0; i < n; i++) {
+            ad_recording_destroy(nulls[i]);
+            nulls[i] = set[best][i];
+        }
+        *best_strength = at[best];
+    }
+    return st;
+}
+
 ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs, const ad_rig_bank *banks,
                           const ad_recording *const *recs, const char *const *names, int n,
                           const char *out_dir, ad_diagnosis **out, ad_rescore *final)
@@ -165,6 +247,9 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: n = %d recordings; must be in 1..64", n);
     if (d->null_run != 0 && d->null_run != 1)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: null_run = %d; must be 0 or 1", d->null_run);
+    if (d->null_strength_runs < 0 || d->null_strength_runs > 8)
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: null_strength_runs = %d; must be in 0..8",
+                       d->null_strength_runs);
     ad_diagnosis *g;
     AD_TRY(ad_diagnosis_create(&d->diagnosis, &g));
     ad_status st = AD_OK;
@@ -321,13 +406,22 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         if (st == AD_OK && judge)
             st = ad_diagnosis_summary_get(g, &now);
         if (st == AD_OK && judge && (now.verdict == AD_VERDICT_EXPLAINED || now.verdict == AD_VERDICT_AMBIGUOUS)) {
+            /* the null's runs at the effect's strength, then at the null's own searched in DEM
+               from there (null_search); the effect keeps its fitted strength (the instrument's
+               read off the null's run there): each at its best */
+            double s_null = strength;
+            ad_candidate c0;
             st = null_runs(d, rigs, banks, casts, n, strength, nulls);
             if (st == AD_OK)
-                st = ad_diagnosis_judge_by_null_run(g, (const ad_recording *const *)nulls, n, strength, NULL);
+                st = ad_diagnosis_candidate_get(g, 0, &c0);
+            if (st == AD_OK)
+                st = null_search(d, g, rigs, banks, casts, n, strength, c0.strength_scale, nulls, &s_null);
+            if (st == AD_OK)
+                st = ad_diagnosis_judge_by_null_run(g, (const ad_recording *const *)nulls, n, s_null, NULL);
             if (st == AD_OK && d->log && ad_diagnosis_summary_get(g, &now) == AD_OK) {
                 char line[512];
                 snprintf(line, sizeof line, "diagnosis: the null's DEM run at bond strength x %.4g: force RMS %.4g N, "
-                         "the effect's margin ΔBIC %.4g (threshold %.4g): %s", strength, now.rms_null_run_N,
+                         "the effect's margin ΔBIC %.4g (threshold %.4g): %s", s_null, now.rms_null_run_N,
                          now.null_run_margin_bic, now.threshold, now.refuted_by_null_run ? "refuted" : "stands");
 #pragma omp critical(ad_rig_log)
                 d->log(line, d->user);

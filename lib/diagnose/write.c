@@ -188,9 +188,9 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                                         "so the fit has not improved and the effect is not taken"
                                       : "");
     if (isfinite(s->null_run_margin_bic))
-        fprintf(f, "\nThe model's DEM run without the effect at the same bond strength: force RMS %.4g N; the "
-                   "effect's margin over it ΔBIC %.4g (threshold %.4g)%s.\n",
-                s->rms_null_run_N, s->null_run_margin_bic, s->threshold,
+        fprintf(f, "\nThe model's DEM run without the effect, its bonds x %.5g (the effect's "
+                   "strength, or the null's searched in DEM): force RMS %.4g N; the effect's margin over it ΔBIC %.4g (threshold %.4g)%s.\n",
+                s->null_run_strength, s->rms_null_run_N, s->null_run_margin_bic, s->threshold,
                 s->refuted_by_null_run ? ": re-tuning in DEM does as well, so the effect is not taken" : ": it stands");
     fprintf(f, "\n## Curves\n\n");
     for (int i = 0; i < d->n_cond; i++)
