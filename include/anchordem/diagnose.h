@@ -480,8 +480,9 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
 
 /* The null's DEM run as the judge of the chosen effect: "an effect counts only if it beats
  * re-tuning the calibrated parameters" taken in DEM. runs[i] are the model's DEM runs with no
- * effect, bonds × strength (the strength the effect's re-runs were made at), re-scored as the
- * null (its strength fitted again from there). Called after the effect's own re-runs were
+ * effect, bonds × strength (the strength the effect's re-runs were made at, or the null's own
+ * searched in DEM: ad_diagnosis_strength_secant), re-scored as the null (its strength fitted
+ * again from there; ad_diagnosis_rescore_null). Called after the effect's own re-runs were
  * scored (ad_diagnosis_confirm or ad_diagnosis_rescore_at) on an EXPLAINED or AMBIGUOUS
  * verdict: the effect stands only if its re-runs' ΔBIC exceeds the null runs' by the
  * threshold. An emulator mixes the bank's runs between its nodes; where a bonded bed's break

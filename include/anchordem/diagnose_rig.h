@@ -76,7 +76,7 @@ typedef struct ad_rig_diagnosis_def {
     void *user;
     int null_run;                /* 1 (default): with final_run and strength banks, the model
                                     is run in DEM without the effect too, at the effect's fitted
-                                    strength, and an explained or ambiguous effect stands only if
+                                    strength (and at the null's own: null_strength_runs), and an explained or ambiguous effect stands only if
                                     its own run beats that one by the threshold
                                     (ad_diagnosis_judge_by_null_run; the instrument's effects are
                                     then read off that run, not the baseline); 0: not (the
