@@ -953,7 +953,19 @@ START_TEST(test_judge_by_null_run)
     ad_rescore nr;
     /* (a) */
     ad_diagnosis *d = gain_explained_and_confirmed(rec, base, 0.0, &s);
+    /* the null's re-score alone (ad_diagnosis_rescore_null) is the judge's, and leaves the
+       effect's re-score for it: the judge after it reads the same numbers */
+    ad_rescore alone;
+    ck_assert_msg(ad_diagnosis_rescore_null(d, (const ad_recording *const *)&base, 1, 1.0, &alone) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(alone.effect, AD_EFFECT_NONE);
+    ad_diagnosis_summary same;
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &same), AD_OK);
+    ck_assert_msg(same.verdict == s.verdict && same.effect == s.effect && !isfinite(same.null_run_margin_bic),
+                  "the null's re-score changed the verdict: %s", same.message);
     ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&base, 1, 1.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(nr.delta_bic == alone.delta_bic && nr.rms_rerun_N == alone.rms_rerun_N &&
+                  nr.strength_scale == alone.strength_scale, "judge %g, alone %g", nr.delta_bic, alone.delta_bic);
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR && !s.refuted_by_null_run,
                   "the model's run as the null's: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
@@ -1000,6 +1012,8 @@ START_TEST(test_judge_by_null_run)
     ck_assert_int_eq(nr.residual_structured, 1);
     /* bad input */
     ck_assert_int_eq(ad_diagnosis_judge_by_null_run(NULL, (const ad_recording *const *)&null_run, 1, 1.0, &nr), AD_ERR_NULL);
+    ck_assert_int_eq(ad_diagnosis_rescore_null(d, (const ad_recording *const *)&null_run, 1, 1.0, NULL), AD_ERR_NULL);
+    ck_assert_int_eq(ad_diagnosis_rescore_null(d, (const ad_recording *const *)&null_run, 2, 1.0, &nr), AD_ERR_INVALID);
     ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, &nr), AD_ERR_STATE); /* not named now */
     ad_diagnosis_destroy(d);
     ad_recording_destroy(null_run);
@@ -1542,6 +1556,8 @@ START_TEST(test_strength_secant)
     ck_assert_int_eq(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1), AD_OK);
     ad_strength_step st;
     ck_assert_int_eq(ad_diagnosis_strength_secant(d, seeds, 1.0, seeds, 1.06, 1, &st), AD_ERR_STATE); /* not run */
+    ad_rescore rs0;
+    ck_assert_int_eq(ad_diagnosis_rescore_null(d, seeds, 1, 1.0, &rs0), AD_ERR_STATE); /* not run */
     ck_assert_int_eq(ad_diagnosis_add_strength_bank(d, 0, (const ad_recording *const *)bank, factors, 2), AD_OK);
     ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     gen ga = gen_theta(1.06);
