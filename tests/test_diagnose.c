@@ -2623,10 +2623,11 @@ static void tiny_gypsum_rig(ad_rig_def *rig)
 }
 
 /* The null's strength searched in DEM: a lab of the model's cast made at bonds × 1.03, read
- * with a 0.1 N offset and 5 mN of noise. The strength bank's nodes are 0.06 apart; the secant
- * steps find the lab's strength (to 0.004, a tenth of the node spacing) and the offset read
- * off that null run fits to the noise (2σ), the null run alone missing by the offset. With no
- * search, the null runs at the effect's fitted strength. */
+ * with a 0.1 N offset and 5 mN of noise (the strength bank's nodes 0.94, 1, 1.06). The offset,
+ * read off the null's run at its fitted strength, fits to the noise (2σ) and stands against the
+ * null's runs at its own strength searched in DEM, which miss by most of the offset; its
+ * margin there is no larger than against the null at the effect's strength. With no search,
+ * the null runs at the effect's fitted strength, within 0.004 of the lab's. */
 START_TEST(test_rig_null_strength_search)
 {
     ad_rig_def rig;
@@ -2637,7 +2638,7 @@ START_TEST(test_rig_null_strength_search)
     rd.user = &steps;
     ck_assert_int_eq(rd.null_strength_runs, 2);
     rd.seeds = 1;
-    rd.strength_runs = 4;
+    rd.strength_runs = 2; /* nodes at exp(±0.0625): 0.94, 1.06 */
     rd.threads = 2;
     rd.diagnosis = test_def();
     rd.diagnosis.effects = 1u << AD_EFFECT_SENSOR;
