@@ -2536,6 +2536,25 @@ END_TEST
  *   offset (RMS above 2/3 of it) and the margin is beyond the threshold.
  * (The refutation itself is test_judge_by_null_run's: on the tiny rig a null lab at bonds
  * × 1.04 is the run at 1 to 0.3 N, no mismatch already on the emulator.) */
+/* A lab of the model's cast first_seed: run read through a sensor with an offset and noise
+ * (AR(1) as by default, seed), naming its cast (packing_seed) so that the diagnosis compares
+ * it with that cast's runs alone. */
+static ad_recording *offset_lab_of_cast(const ad_recording *run, const ad_rig_def *rig, unsigned long first_seed,
+                                        double noise, double offset, unsigned long seed)
+{
+    ad_sensor_def sn = ad_sensor_def_default();
+    sn.sample_rate_Hz = rig->sample_rate_Hz;
+    sn.noise_sd_N = noise;
+    sn.seed = seed;
+    sn.offset_N = offset;
+    ad_recording *lab = NULL;
+    ck_assert_msg(ad_sensor_read(&sn, run, "lab", &lab) == AD_OK, "%s", ad_last_error());
+    char seed_txt[24];
+    snprintf(seed_txt, sizeof seed_txt, "%lu", first_seed);
+    ck_assert_int_eq(ad_recording_set_meta(lab, "packing_seed", seed_txt), AD_OK);
+    return lab;
+}
+
 START_TEST(test_rig_null_run_judge)
 {
     ad_rig_def rig;
@@ -2551,16 +2570,7 @@ START_TEST(test_rig_null_run_judge)
     ad_rig_bank bank;
     ck_assert_msg(ad_rig_bank_make(&rd, &rig, &bank) == AD_OK, "%s", ad_last_error());
     const double noise = 0.3, offset = 3.0;
-    ad_sensor_def sn = ad_sensor_def_default();
-    sn.sample_rate_Hz = rig.sample_rate_Hz;
-    sn.noise_sd_N = noise;
-    sn.seed = 11;
-    sn.offset_N = offset;
-    ad_recording *lab = NULL;
-    ck_assert_msg(ad_sensor_read(&sn, bank.baseline[0], "lab", &lab) == AD_OK, "%s", ad_last_error());
-    char seed_txt[24];
-    snprintf(seed_txt, sizeof seed_txt, "%lu", rd.first_seed);
-    ck_assert_int_eq(ad_recording_set_meta(lab, "packing_seed", seed_txt), AD_OK);
+    ad_recording *lab = offset_lab_of_cast(bank.baseline[0], &rig, rd.first_seed, noise, offset, 11);
     const ad_recording *labs[1] = {lab};
     ad_diagnosis *g = NULL;
     ad_rescore fin;
@@ -2652,15 +2662,7 @@ START_TEST(test_rig_null_strength_search)
     lr.soil.bond.critical_shear_stress_Pa *= theta;
     ad_recording *run = NULL, *lab = NULL;
     ck_assert_msg(ad_rig_simulate(&lr, "lab", &run, NULL) == AD_OK, "%s", ad_last_error());
-    ad_sensor_def sn = ad_sensor_def_default();
-    sn.sample_rate_Hz = rig.sample_rate_Hz;
-    sn.noise_sd_N = noise;
-    sn.seed = 12;
-    sn.offset_N = offset;
-    ck_assert_msg(ad_sensor_read(&sn, run, "lab", &lab) == AD_OK, "%s", ad_last_error());
-    char seed_txt[24];
-    snprintf(seed_txt, sizeof seed_txt, "%lu", rd.first_seed);
-    ck_assert_int_eq(ad_recording_set_meta(lab, "packing_seed", seed_txt), AD_OK);
+    lab = offset_lab_of_cast(run, &rig, rd.first_seed, noise, offset, 12);
     const ad_recording *labs[1] = {lab};
     ad_diagnosis *g = NULL;
     ad_rescore fin;
