@@ -1443,23 +1443,34 @@ static gen gen_theta(double theta)
     return g;
 }
 
-START_TEST(test_strength_bank_null)
+#define STRENGTH_LAB_NOISE_F 0.3 /* N */
+/* A lab of the synthetic rig at bonds × theta (noise 0.3 N, 1 µm, 0.2 N; seed), the model's
+ * run at 1 and its two-node strength bank at exp(±0.125) (ad_rig_strength_values(0.05, 2)). */
+static void strength_lab(double theta, unsigned long seed, double factors[2], ad_recording **base,
+                         ad_recording **rec, ad_recording *bank[2])
 {
-    const double theta = 0.93;
-    double factors[2];
     ck_assert_int_eq(ad_rig_strength_values(0.05, 2, factors), AD_OK);
-    ck_assert_rel(factors[0], exp(-0.125), 1e-12, "strength bank factor below 1");
-    ck_assert_rel(factors[1], exp(0.125), 1e-12, "strength bank factor above 1");
     gen gb = gen_theta(1.0), gr = gen_theta(theta);
-    gr.noise_F = 0.3;
+    gr.noise_F = STRENGTH_LAB_NOISE_F;
     gr.noise_X = 1e-6;
     gr.noise_A = 0.2;
-    gr.seed = 7;
-    ad_recording *base = gen_run(&gb), *rec = gen_run(&gr), *bank[2];
+    gr.seed = seed;
+    *base = gen_run(&gb);
+    *rec = gen_run(&gr);
     for (int k = 0; k < 2; k++) {
         gen g = gen_theta(factors[k]);
         bank[k] = gen_run(&g);
     }
+}
+
+START_TEST(test_strength_bank_null)
+{
+    const double theta = 0.93;
+    double factors[2];
+    ad_recording *base, *rec, *bank[2];
+    strength_lab(theta, 7, factors, &base, &rec, bank);
+    ck_assert_rel(factors[0], exp(-0.125), 1e-12, "strength bank factor below 1");
+    ck_assert_rel(factors[1], exp(0.125), 1e-12, "strength bank factor above 1");
     for (int with = 0; with < 2; with++) {
         ad_diagnosis_def def = test_def();
         ad_diagnosis *d;
@@ -1489,8 +1500,8 @@ START_TEST(test_strength_bank_null)
                                                   &rs) == AD_OK, "%s", ad_diagnosis_errmsg(d));
             ck_assert_msg(fabs(rs.strength_scale - theta) <= TOL_STRENGTH, "re-run at %g: strength %g", theta,
                           rs.strength_scale);
-            ck_assert_msg(fabs(rs.rms_rerun_N / gr.noise_F - 1) < 2 * TOL_SIGMA_REL, "re-run at %g: RMS %g N, noise %g N",
-                          theta, rs.rms_rerun_N, gr.noise_F);
+            ck_assert_msg(fabs(rs.rms_rerun_N / STRENGTH_LAB_NOISE_F - 1) < 2 * TOL_SIGMA_REL, "re-run at %g: RMS %g N, noise %g N",
+                          theta, rs.rms_rerun_N, STRENGTH_LAB_NOISE_F);
             ck_assert_msg(ad_diagnosis_rescore(d, AD_EFFECT_ROPE, (const ad_recording *const *)&rerun, 1, &rs) == AD_OK,
                           "%s", ad_diagnosis_errmsg(d));
             ck_assert_msg(fabs(rs.strength_scale - 1.0) <= TOL_STRENGTH, "re-run at %g scored at 1: strength %g",
@@ -1538,17 +1549,8 @@ START_TEST(test_strength_secant)
 {
     const double theta = 1.035;
     double factors[2];
-    ck_assert_int_eq(ad_rig_strength_values(0.05, 2, factors), AD_OK);
-    gen gb = gen_theta(1.0), gr = gen_theta(theta);
-    gr.noise_F = 0.3;
-    gr.noise_X = 1e-6;
-    gr.noise_A = 0.2;
-    gr.seed = 11;
-    ad_recording *base = gen_run(&gb), *rec = gen_run(&gr), *bank[2];
-    for (int k = 0; k < 2; k++) {
-        gen g = gen_theta(factors[k]);
-        bank[k] = gen_run(&g);
-    }
+    ad_recording *base, *rec, *bank[2];
+    strength_lab(theta, 11, factors, &base, &rec, bank);
     ad_diagnosis_def def = test_def();
     ad_diagnosis *d;
     ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
