@@ -26,6 +26,8 @@
  *       judge a named effect by (the default since session 19: ad_diagnosis_judge_by_null_run)
  *     --null-strength-runs K: DEM runs per condition that search the null's strength for that
  *       judge (default 2; 0: the effect's strength alone, as in session 19)
+ *     --at-rest-z Z: the limit of the sensor's check at rest (ad_diagnosis_check_at_rest;
+ *       default 6; 0: no check, as in session 20)
  *     --rope-bank: the rope's stiffness emulated over 6 DEM runs per seed, its slack through
  *       the transform (default: the transform alone; docs/diagnosis.md §3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]
@@ -86,13 +88,13 @@ static void usage(void)
     fprintf(stderr, "usage: diagnose --recordings DIR [--scale test|demo|paper] [--out DIR] [--seeds N] [--threads N]\n"
                     "                [--materials FILE] [--material NAME] [--effects a,b,...] [--bank-runs K]\n"
                     "                [--strength-runs K] [--first-seed S] [--noise-scale K] [--no-anchor-pooling]\n"
-                    "                [--rope-bank] [--no-null-run] [--null-strength-runs K]\n"
+                    "                [--rope-bank] [--no-null-run] [--null-strength-runs K] [--at-rest-z Z]\n"
                     "       diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]\n"
                     "                [--bootstrap N] [--threads N] [--lab-casts own|model] [--theta-sd S] [--effects a,b,...]\n"
                     "                [--bank-runs K] [--strength-runs K] [--noise-scale K] [--no-anchor-pooling]\n"
                     "                [--noise-calibration | --no-noise-calibration] [--floor-pilots N] [--floor-dem | --floor-transform]\n"
                     "                [--floor-named | --floor-accepted]\n"
-                    "                [--rope-bank] [--no-null-run] [--null-strength-runs K]\n");
+                    "                [--rope-bank] [--no-null-run] [--null-strength-runs K] [--at-rest-z Z]\n");
 }
 
 static int diagnose_main(int argc, char **argv)
@@ -107,6 +109,8 @@ static int diagnose_main(int argc, char **argv)
     double noise_scale = 1.0;
     int noise_calibration = -1, anchor_pooling = 1, floor_pilots = -1, floor_dem = -1, floor_named = -1, rope_bank = 0, null_run = 1,
         null_strength_runs = 0, null_strength_given = 0;
+    double at_rest_z = 0;
+    int at_rest_given = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--recordings") && v)
@@ -162,6 +166,8 @@ static int diagnose_main(int argc, char **argv)
             null_run = 0;
         else if (!strcmp(a, "--null-strength-runs") && v)
             null_strength_runs = atoi(argv[++i]), null_strength_given = 1;
+        else if (!strcmp(a, "--at-rest-z") && v)
+            at_rest_z = atof(argv[++i]), at_rest_given = 1;
         else if (!strcmp(a, "--effects") && v)
             effects = argv[++i];
         else if (!strcmp(a, "--bootstrap") && v)
@@ -203,6 +209,8 @@ static int diagnose_main(int argc, char **argv)
     dd.null_run = null_run;
     if (null_strength_given) /* checked by the library */
         dd.null_strength_runs = null_strength_runs;
+    if (at_rest_given) /* checked by the library */
+        dd.at_rest_z = at_rest_z;
     dd.diagnosis.emulator_noise_scale = noise_scale; /* checked by the library */
     dd.diagnosis.emulator_noise_pool_anchors = anchor_pooling;
     if (effects) {

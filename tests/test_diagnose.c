@@ -36,6 +36,8 @@
                                      resolved only to the baseline's sampling */
 #define TOL_PARAM_REL 0.15       /* recovered parameter: |est − true| / |true − null| */
 #define TOL_SCORE_PCT 1e-9       /* a percentage counted exactly, % */
+#define TOL_AT_REST_Z 4.0        /* a sensor's reading at rest: |z| of its level and trend (a
+                                    normal tail of 6e-5 each beyond it) */
 #define TOL_CP_CI_PCT 1e-6       /* Clopper–Pearson bound in closed form, % */
 
 /* ---- the synthetic rig: an analytic soil law pulled through a rope, solved by stepping ---- */
@@ -52,6 +54,8 @@ typedef struct gen {
     double clip_frac;         /* out of catalogue: clip the force at clip_frac·peak */
     double stick_amp, stick_period; /* out of catalogue: sawtooth after the onset */
     double wave_amp, wave_period;   /* out of the transforms: a smooth wave after the onset */
+    double rest_drift_N, rest_drift_tau; /* out of catalogue: the reading relaxes from
+                                    −rest_drift_N with τ (a load cell recovering from creep) */
     double t_end;
     size_t n;
     double noise_F, noise_X, noise_A, rho; /* AR(1) noise sd and coefficient */
@@ -163,6 +167,8 @@ static ad_recording *gen_run(const gen *g)
         }
         if (g->wave_amp > 0 && onset >= 0)
             F += g->wave_amp * sin(2 * PI * (t - onset) / g->wave_period);
+        if (g->rest_drift_N > 0)
+            F -= g->rest_drift_N * exp(-t / g->rest_drift_tau);
         const double a1 = af[j] + w * (af[j + 1] - af[j]);
         double row[5] = {t, F, xf[j] + w * (xf[j + 1] - xf[j]), a1, a1 * g->a2_factor};
         for (int c = 0; c < 4; c++) {
@@ -845,6 +851,89 @@ START_TEST(test_confirm_by_rerun)
     ad_diagnosis_destroy(d);
     ad_recording_destroy(rec);
     ad_recording_destroy(base);
+}
+END_TEST
+
+/* The sensor at rest (ad_diagnosis_check_at_rest). With 1 mm of slack the first 40 samples
+ * are at rest. A gain of 0.9 and an offset of 0.5 N: the reading there is the offset and the
+ * noise, |z| of level and trend within TOL_AT_REST_Z, the verdict stays explained. The same
+ * reading relaxing at rest from −3 N with τ 5 ms (out of catalogue: a load cell recovering
+ * from creep) is named the sensor where the residual's structure is not seen over the whole
+ * curve (a def whose Ljung–Box and PELT limits are loose, as the emulator's term makes them on
+ * a DEM lab: the session-20 proof's creep); at rest it is no offset: refuted beyond a limit
+ * of 6, UNEXPLAINED with the sensor partial. A null recording is not checked. */
+static ad_diagnosis *at_rest_case(double drift_N, double gain, double offset, ad_diagnosis_summary *s)
+{
+    ad_diagnosis_def def = test_def();
+    if (drift_N > 0) {
+        def.ljung_box_p = 1e-300;
+        def.segment_sigma = 1e3;
+    }
+    gen gb = gen_default();
+    gb.slack = 1e-3;
+    ad_recording *base = gen_run(&gb);
+    gen g = gen_noisy();
+    g.slack = gb.slack;
+    g.gain = gain;
+    g.offset = offset;
+    g.rest_drift_N = drift_N;
+    g.rest_drift_tau = 5e-3;
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    const ad_recording *seeds[1] = {base};
+    ck_assert_msg(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, s), AD_OK);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+    return d;
+}
+
+START_TEST(test_sensor_at_rest)
+{
+    ad_diagnosis_summary s;
+    ad_at_rest ar;
+    ad_diagnosis *d = at_rest_case(0, 0.9, 0.5, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    ck_assert_msg(ad_diagnosis_check_at_rest(d, 6.0, &ar) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ar.checked && ar.condition == 0 && ar.n_at_rest >= 30 && ar.n_at_rest <= 40,
+                  "checked %d, %zu points at rest", ar.checked, ar.n_at_rest);
+    ck_assert_msg(fabs(ar.z_level) < TOL_AT_REST_Z && fabs(ar.z_trend) < TOL_AT_REST_Z,
+                  "a true sensor at rest: level %g N, z %g, trend z %g", ar.level_N, ar.z_level, ar.z_trend);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && !s.refuted_at_rest && s.at_rest_z == ar.z,
+                  "after the check: verdict %s, z %g", ad_verdict_name(s.verdict), s.at_rest_z);
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 0.0, &ar), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "z_limit = 0; must be > 0"));
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, NAN, &ar), AD_ERR_INVALID);
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 6.0, NULL), AD_ERR_NULL);
+    ad_diagnosis_destroy(d);
+
+    d = at_rest_case(3.0, 0.9, 0.0, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "drift: verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    ck_assert_msg(ad_diagnosis_check_at_rest(d, 6.0, &ar) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ar.checked && ar.z > 6.0, "drift at rest: level %g N, z %g, trend z %g", ar.level_N, ar.z_level,
+                  ar.z_trend);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_at_rest && s.partial_effect == AD_EFFECT_SENSOR &&
+                  s.effect == AD_EFFECT_NONE && s.n_params == 0, "drift: verdict %s, partial %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect), s.message);
+    ck_assert_ptr_nonnull(strstr(s.message, "carries no load"));
+    /* refuted: nothing named is left to check */
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 6.0, &ar), AD_OK);
+    ck_assert_int_eq(ar.checked, 0);
+    ad_diagnosis_destroy(d);
+
+    d = at_rest_case(0, 1.0, 0.0, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "null: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 6.0, &ar), AD_OK);
+    ck_assert_msg(!ar.checked && isnan(ar.z), "null: checked %d", ar.checked);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(isnan(s.at_rest_z) && !s.refuted_at_rest, "null: z %g", s.at_rest_z);
+    ad_diagnosis_destroy(d);
 }
 END_TEST
 
@@ -2649,6 +2738,7 @@ START_TEST(test_rig_null_strength_search)
     rd.log = search_logged;
     rd.user = &steps;
     ck_assert_int_eq(rd.null_strength_runs, 2);
+    ck_assert(rd.at_rest_z == 6.0);
     rd.seeds = 1;
     rd.strength_runs = 2; /* nodes at exp(±0.0625): 0.94, 1.06 */
     rd.threads = 2;
@@ -2676,6 +2766,8 @@ START_TEST(test_rig_null_strength_search)
                   ad_effect_name(sm.effect), sm.message);
     ck_assert_msg(fin.rms_rerun_N < 2.0 * noise, "the offset on the null's run at its strength: RMS %g N (noise %g N)",
                   fin.rms_rerun_N, noise);
+    /* the offset at rest (before contact, after the anchors are out): checked and standing */
+    ck_assert_msg(sm.at_rest_z < TOL_AT_REST_Z && !sm.refuted_at_rest, "the offset at rest: z %g", sm.at_rest_z);
     /* the search made its runs (one or two: it ends where the noise cannot tell two sets
        apart); the null's best run still misses by most of the offset */
     ck_assert_msg(steps >= 1 && steps <= rd.null_strength_runs, "%d search steps", steps);
@@ -2711,6 +2803,11 @@ START_TEST(test_rig_null_strength_search)
     ck_assert_int_eq(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin), AD_ERR_INVALID);
     ck_assert_ptr_nonnull(strstr(ad_last_error(), "null_strength_runs = 9; must be in 0..8"));
     ck_assert_ptr_null(g);
+    rd.null_strength_runs = 2;
+    rd.at_rest_z = 0.5;
+    ck_assert_int_eq(ad_rig_diagnose(&rd, &rig, &bank, labs, NULL, 1, NULL, &g, &fin), AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_last_error(), "at_rest_z = 0.5; must be 0 or in [1, 1000]"));
+    ck_assert_ptr_null(g);
     ad_recording_destroy(run);
     ad_recording_destroy(lab);
     ad_rig_bank_free(&bank);
@@ -2743,6 +2840,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_out_of_catalogue);
     tcase_add_test(fit, test_confirm_by_rerun);
     tcase_add_test(fit, test_refute_by_rerun);
+    tcase_add_test(fit, test_sensor_at_rest);
     tcase_add_test(fit, test_judge_by_null_run);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);

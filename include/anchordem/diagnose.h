@@ -362,6 +362,12 @@ typedef struct ad_diagnosis_summary {
     double loco_rms_effect_N;    /* held-out force RMS: the effect fitted without it */
     char message[320];           /* one sentence: the verdict and why */
     char advice[320];            /* AMBIGUOUS / warnings: the measurement that would resolve */
+    double at_rest_z;            /* by ad_diagnosis_check_at_rest: the largest |z| of the reading
+                                    where the model carries no load, against the sensor's offset
+                                    (level and trend; NaN: not checked) */
+    int refuted_at_rest;         /* by ad_diagnosis_check_at_rest: the sensor named, the reading
+                                    at rest not its offset and noise; the verdict UNEXPLAINED,
+                                    partial_effect the sensor */
 } ad_diagnosis_summary;
 ad_status ad_diagnosis_summary_get(const ad_diagnosis *d, ad_diagnosis_summary *out);
 
@@ -497,6 +503,34 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
  * ad_diagnosis_rescore. */
 ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n,
                                          double strength, ad_rescore *out);
+
+/* The sensor's own signature as the judge of a verdict naming it (catalogue: "the offset
+ * shows before contact"). A sensor reads g F + F0: where the model's force is nil (within 1 %
+ * of its peak, and so at the two grid points on either side: before contact, after the
+ * anchors are out) the reading is its offset F0 and the noise alone, whatever the gain and
+ * the strength. On each condition with at least 8 such points, the residual of the final
+ * model there (the reading less the fitted sensor) is fitted by a level and a trend in time
+ * (gsl_fit_linear), their standard errors inflated for the AR(1) correlation of its scatter
+ * (ρ from the lag-1 products, at most 0.9); z_level and z_trend are the level and the slope
+ * over them. If the largest |z| over the conditions exceeds z_limit, a verdict EXPLAINED or
+ * AMBIGUOUS that names the sensor (first or second) becomes UNEXPLAINED, the sensor as its
+ * partial_effect (refuted_at_rest; the curves stay the fit's): a reading that drifts at rest
+ * (a load cell's creep recovering after the pull) or sits away from the offset is physics
+ * the sensor does not hold. On the session-20 proof's labs (test scale, seeds 1-3) the largest
+ * |z| of 20 offsets explained and 45 nulls is 4.1, every creep's is 8 or more: z_limit 6
+ * (ad_rig_diagnosis_def.at_rest_z) is the default of the rig side (docs/diagnosis.md §6).
+ * Nothing is checked (out->checked 0, the summary left alone) for a verdict not naming the
+ * sensor or without 8 points at rest. Call it before the DEM re-runs (it reads the fit's final
+ * curves). AD_ERR_STATE before run; AD_ERR_INVALID for z_limit not > 0 and finite. */
+typedef struct ad_at_rest {
+    int checked;                 /* 1: a verdict naming the sensor, a condition with 8 points */
+    int condition;               /* the condition of the largest |z| (-1: none) */
+    size_t n_at_rest;            /* its points at rest */
+    double level_N;              /* its residual's level there (the reading less the fit), N */
+    double z_level, z_trend;     /* the level and the trend over their standard errors */
+    double z;                    /* max(|z_level|, |z_trend|) there: the largest over conditions */
+} ad_at_rest;
+ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest *out);
 
 /* The null's re-score on the model's DEM runs with no effect, bonds × strength, as
  * ad_diagnosis_judge_by_null_run reads them (the strength fitted again from there): delta_bic

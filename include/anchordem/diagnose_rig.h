@@ -90,6 +90,10 @@ typedef struct ad_rig_diagnosis_def {
                                     (ad_diagnosis_strength_secant); the best runs judge. 0: the
                                     effect's strength alone (session 19). After null_run, also
                                     outside the floors' hash */
+    double at_rest_z;            /* 0 or in [1, 1000] (default 6): a verdict naming the sensor
+                                    is judged by the reading where the model carries no load
+                                    (ad_diagnosis_check_at_rest) before any DEM re-run; 0: not
+                                    (session 20). Outside the floors' hash too */
 } ad_rig_diagnosis_def;
 ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void);
 
@@ -295,6 +299,8 @@ typedef struct ad_rig_proof_report {
                                         out (no better than the calibrated simulation) */
     int refuted_by_null_run;         /* cases whose named effect the model's DEM run without it,
                                         at the same strength, fitted as well (the null's judge) */
+    int refuted_at_rest;             /* cases whose named sensor the reading at rest refuted
+                                        (ad_diagnosis_check_at_rest) */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */
     double seconds;                  /* wall time of the whole proof */
     char answers_hash[20];           /* FNV-1a 64-bit hash of answers.csv (hex), printed

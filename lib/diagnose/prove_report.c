@@ -43,6 +43,7 @@ void ad_rig_proof_print(const ad_rig_proof_report *r, FILE *f)
     fprintf(f, "confirmed_by_rerun_cases: %d\n", r->confirmed_by_rerun);
     fprintf(f, "refuted_by_rerun_cases: %d\n", r->refuted_by_rerun);
     fprintf(f, "refuted_by_null_run_cases: %d\n", r->refuted_by_null_run);
+    fprintf(f, "refuted_at_rest_cases: %d\n", r->refuted_at_rest);
     fprintf(f, "emulator_noise_scale: %.4g\n", r->emulator_noise_scale);
     fprintf(f, "rms_before_median_N: %.4g\n", r->rms_before_median_N);
     fprintf(f, "rms_after_median_N: %.4g\n", r->rms_after_median_N);

@@ -250,6 +250,9 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
     if (d->null_strength_runs < 0 || d->null_strength_runs > 8)
         return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: null_strength_runs = %d; must be in 0..8",
                        d->null_strength_runs);
+    if (!(d->at_rest_z == 0 || (d->at_rest_z >= 1 && d->at_rest_z <= 1000)))
+        return ad_fail(NULL, AD_ERR_INVALID, "ad_rig_diagnose: at_rest_z = %g; must be 0 or in [1, 1000]",
+                       d->at_rest_z);
     ad_diagnosis *g;
     AD_TRY(ad_diagnosis_create(&d->diagnosis, &g));
     ad_status st = AD_OK;
@@ -365,6 +368,23 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
     ad_diagnosis_summary s;
     if (st == AD_OK)
         st = ad_diagnosis_summary_get(g, &s);
+    /* the sensor named: its own signature, the reading where the model carries no load,
+       judges first (no DEM run: a refuted instrument has nothing to re-run) */
+    if (st == AD_OK && d->at_rest_z > 0) {
+        ad_at_rest ar;
+        st = ad_diagnosis_check_at_rest(g, d->at_rest_z, &ar);
+        if (st == AD_OK && ar.checked && d->log) {
+            char line[512];
+            snprintf(line, sizeof line, "diagnosis: the sensor at rest (%zu points of %s): level %+.4g N from its offset, "
+                     "z %.3g, trend z %.3g (limit %.3g): %s", ar.n_at_rest, names && names[ar.condition] ?
+                     names[ar.condition] : "a condition", ar.level_N, ar.z_level, ar.z_trend, d->at_rest_z,
+                     ar.z > d->at_rest_z ? "refuted" : "stands");
+#pragma omp critical(ad_rig_log)
+            d->log(line, d->user);
+        }
+        if (st == AD_OK)
+            st = ad_diagnosis_summary_get(g, &s);
+    }
     /* the DEM run at the fitted values judges: an explained effect (the fit must improve in
        DEM too), and an accepted simulator option whose transform leaves structure (the
        instrument's transforms are exact: nothing to judge there); an ambiguous verdict's best

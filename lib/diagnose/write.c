@@ -192,6 +192,10 @@ static void write_md(const ad_diagnosis *d, FILE *f)
                    "strength, or the null's searched in DEM): force RMS %.4g N; the effect's margin over it ΔBIC %.4g (threshold %.4g)%s.\n",
                 s->null_run_strength, s->rms_null_run_N, s->null_run_margin_bic, s->threshold,
                 s->refuted_by_null_run ? ": re-tuning in DEM does as well, so the effect is not taken" : ": it stands");
+    if (isfinite(s->at_rest_z))
+        fprintf(f, "\nThe sensor at rest (where the model carries no load, the reading is its offset and the "
+                   "noise alone): the largest |z| of the level and the trend there %.3g%s.\n",
+                s->at_rest_z, s->refuted_at_rest ? ": beyond the limit, so the sensor is not taken" : "");
     fprintf(f, "\n## Curves\n\n");
     for (int i = 0; i < d->n_cond; i++)
         fprintf(f, "- `%s_curves.csv` (time_s, recorded, baseline, null fit, final, residuals of force_N); "
