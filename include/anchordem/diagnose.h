@@ -16,6 +16,8 @@
  *                  ad_diagnosis_add_bank(d, cond, AD_EFFECT_CLEARANCE, runs, values, K);
  *   ad_diagnosis_run(d);          locate, fit every candidate, bootstrap threshold, verdict
  *   ad_diagnosis_summary(d, &s);  ad_diagnosis_candidate(d, i, &c); ad_diagnosis_map_entry(...)
+ *   ad_diagnosis_check_at_rest(d, z, &a)  a named sensor judged where the model carries no
+ *                                 load (the reading there: its offset and the noise)
  *   ad_diagnosis_rescore_at(d, ...)  DEM re-runs at the fitted values (strength included)
  *   ad_diagnosis_confirm(d, ...)  they judge: an explained fit must improve in DEM too, and
  *                                 the structure an accepted option's transform left

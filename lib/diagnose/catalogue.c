@@ -15,7 +15,7 @@ static const dg_effect_row rows[AD_EFFECT_COUNT] = {
         "constant force before contact (offset); proportional error in every phase (gain)",
         "gain vs the baseline's strength scale",
         "anchor1_force_N/anchor2_force_N (the gain does not scale the anchor reactions); the "
-        "offset shows before contact"},
+        "offset shows at rest (before contact, after the anchors are out: ad_diagnosis_check_at_rest)"},
     [AD_EFFECT_DELAY] = {"delay", T, 1, {{"delay_s", "s", "peak_time_s", 0.0, 0.3, 0.0, 0}},
         "force_N(t) shifted later in time, force against displacement_m shifted in displacement",
         "rope slack (also a late onset)",
