@@ -854,6 +854,66 @@ START_TEST(test_confirm_by_rerun)
 }
 END_TEST
 
+/* An explained verdict is judged by its DEM re-run too: a fit that does not improve on the
+ * calibrated simulation in DEM is refuted (the issue: "show the fit improve"). A gain of 0.9
+ * is explained through its exact transform; a "re-run" that is the model's run read through
+ * the fitted sensor keeps it, one of another soil (its peak at twice the displacement, which
+ * no re-tuning reaches) fits worse than the baseline did and refutes it. */
+/* The model's run and a noisy recording of it through a gain of 0.9: *g is the recording's
+ * generator. */
+static void gain_lab(ad_recording **base, ad_recording **rec, gen *g)
+{
+    gen gb = gen_default();
+    *base = gen_run(&gb);
+    *g = gen_noisy();
+    g->gain = 0.9;
+    *rec = gen_run(g);
+}
+
+START_TEST(test_refute_by_rerun)
+{
+    ad_recording *base, *rec;
+    gen g;
+    gain_lab(&base, &rec, &g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
+    gen same = gen_default();
+    same.offset = s.params[0];
+    same.gain = s.params[1];
+    ad_recording *run = gen_run(&same);
+    ad_rescore rs;
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ad_recording_destroy(run);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR && !s.refuted_by_rerun,
+                  "the model's run with the fitted sensor: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    ck_assert_msg(fabs(rs.rms_rerun_N / g.noise_F - 1) < 2 * TOL_SIGMA_REL, "re-run RMS %g N, noise %g N",
+                  rs.rms_rerun_N, g.noise_F);
+    gen other = gen_default();
+    other.xpk *= 2;
+    other.gain = s.params[1];
+    run = gen_run(&other);
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ck_assert_msg(rs.rms_rerun_N > s.rms_before_N, "the other soil: re-run RMS %g N, before %g N", rs.rms_rerun_N,
+                  s.rms_before_N);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_by_rerun && s.partial_effect == AD_EFFECT_SENSOR &&
+                  s.effect == AD_EFFECT_NONE && s.n_params == 0, "the other soil: verdict %s, partial %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect), s.message);
+    ck_assert_ptr_nonnull(strstr(s.message, "does not improve"));
+    /* judged: nothing left to judge */
+    ck_assert_int_eq(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs), AD_ERR_STATE);
+    ad_recording_destroy(run);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+}
+END_TEST
+
 /* The sensor at rest (ad_diagnosis_check_at_rest). With 1 mm of slack the first 40 samples
  * are at rest. A gain of 0.9 and an offset of 0.5 N: the reading there is the offset and the
  * noise, |z| of level and trend within TOL_AT_REST_Z, the verdict stays explained. The same
@@ -934,63 +994,19 @@ START_TEST(test_sensor_at_rest)
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(isnan(s.at_rest_z) && !s.refuted_at_rest, "null: z %g", s.at_rest_z);
     ad_diagnosis_destroy(d);
-}
-END_TEST
-
-/* An explained verdict is judged by its DEM re-run too: a fit that does not improve on the
- * calibrated simulation in DEM is refuted (the issue: "show the fit improve"). A gain of 0.9
- * is explained through its exact transform; a "re-run" that is the model's run read through
- * the fitted sensor keeps it, one of another soil (its peak at twice the displacement, which
- * no re-tuning reaches) fits worse than the baseline did and refutes it. */
-/* The model's run and a noisy recording of it through a gain of 0.9: *g is the recording's
- * generator. */
-static void gain_lab(ad_recording **base, ad_recording **rec, gen *g)
-{
-    gen gb = gen_default();
-    *base = gen_run(&gb);
-    *g = gen_noisy();
-    g->gain = 0.9;
-    *rec = gen_run(g);
-}
-
-START_TEST(test_refute_by_rerun)
-{
+    /* the default slack (0.2 mm): 8 samples before contact, 6 of them clear of the onset by two
+       points, too few to read a level and a trend: not checked, the verdict left alone */
     ad_recording *base, *rec;
     gen g;
     gain_lab(&base, &rec, &g);
-    ad_diagnosis_summary s;
-    ad_diagnosis *d = diagnose(rec, base, &s);
-    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
-                  ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
-    gen same = gen_default();
-    same.offset = s.params[0];
-    same.gain = s.params[1];
-    ad_recording *run = gen_run(&same);
-    ad_rescore rs;
-    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
-                  ad_diagnosis_errmsg(d));
-    ad_recording_destroy(run);
+    d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s (%s)",
+                  ad_verdict_name(s.verdict), s.message);
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 6.0, &ar), AD_OK);
+    ck_assert_msg(!ar.checked && ar.condition == -1, "a short rest: checked %d", ar.checked);
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
-    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR && !s.refuted_by_rerun,
-                  "the model's run with the fitted sensor: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
-    ck_assert_msg(fabs(rs.rms_rerun_N / g.noise_F - 1) < 2 * TOL_SIGMA_REL, "re-run RMS %g N, noise %g N",
-                  rs.rms_rerun_N, g.noise_F);
-    gen other = gen_default();
-    other.xpk *= 2;
-    other.gain = s.params[1];
-    run = gen_run(&other);
-    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
-                  ad_diagnosis_errmsg(d));
-    ck_assert_msg(rs.rms_rerun_N > s.rms_before_N, "the other soil: re-run RMS %g N, before %g N", rs.rms_rerun_N,
-                  s.rms_before_N);
-    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
-    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_by_rerun && s.partial_effect == AD_EFFECT_SENSOR &&
-                  s.effect == AD_EFFECT_NONE && s.n_params == 0, "the other soil: verdict %s, partial %s (%s)",
-                  ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect), s.message);
-    ck_assert_ptr_nonnull(strstr(s.message, "does not improve"));
-    /* judged: nothing left to judge */
-    ck_assert_int_eq(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs), AD_ERR_STATE);
-    ad_recording_destroy(run);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && isnan(s.at_rest_z), "a short rest: verdict %s",
+                  ad_verdict_name(s.verdict));
     ad_diagnosis_destroy(d);
     ad_recording_destroy(rec);
     ad_recording_destroy(base);
