@@ -957,7 +957,7 @@ START_TEST(test_sensor_at_rest)
     ad_diagnosis *d = at_rest_case(0, 0.9, 0.5, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
                   ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
-    ck_assert_msg(ad_diagnosis_check_at_rest(d, 6.0, &ar) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_check_at_rest(d, 4.0, &ar) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     ck_assert_msg(ar.checked && ar.condition == 0 && ar.n_at_rest >= 30 && ar.n_at_rest <= 40,
                   "checked %d, %zu points at rest", ar.checked, ar.n_at_rest);
     ck_assert_msg(fabs(ar.z_level) < TOL_AT_REST_Z && fabs(ar.z_trend) < TOL_AT_REST_Z,
@@ -974,8 +974,8 @@ START_TEST(test_sensor_at_rest)
     d = at_rest_case(3.0, 0.9, 0.0, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "drift: verdict %s, effect %s (%s)",
                   ad_verdict_name(s.verdict), ad_effect_name(s.effect), s.message);
-    ck_assert_msg(ad_diagnosis_check_at_rest(d, 6.0, &ar) == AD_OK, "%s", ad_diagnosis_errmsg(d));
-    ck_assert_msg(ar.checked && ar.z > 6.0, "drift at rest: level %g N, z %g, trend z %g", ar.level_N, ar.z_level,
+    ck_assert_msg(ad_diagnosis_check_at_rest(d, 4.0, &ar) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ar.checked && ar.z > 4.0, "drift at rest: level %g N, z %g, trend z %g", ar.level_N, ar.z_level,
                   ar.z_trend);
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_at_rest && s.partial_effect == AD_EFFECT_SENSOR &&
@@ -983,13 +983,13 @@ START_TEST(test_sensor_at_rest)
                   ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect), s.message);
     ck_assert_ptr_nonnull(strstr(s.message, "carries no load"));
     /* refuted: nothing named is left to check */
-    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 6.0, &ar), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 4.0, &ar), AD_OK);
     ck_assert_int_eq(ar.checked, 0);
     ad_diagnosis_destroy(d);
 
     d = at_rest_case(0, 1.0, 0.0, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH, "null: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
-    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 6.0, &ar), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 4.0, &ar), AD_OK);
     ck_assert_msg(!ar.checked && isnan(ar.z), "null: checked %d", ar.checked);
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(isnan(s.at_rest_z) && !s.refuted_at_rest, "null: z %g", s.at_rest_z);
@@ -1002,7 +1002,7 @@ START_TEST(test_sensor_at_rest)
     d = diagnose(rec, base, &s);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR, "verdict %s (%s)",
                   ad_verdict_name(s.verdict), s.message);
-    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 6.0, &ar), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 4.0, &ar), AD_OK);
     ck_assert_msg(!ar.checked && ar.condition == -1, "a short rest: checked %d", ar.checked);
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && isnan(s.at_rest_z), "a short rest: verdict %s",
@@ -2754,7 +2754,7 @@ START_TEST(test_rig_null_strength_search)
     rd.log = search_logged;
     rd.user = &steps;
     ck_assert_int_eq(rd.null_strength_runs, 2);
-    ck_assert(rd.at_rest_z == 6.0);
+    ck_assert(rd.at_rest_z == 4.0);
     rd.seeds = 1;
     rd.strength_runs = 2; /* nodes at exp(±0.0625): 0.94, 1.06 */
     rd.threads = 2;

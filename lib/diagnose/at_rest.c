@@ -21,8 +21,11 @@
 /* z of the level and of the trend of the residual r at the n rest points idx of condition c:
  * least squares on a + b (t − t̄) (gsl_fit_linear), the residual's σ from its scatter about
  * the line and ρ from its lag-1 products over consecutive grid points, the variances of a
- * and b inflated by the AR(1) factor (1 + ρ)/(1 − ρ). */
-static void level_trend(const dg_cond *c, const size_t *idx, size_t n, double *work, double *level,
+ * and b inflated by the AR(1) factor (1 + ρ)/(1 − ρ). The level is the reading at rest less
+ * the fitted offset, two estimates of one offset: its variance adds the fitted offset's,
+ * off_sd² (a fit whose offset is loose, its interval ±1.6 N, is not contradicted by a level
+ * 0.27 N away: the session-21 proof's seed 4, case 48, a true offset of 3.17 N). */
+static void level_trend(const dg_cond *c, const size_t *idx, size_t n, double off_sd, double *work, double *level,
                         double *z_level, double *z_trend)
 {
     double *t = work, *r = work + n;
@@ -45,7 +48,7 @@ static void level_trend(const dg_cond *c, const size_t *idx, size_t n, double *w
     const double rho = den > 0 ? fmin(AT_REST_RHO_MAX, fmax(0.0, num / den)) : 0.0;
     const double infl = (1 + rho) / (1 - rho);
     /* gsl_fit_linear's covariances are σ̂²-scaled (sumsq/(n − 2)) for a white residual */
-    const double sa = sqrt(c00 * infl), sb = sqrt(c11 * infl);
+    const double sa = sqrt(c00 * infl + off_sd * off_sd), sb = sqrt(c11 * infl);
     *level = a;
     *z_level = sa > 0 ? a / sa : 0.0;
     *z_trend = sb > 0 ? b / sb : 0.0;
@@ -66,6 +69,8 @@ ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest
     if ((s->verdict != AD_VERDICT_EXPLAINED && s->verdict != AD_VERDICT_AMBIGUOUS) || !(first || second))
         return AD_OK;
     const double offset = first ? s->params[0] : s->params2[0];
+    /* the fitted offset's sd from its 95 % interval (mapped through the bound: half its width) */
+    const double off_sd = (first ? s->ci_hi[0] - s->ci_lo[0] : s->ci_hi2[0] - s->ci_lo2[0]) / (2.0 * DG_Z95);
     size_t cap = 0;
     for (int i = 0; i < d->n_cond; i++)
         cap = d->cond[i].n > cap ? d->cond[i].n : cap;
@@ -95,7 +100,7 @@ ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest
         if (n < AT_REST_MIN)
             continue;
         double level, zl, zt;
-        level_trend(c, idx, n, work, &level, &zl, &zt);
+        level_trend(c, idx, n, isfinite(off_sd) ? off_sd : 0.0, work, &level, &zl, &zt);
         const double z = fmax(fabs(zl), fabs(zt));
         if (!out->checked || z > out->z) {
             *out = (ad_at_rest){.checked = 1, .condition = i, .n_at_rest = n, .level_N = level, .z_level = zl,

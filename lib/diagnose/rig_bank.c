@@ -21,7 +21,7 @@ ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void)
     d.final_run = 1;
     d.null_run = 1;
     d.null_strength_runs = 2;
-    d.at_rest_z = 6.0; /* docs/diagnosis.md §6: the at-rest reading of seeds 1-3 (session 21) */
+    d.at_rest_z = 4.0; /* docs/diagnosis.md §6: the at-rest reading of seeds 1-4 (session 21) */
     return d;
 }
 
