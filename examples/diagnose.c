@@ -27,7 +27,7 @@
  *     --null-strength-runs K: DEM runs per condition that search the null's strength for that
  *       judge (default 2; 0: the effect's strength alone, as in session 19)
  *     --at-rest-z Z: the limit of the sensor's check at rest (ad_diagnosis_check_at_rest;
- *       default 6; 0: no check, as in session 20)
+ *       default 4; 0: no check, as in session 20)
  *     --rope-bank: the rope's stiffness emulated over 6 DEM runs per seed, its slack through
  *       the transform (default: the transform alone; docs/diagnosis.md §3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]

@@ -513,14 +513,16 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
  * the strength. On each condition with at least 8 such points, the residual of the final
  * model there (the reading less the fitted sensor) is fitted by a level and a trend in time
  * (gsl_fit_linear), their standard errors inflated for the AR(1) correlation of its scatter
- * (ρ from the lag-1 products, at most 0.9); z_level and z_trend are the level and the slope
- * over them. If the largest |z| over the conditions exceeds z_limit, a verdict EXPLAINED or
+ * (ρ from the lag-1 products, at most 0.9), the level's by the fitted offset's own sd too
+ * (its 95 % interval's half width / 1.96: two estimates of one offset); z_level and z_trend
+ * are the level and the slope over them. If the largest |z| over the conditions exceeds z_limit, a verdict EXPLAINED or
  * AMBIGUOUS that names the sensor (first or second) becomes UNEXPLAINED, the sensor as its
  * partial_effect (refuted_at_rest; the curves stay the fit's): a reading that drifts at rest
  * (a load cell's creep recovering after the pull) or sits away from the offset is physics
- * the sensor does not hold. On the session-20 proof's labs (test scale, seeds 1-3) the largest
- * |z| of 20 offsets explained and 45 nulls is 4.1, every creep's is 8 or more: z_limit 6
- * (ad_rig_diagnosis_def.at_rest_z) is the default of the rig side (docs/diagnosis.md §6).
+ * the sensor does not hold. On the session-21 proof's labs (test scale, seeds 2-4) the 25 true
+ * offsets checked reach |z| 3.3 (a trend), the creep named the sensor 14.9 (its trend) and a
+ * sub-floor delay named it 5.6 (its level): the rig side's default z_limit is 4
+ * (ad_rig_diagnosis_def.at_rest_z; docs/diagnosis.md §6).
  * Nothing is checked (out->checked 0, the summary left alone) for a verdict not naming the
  * sensor or without 8 points at rest. Call it before the DEM re-runs (it reads the fit's final
  * curves). AD_ERR_STATE before run; AD_ERR_INVALID for z_limit not > 0 and finite. */

@@ -90,7 +90,7 @@ typedef struct ad_rig_diagnosis_def {
                                     (ad_diagnosis_strength_secant); the best runs judge. 0: the
                                     effect's strength alone (session 19). After null_run, also
                                     outside the floors' hash */
-    double at_rest_z;            /* 0 or in [1, 1000] (default 6): a verdict naming the sensor
+    double at_rest_z;            /* 0 or in [1, 1000] (default 4): a verdict naming the sensor
                                     is judged by the reading where the model carries no load
                                     (ad_diagnosis_check_at_rest) before any DEM re-run; 0: not
                                     (session 20). Outside the floors' hash too */
