@@ -212,17 +212,24 @@ static ad_diagnosis_def test_def(void)
     return def;
 }
 
-/* Diagnoses rec against the baseline (one seed); returns the summary. */
-static ad_diagnosis *diagnose(const ad_recording *rec, const ad_recording *base, ad_diagnosis_summary *s)
+/* Diagnoses rec against the baseline (one seed) with def; returns the summary. */
+static ad_diagnosis *diagnose_with(const ad_diagnosis_def *def, const ad_recording *rec, const ad_recording *base,
+                                   ad_diagnosis_summary *s)
 {
-    ad_diagnosis_def def = test_def();
     ad_diagnosis *d;
-    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_create(def, &d), AD_OK);
     const ad_recording *seeds[1] = {base};
     ck_assert_msg(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     ck_assert_int_eq(ad_diagnosis_summary_get(d, s), AD_OK);
     return d;
+}
+
+/* The same with the suite's def. */
+static ad_diagnosis *diagnose(const ad_recording *rec, const ad_recording *base, ad_diagnosis_summary *s)
+{
+    const ad_diagnosis_def def = test_def();
+    return diagnose_with(&def, rec, base, s);
 }
 
 /* ---- PELT, noise ---- */
@@ -939,12 +946,7 @@ static ad_diagnosis *at_rest_case(double drift_N, double gain, double offset, ad
     g.rest_drift_N = drift_N;
     g.rest_drift_tau = 5e-3;
     ad_recording *rec = gen_run(&g);
-    ad_diagnosis *d;
-    ck_assert_int_eq(ad_diagnosis_create(&def, &d), AD_OK);
-    const ad_recording *seeds[1] = {base};
-    ck_assert_msg(ad_diagnosis_add_condition(d, "c0", rec, seeds, 1) == AD_OK, "%s", ad_diagnosis_errmsg(d));
-    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
-    ck_assert_int_eq(ad_diagnosis_summary_get(d, s), AD_OK);
+    ad_diagnosis *d = diagnose_with(&def, rec, base, s);
     ad_recording_destroy(rec);
     ad_recording_destroy(base);
     return d;

@@ -114,12 +114,8 @@ ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest
     s->at_rest_z = out->z;
     if (out->z <= z_limit)
         return AD_OK;
-    dg_summary_partial(s, AD_EFFECT_SENSOR);
+    dg_summary_refuted(s, AD_EFFECT_SENSOR);
     s->refuted_at_rest = 1;
-    s->confirmed_by_rerun = 0;
-    s->effect2 = AD_EFFECT_NONE;
-    s->n_params2 = 0;
-    s->loco_conditions = 0;
     snprintf(s->message, sizeof s->message,
              "the sensor fits, but where the model carries no load (%zu samples of %s) the reading is not its "
              "offset and the noise: level %+.3g N from the offset (z %.3g), trend z %.3g, beyond %.3g; physics "

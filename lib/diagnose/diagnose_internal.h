@@ -308,6 +308,9 @@ void dg_summary_take(ad_diagnosis_summary *s, const ad_candidate *c);
 /* the verdict UNEXPLAINED with effect as the partial one: no effect named, no ties, no
    parameters, no advice (select.c) */
 void dg_summary_partial(ad_diagnosis_summary *s, int effect);
+/* a judge refutes the named effect: dg_summary_partial, and no confirmation, second effect or
+   leave-one-out kept (select.c) */
+void dg_summary_refuted(ad_diagnosis_summary *s, int effect);
 /* leave one condition out with effect (select.c): fills s->loco_* */
 ad_status dg_loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */

@@ -192,11 +192,8 @@ static void refute(ad_diagnosis *d, const ad_rescore *rs)
 {
     ad_diagnosis_summary *s = &d->summary;
     const int effect = s->effect;
-    dg_summary_partial(s, effect);
+    dg_summary_refuted(s, effect);
     s->refuted_by_rerun = 1;
-    s->effect2 = AD_EFFECT_NONE;
-    s->n_params2 = 0;
-    s->loco_conditions = 0;
     snprintf(s->message, sizeof s->message,
              "%s fits through its %s (force RMS %.4g N) but the DEM run at its fitted values fits the "
              "recording no better than the calibrated simulation (%.4g N against %.4g N before): the fit "
@@ -305,12 +302,8 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
         return AD_OK;
     const int effect = s->effect;
     const int no_mismatch = !nul.residual_structured;
-    dg_summary_partial(s, effect);
+    dg_summary_refuted(s, effect);
     s->refuted_by_null_run = 1;
-    s->confirmed_by_rerun = 0;
-    s->effect2 = AD_EFFECT_NONE;
-    s->n_params2 = 0;
-    s->loco_conditions = 0;
     if (no_mismatch) {
         s->verdict = AD_VERDICT_NO_MISMATCH;
         s->partial_effect = AD_EFFECT_NONE;

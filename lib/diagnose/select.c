@@ -154,6 +154,15 @@ void dg_summary_partial(ad_diagnosis_summary *s, int effect)
     s->n_tied = s->n_params = 0;
 }
 
+void dg_summary_refuted(ad_diagnosis_summary *s, int effect)
+{
+    dg_summary_partial(s, effect);
+    s->confirmed_by_rerun = 0;
+    s->effect2 = AD_EFFECT_NONE;
+    s->n_params2 = 0;
+    s->loco_conditions = 0;
+}
+
 /* Lists b and its ties in s->tied, and the measurements that would tell them apart. */
 static void list_ties(const ad_diagnosis *d, int b, ad_diagnosis_summary *s)
 {
