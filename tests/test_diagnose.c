@@ -964,6 +964,11 @@ START_TEST(test_sensor_at_rest)
                   "checked %d, %zu points at rest", ar.checked, ar.n_at_rest);
     ck_assert_msg(fabs(ar.z_level) < TOL_AT_REST_Z && fabs(ar.z_trend) < TOL_AT_REST_Z,
                   "a true sensor at rest: level %g N, z %g, trend z %g", ar.level_N, ar.z_level, ar.z_trend);
+    /* the level is the reading at rest less the fitted offset: its standard error holds the
+       fitted offset's sd (its interval's half width / 1.96) */
+    const double off_sd = (s.ci_hi[0] - s.ci_lo[0]) / (2 * 1.959963984540054);
+    ck_assert_msg(off_sd > 0 && fabs(ar.level_N / ar.z_level) >= off_sd * (1 - TOL_EXACT_REL),
+                  "the level's se %g N, the fitted offset's sd %g N", fabs(ar.level_N / ar.z_level), off_sd);
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && !s.refuted_at_rest && s.at_rest_z == ar.z,
                   "after the check: verdict %s, z %g", ad_verdict_name(s.verdict), s.at_rest_z);
