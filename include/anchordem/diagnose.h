@@ -519,10 +519,10 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
  * AMBIGUOUS that names the sensor (first or second) becomes UNEXPLAINED, the sensor as its
  * partial_effect (refuted_at_rest; the curves stay the fit's): a reading that drifts at rest
  * (a load cell's creep recovering after the pull) or sits away from the offset is physics
- * the sensor does not hold. On the session-21 proof's labs (test scale, seeds 2-4) the 25 true
- * offsets checked reach |z| 1.8 in their level and 3.3 in their trend, the creep named the
- * sensor 14.9 (its trend): the rig side's default z_limit is 4 (ad_rig_diagnosis_def.at_rest_z;
- * docs/diagnosis.md §6).
+ * the sensor does not hold. On the session-21 proof's labs (test scale, seeds 2-4) the 22
+ * cases with a true offset checked reach |z| 1.8 in their level and 3.3 in their trend, the
+ * creep named the sensor 14.9 (its trend): the rig side's default z_limit is 4
+ * (ad_rig_diagnosis_def.at_rest_z; docs/diagnosis.md §6).
  * Nothing is checked (out->checked 0, the summary left alone) for a verdict not naming the
  * sensor or without 8 points at rest. Call it before the DEM re-runs (it reads the fit's final
  * curves). AD_ERR_STATE before run; AD_ERR_INVALID for z_limit not > 0 and finite. */
