@@ -69,8 +69,10 @@ ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest
     if ((s->verdict != AD_VERDICT_EXPLAINED && s->verdict != AD_VERDICT_AMBIGUOUS) || !(first || second))
         return AD_OK;
     const double offset = first ? s->params[0] : s->params2[0];
-    /* the fitted offset's sd from its 95 % interval (mapped through the bound: half its width) */
-    const double off_sd = (first ? s->ci_hi[0] - s->ci_lo[0] : s->ci_hi2[0] - s->ci_lo2[0]) / (2.0 * DG_Z95);
+    /* the fitted offset's sd from its 95 % interval (mapped through the bound: half its width;
+       0 where the interval is not finite) */
+    const double off_w = first ? s->ci_hi[0] - s->ci_lo[0] : s->ci_hi2[0] - s->ci_lo2[0];
+    const double off_sd = isfinite(off_w) ? off_w / (2.0 * DG_Z95) : 0.0;
     size_t cap = 0;
     for (int i = 0; i < d->n_cond; i++)
         cap = d->cond[i].n > cap ? d->cond[i].n : cap;
@@ -100,7 +102,7 @@ ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest
         if (n < AT_REST_MIN)
             continue;
         double level, zl, zt;
-        level_trend(c, idx, n, isfinite(off_sd) ? off_sd : 0.0, work, &level, &zl, &zt);
+        level_trend(c, idx, n, off_sd, work, &level, &zl, &zt);
         const double z = fmax(fabs(zl), fabs(zt));
         if (!out->checked || z > out->z) {
             *out = (ad_at_rest){.checked = 1, .condition = i, .n_at_rest = n, .level_N = level, .z_level = zl,
