@@ -56,6 +56,10 @@ typedef struct gen {
     double wave_amp, wave_period;   /* out of the transforms: a smooth wave after the onset */
     double rest_drift_N, rest_drift_tau; /* out of catalogue: the reading relaxes from
                                     −rest_drift_N with τ (a load cell recovering from creep) */
+    double chatter_rel;       /* the model's force × (1 + chatter_rel z), z a unit AR(1) of ρ
+                                 0.95 drawn from chatter_seed: a DEM cast's realisation, nil
+                                 where the model carries no load */
+    unsigned long chatter_seed;
     double t_end;
     size_t n;
     double noise_F, noise_X, noise_A, rho; /* AR(1) noise sd and coefficient */
@@ -143,6 +147,9 @@ static ad_recording *gen_run(const gen *g)
     for (size_t k = 0; k < nf; k++)
         peak = fmax(peak, ff[k]);
     double onset = -1;
+    gsl_rng *cast = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(cast, g->chatter_seed);
+    double zc = 0;
     for (size_t i = 0; i < g->n; i++) {
         const double t = g->t_end * (double)i / (double)(g->n - 1);
         size_t j = (size_t)(t / dtf);
@@ -158,6 +165,10 @@ static ad_recording *gen_run(const gen *g)
         }
         if (onset < 0 && F > 0.05 * peak)
             onset = t;
+        if (g->chatter_rel > 0) {
+            zc = i == 0 ? gsl_ran_gaussian(cast, 1.0) : 0.95 * zc + gsl_ran_gaussian(cast, sqrt(1 - 0.95 * 0.95));
+            F *= 1 + g->chatter_rel * zc;
+        }
         F = g->gain * F + g->offset;
         if (g->clip_frac > 0)
             F = fmin(F, g->clip_frac * peak);
@@ -181,6 +192,7 @@ static ad_recording *gen_run(const gen *g)
         ck_assert_int_eq(ad_recording_append(r, row), AD_OK); /* the first ncol values */
     }
     gsl_rng_free(rng);
+    gsl_rng_free(cast);
     free(tf);
     free(ff);
     free(xf);
@@ -1040,7 +1052,7 @@ static ad_diagnosis *gain_explained_and_confirmed(const ad_recording *rec, const
                   "not judged yet: margin %g", s->null_run_margin_bic);
     ad_rescore rs;
     /* before the effect's re-runs are scored: nothing to judge against */
-    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, &rec, 1, 1.0, &rs), AD_ERR_STATE);
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, &rec, 1, 1.0, 0.0, &rs), AD_ERR_STATE);
     gen same = gen_default();
     same.offset = s->params[0];
     same.gain = s->params[1];
@@ -1075,7 +1087,7 @@ START_TEST(test_judge_by_null_run)
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &same), AD_OK);
     ck_assert_msg(same.verdict == s.verdict && same.effect == s.effect && !isfinite(same.null_run_margin_bic),
                   "the null's re-score changed the verdict: %s", same.message);
-    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&base, 1, 1.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&base, 1, 1.0, 0.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     ck_assert_msg(nr.delta_bic == alone.delta_bic && nr.rms_rerun_N == alone.rms_rerun_N &&
                   nr.strength_scale == alone.strength_scale, "judge %g, alone %g", nr.delta_bic, alone.delta_bic);
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
@@ -1090,14 +1102,14 @@ START_TEST(test_judge_by_null_run)
                   s.rms_null_run_N, s.rms_null_N);
     ck_assert_int_eq(nr.effect, AD_EFFECT_NONE);
     /* the diagnosis keeps the effect's re-score */
-    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&base, 1, 1.0, &nr), AD_ERR_STATE); /* judged */
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&base, 1, 1.0, 0.0, &nr), AD_ERR_STATE); /* judged */
     ad_diagnosis_destroy(d);
     /* (b) */
     gen repro = gen_default();
     repro.gain = g.gain;
     ad_recording *null_run = gen_run(&repro);
     d = gain_explained_and_confirmed(rec, base, 0.0, &s);
-    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, 0.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH && s.refuted_by_null_run && s.effect == AD_EFFECT_NONE &&
                   s.partial_effect == AD_EFFECT_NONE && s.n_params == 0, "a null run as good: verdict %s (%s)",
@@ -1116,21 +1128,166 @@ START_TEST(test_judge_by_null_run)
     repro.wave_period = 0.02;
     null_run = gen_run(&repro);
     d = gain_explained_and_confirmed(rec, base, repro.wave_amp, &s);
-    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, 0.0, &nr) == AD_OK, "%s", ad_diagnosis_errmsg(d));
     ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
     ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_by_null_run && s.partial_effect == AD_EFFECT_SENSOR,
                   "a null run as poor: verdict %s, partial %s (%s)", ad_verdict_name(s.verdict),
                   ad_effect_name(s.partial_effect), s.message);
     ck_assert_int_eq(nr.residual_structured, 1);
     /* bad input */
-    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(NULL, (const ad_recording *const *)&null_run, 1, 1.0, &nr), AD_ERR_NULL);
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(NULL, (const ad_recording *const *)&null_run, 1, 1.0, 0.0, &nr), AD_ERR_NULL);
     ck_assert_int_eq(ad_diagnosis_rescore_null(d, (const ad_recording *const *)&null_run, 1, 1.0, NULL), AD_ERR_NULL);
     ck_assert_int_eq(ad_diagnosis_rescore_null(d, (const ad_recording *const *)&null_run, 2, 1.0, &nr), AD_ERR_INVALID);
-    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, &nr), AD_ERR_STATE); /* not named now */
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, 0.0, &nr), AD_ERR_STATE); /* not named now */
     ad_diagnosis_destroy(d);
     ad_recording_destroy(null_run);
     ad_recording_destroy(rec);
     ad_recording_destroy(base);
+}
+END_TEST
+
+/* The reading at rest judges the null's judge (ad_diagnosis_judge_by_null_run, at_rest_z).
+ * The model's three casts differ by a load-proportional chatter (5 %, ρ 0.95), nil at rest;
+ * the lab is cast 1 read by a sensor of gain 0.9 and offset 1.5 N (noise 0.3 N, ρ 0.5), with
+ * 1 mm of slack (40 samples before contact). The stationary noise model carries the casts'
+ * scatter everywhere, so the likelihood hardly tells the offset from none, while before
+ * contact the reading is the sensor alone: the session-21 proof's seed 4, case 48.
+ * (a) the null's judge alone (at_rest_z 0): cast 1's run through the gain without the
+ *     offset fits as well by the likelihood: refuted, no mismatch;
+ * (b) with at_rest_z 4: that run reads nil before contact where the recording reads the
+ *     offset at many standard errors (level 1.5 N, se ≈ 0.3 √3 / √40 ≈ 0.08 N): it refutes
+ *     nothing, the sensor (whose own reading at rest stands) stays explained;
+ * (c) a reading that relaxes at rest (−3 N, τ 5 ms; the at-rest check of the sensor not made):
+ *     neither the null's run nor the sensor stands at rest: refuted, UNEXPLAINED, never no
+ *     mismatch. */
+typedef struct cast_lab {
+    ad_recording *seeds[3], *rec;
+    ad_diagnosis_def def;
+} cast_lab;
+
+static gen cast_gen(unsigned long cast)
+{
+    gen g = gen_default();
+    g.slack = 1e-3;
+    g.chatter_rel = 0.05;
+    g.chatter_seed = cast;
+    return g;
+}
+
+static void cast_lab_make(double offset, double drift_N, cast_lab *L)
+{
+    for (int k = 0; k < 3; k++) {
+        gen gk = cast_gen((unsigned long)k + 1);
+        L->seeds[k] = gen_run(&gk);
+    }
+    gen g = cast_gen(1);
+    const gen noisy = gen_noisy();
+    g.noise_F = noisy.noise_F;
+    g.noise_X = noisy.noise_X;
+    g.noise_A = noisy.noise_A;
+    g.seed = noisy.seed;
+    g.gain = 0.9;
+    g.offset = offset;
+    g.rest_drift_N = drift_N;
+    g.rest_drift_tau = 5e-3;
+    L->rec = gen_run(&g);
+    L->def = test_def();
+    if (drift_N > 0) {
+        L->def.ljung_box_p = 1e-300;
+        L->def.segment_sigma = 1e3;
+    }
+}
+
+static void cast_lab_free(cast_lab *L)
+{
+    destroy_all(L->seeds, 3);
+    ad_recording_destroy(L->rec);
+}
+
+/* the lab diagnosed on its three casts, the sensor explained and borne out by cast 1's run
+   through the fitted sensor, then judged by cast 1's run through the gain alone */
+static ad_diagnosis *cast_lab_judged(const cast_lab *L, double at_rest_z, ad_rescore *nr, ad_diagnosis_summary *s)
+{
+    ad_diagnosis *d;
+    ck_assert_int_eq(ad_diagnosis_create(&L->def, &d), AD_OK);
+    ck_assert_msg(ad_diagnosis_add_condition(d, "c0", L->rec, (const ad_recording *const *)L->seeds, 3) == AD_OK,
+                  "%s", ad_diagnosis_errmsg(d));
+    ck_assert_msg(ad_diagnosis_run(d) == AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, s), AD_OK);
+    ck_assert_msg(s->verdict == AD_VERDICT_EXPLAINED && s->effect == AD_EFFECT_SENSOR, "verdict %s, effect %s (%s)",
+                  ad_verdict_name(s->verdict), ad_effect_name(s->effect), s->message);
+    gen fitted = cast_gen(1);
+    fitted.offset = s->params[0];
+    fitted.gain = s->params[1];
+    ad_recording *run = gen_run(&fitted);
+    ad_rescore rs;
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ad_recording_destroy(run);
+    gen gain_alone = cast_gen(1);
+    gain_alone.gain = 0.9;
+    ad_recording *null_run = gen_run(&gain_alone);
+    ck_assert_msg(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&null_run, 1, 1.0, at_rest_z, nr) ==
+                  AD_OK, "%s", ad_diagnosis_errmsg(d));
+    ad_recording_destroy(null_run);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, s), AD_OK);
+    return d;
+}
+
+START_TEST(test_null_run_judged_at_rest)
+{
+    cast_lab L;
+    cast_lab_make(1.5, 0.0, &L);
+    ad_rescore nr;
+    ad_diagnosis_summary s;
+    /* (a) */
+    ad_diagnosis *d = cast_lab_judged(&L, 0.0, &nr, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_NO_MISMATCH && s.refuted_by_null_run && !s.null_refuted_at_rest,
+                  "(a) the likelihood alone: verdict %s, margin %g (threshold %g; %s)", ad_verdict_name(s.verdict),
+                  s.null_run_margin_bic, s.threshold, s.message);
+    /* the null's run read at rest all the same: the level is the offset (to its 3 se) */
+    const double se = fabs(nr.at_rest_level_N) / nr.at_rest_z;
+    ck_assert_msg(nr.at_rest_z > 4.0 && fabs(nr.at_rest_level_N - 1.5) < 3 * se && s.null_at_rest_z == nr.at_rest_z,
+                  "(a) at rest: level %g N, z %g", nr.at_rest_level_N, nr.at_rest_z);
+    ad_diagnosis_destroy(d);
+    /* (b) */
+    d = cast_lab_judged(&L, 4.0, &nr, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_SENSOR && !s.refuted_by_null_run &&
+                  s.null_refuted_at_rest, "(b) judged at rest: verdict %s, null refuted at rest %d (%s)",
+                  ad_verdict_name(s.verdict), s.null_refuted_at_rest, s.message);
+    ck_assert_msg(s.null_run_margin_bic <= s.threshold && s.null_at_rest_z > 4.0 && s.at_rest_z <= 4.0,
+                  "(b) margin %g (threshold %g), the null at rest z %g, the sensor's %g", s.null_run_margin_bic,
+                  s.threshold, s.null_at_rest_z, s.at_rest_z);
+    ad_diagnosis_destroy(d);
+    cast_lab_free(&L);
+    /* (c) */
+    cast_lab_make(0.0, 3.0, &L);
+    d = cast_lab_judged(&L, 4.0, &nr, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.refuted_by_null_run && !s.null_refuted_at_rest &&
+                  s.partial_effect == AD_EFFECT_SENSOR, "(c) neither at rest: verdict %s, partial %s (%s)",
+                  ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect), s.message);
+    ck_assert_msg(s.null_at_rest_z > 4.0 && s.at_rest_z > 4.0, "(c) the null at rest z %g, the sensor's %g",
+                  s.null_at_rest_z, s.at_rest_z);
+    ck_assert_ptr_nonnull(strstr(s.message, "neither's"));
+    /* bad input: a limit below 1 is named */
+    ad_diagnosis_destroy(d);
+    d = NULL;
+    ad_diagnosis *e;
+    ck_assert_int_eq(ad_diagnosis_create(&L.def, &e), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_add_condition(e, "c0", L.rec, (const ad_recording *const *)L.seeds, 3), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_run(e), AD_OK);
+    gen fitted = cast_gen(1);
+    ad_recording *run = gen_run(&fitted);
+    ad_rescore rs;
+    ck_assert_int_eq(ad_diagnosis_summary_get(e, &s), AD_OK);
+    if (s.verdict == AD_VERDICT_EXPLAINED)
+        ck_assert_int_eq(ad_diagnosis_confirm(e, (const ad_recording *const *)&run, 1, 1.0, &rs), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(e, (const ad_recording *const *)&run, 1, 1.0, 0.5, &nr),
+                     AD_ERR_INVALID);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(e), "at_rest_z = 0.5; must be 0 or in [1, 1000]"));
+    ad_recording_destroy(run);
+    ad_diagnosis_destroy(e);
+    cast_lab_free(&L);
 }
 END_TEST
 
@@ -2865,6 +3022,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_refute_by_rerun);
     tcase_add_test(fit, test_sensor_at_rest);
     tcase_add_test(fit, test_judge_by_null_run);
+    tcase_add_test(fit, test_null_run_judged_at_rest);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_rope_bank);

@@ -370,6 +370,11 @@ typedef struct ad_diagnosis_summary {
     int refuted_at_rest;         /* by ad_diagnosis_check_at_rest: the sensor named, the reading
                                     at rest not its offset and noise; the verdict UNEXPLAINED,
                                     partial_effect the sensor */
+    double null_at_rest_z;       /* by ad_diagnosis_judge_by_null_run: the null's runs' at_rest_z
+                                    (ad_rescore; NaN: not judged, or not read) */
+    int null_refuted_at_rest;    /* by ad_diagnosis_judge_by_null_run: the null's runs fit as
+                                    well, but the reading at rest refutes them (null_at_rest_z
+                                    beyond the limit) and not the final model: the effect stands */
 } ad_diagnosis_summary;
 ad_status ad_diagnosis_summary_get(const ad_diagnosis *d, ad_diagnosis_summary *out);
 
@@ -458,6 +463,12 @@ typedef struct ad_rescore {
     double ljung_box_p;      /* the re-runs' residual structure, read as the summary's is */
     double max_segment_sigma;
     int residual_structured;
+    double at_rest_z;        /* by ad_diagnosis_rescore_null: the largest |z| of the reading
+                                less the null's runs where those runs and the diagnosis's
+                                final curves carry no load (level and trend, as
+                                ad_diagnosis_check_at_rest reads them; NaN: fewer than 8 such
+                                points, or not a null's re-score) */
+    double at_rest_level_N;  /* that condition's level there, N (NaN as at_rest_z) */
 } ad_rescore;
 ad_status ad_diagnosis_rescore(ad_diagnosis *d, int effect, const ad_recording *const *runs,
                                int n, ad_rescore *out);
@@ -499,12 +510,22 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
  * the fitted strength fits only because the strength is right — the null's run there fits as
  * well. Otherwise the verdict becomes NO_MISMATCH if the null runs leave the residual
  * unstructured (re-tuning explains it), else UNEXPLAINED with the effect as partial_effect;
- * refuted_by_null_run is set and the curves stay the fit's. *out (may be NULL) is the null
+ * refuted_by_null_run is set and the curves stay the fit's.
+ * The reading at rest judges the judge (at_rest_z > 0; 0: not): where the model carries no
+ * load the null's runs predict their own reading, nil, and the sensor its offset. A null's
+ * run that fits as well by the likelihood but whose at_rest_z (ad_rescore) exceeds at_rest_z
+ * is contradicted where the recording shows the instrument alone: it refutes nothing if the
+ * final model stands there (its own |z| at rest, read as ad_diagnosis_check_at_rest reads it,
+ * within at_rest_z; null_refuted_at_rest), and if neither stands the verdict is UNEXPLAINED,
+ * never NO_MISMATCH. The force channel's noise is strongly correlated (ρ ≈ 0.95 at test
+ * scale): whitened, a constant level keeps 5 % of itself per sample, so the likelihood
+ * hardly sees an offset of 3 N that the reading at rest shows at 80 standard errors (the
+ * session-21 proof's seed 4, case 48; docs/diagnosis.md §6). *out (may be NULL) is the null
  * runs' re-score; the diagnosis keeps the effect's. AD_ERR_STATE before run, without a
  * re-score of the effect, for any other verdict, or once judged; AD_ERR_INVALID as
- * ad_diagnosis_rescore. */
+ * ad_diagnosis_rescore, and for at_rest_z not 0 nor in [1, 1000]. */
 ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n,
-                                         double strength, ad_rescore *out);
+                                         double strength, double at_rest_z, ad_rescore *out);
 
 /* The sensor's own signature as the judge of a verdict naming it (catalogue: "the offset
  * shows before contact"). A sensor reads g F + F0: where the model's force is nil (within 1 %

@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include <gsl/gsl_fit.h>
 
@@ -18,15 +19,16 @@
 #define AT_REST_MIN 8      /* samples at rest needed to read the level and the trend */
 #define AT_REST_RHO_MAX 0.9 /* the AR(1) coefficient of the residual there, clamped */
 
-/* z of the level and of the trend of the residual r at the n rest points idx of condition c:
- * least squares on a + b (t − t̄) (gsl_fit_linear), the residual's σ from its scatter about
- * the line and ρ from its lag-1 products over consecutive grid points, the variances of a
- * and b inflated by the AR(1) factor (1 + ρ)/(1 − ρ). The level is the reading at rest less
- * the fitted offset, two estimates of one offset: its variance adds the fitted offset's,
- * off_sd² (a fit whose offset is loose, its interval ±1.6 N, is not contradicted by a level
- * 0.27 N away: the session-21 proof's seed 4, case 48, a true offset of 3.17 N). */
-static void level_trend(const dg_cond *c, const size_t *idx, size_t n, double off_sd, double *work, double *level,
-                        double *z_level, double *z_trend)
+/* z of the level and of the trend of the residual r = y − ref at the n rest points idx of
+ * condition c: least squares on a + b (t − t̄) (gsl_fit_linear), the residual's σ from its
+ * scatter about the line and ρ from its lag-1 products over consecutive grid points, the
+ * variances of a and b inflated by the AR(1) factor (1 + ρ)/(1 − ρ). For the sensor the
+ * level is the reading at rest less the fitted offset, two estimates of one offset: its
+ * variance adds the fitted offset's, off_sd² (a fit whose offset is loose, its interval
+ * ±1.6 N, is not contradicted by a level 0.27 N away: the session-21 proof's seed 4, case
+ * 48, a true offset of 3.17 N). */
+static void level_trend(const dg_cond *c, const double *ref, const size_t *idx, size_t n, double off_sd,
+                        double *work, double *level, double *z_level, double *z_trend)
 {
     double *t = work, *r = work + n;
     double tm = 0;
@@ -34,7 +36,7 @@ static void level_trend(const dg_cond *c, const size_t *idx, size_t n, double of
         tm += c->tg[idx[k]] / (double)n;
     for (size_t k = 0; k < n; k++) {
         t[k] = c->tg[idx[k]] - tm;
-        r[k] = c->y[DG_F][idx[k]] - c->final_g[DG_F][idx[k]];
+        r[k] = c->y[DG_F][idx[k]] - ref[idx[k]];
     }
     double a, b, c00, c01, c11, sumsq;
     gsl_fit_linear(t, 1, r, 1, n, &a, &b, &c00, &c01, &c11, &sumsq);
@@ -54,6 +56,82 @@ static void level_trend(const dg_cond *c, const size_t *idx, size_t n, double of
     *z_trend = sb > 0 ? b / sb : 0.0;
 }
 
+/* at rest on curve f about its level f0: |f − f0| within AT_REST_FRAC of its peak there and
+ * at the AT_REST_MARGIN grid points on either side; mask[j] cleared where it is not */
+static void keep_at_rest(const double *f, double f0, size_t n, unsigned char *mask)
+{
+    double peak = 0;
+    for (size_t j = 0; j < n; j++)
+        peak = fmax(peak, fabs(f[j] - f0));
+    for (size_t j = 0; j < n; j++) {
+        const size_t lo = j >= AT_REST_MARGIN ? j - AT_REST_MARGIN : 0;
+        const size_t hi = j + AT_REST_MARGIN < n ? j + AT_REST_MARGIN : n - 1;
+        for (size_t k = lo; k <= hi && mask[j]; k++)
+            mask[j] = fabs(f[k] - f0) <= AT_REST_FRAC * peak;
+    }
+}
+
+ad_status dg_at_rest(ad_diagnosis *d, double *const *ref, double ref_level, double *const *also,
+                     double also_level, double off_sd, ad_at_rest *out)
+{
+    *out = (ad_at_rest){.condition = -1, .level_N = NAN, .z_level = NAN, .z_trend = NAN, .z = NAN};
+    size_t cap = 0;
+    for (int i = 0; i < d->n_cond; i++)
+        cap = d->cond[i].n > cap ? d->cond[i].n : cap;
+    size_t *idx = malloc(cap * sizeof *idx);
+    double *work = malloc(2 * cap * sizeof *work);
+    unsigned char *mask = malloc(cap);
+    if (!idx || !work || !mask) {
+        free(idx);
+        free(work);
+        free(mask);
+        return ad_fail(&d->err, AD_ERR_NOMEM, "the reading at rest: out of memory for %zu points", cap);
+    }
+    for (int i = 0; i < d->n_cond; i++) {
+        const dg_cond *c = &d->cond[i];
+        memset(mask, 1, c->n);
+        keep_at_rest(ref[i], ref_level, c->n, mask);
+        if (also)
+            keep_at_rest(also[i], also_level, c->n, mask);
+        size_t n = 0;
+        for (size_t j = 0; j < c->n; j++)
+            if (mask[j])
+                idx[n++] = j;
+        if (n < AT_REST_MIN)
+            continue;
+        double level, zl, zt;
+        level_trend(c, ref[i], idx, n, off_sd, work, &level, &zl, &zt);
+        const double z = fmax(fabs(zl), fabs(zt));
+        if (!out->checked || z > out->z) {
+            *out = (ad_at_rest){.checked = 1, .condition = i, .n_at_rest = n, .level_N = level, .z_level = zl,
+                                .z_trend = zt, .z = z};
+        }
+    }
+    free(idx);
+    free(work);
+    free(mask);
+    return AD_OK;
+}
+
+double dg_sensor_offset(const ad_diagnosis_summary *s)
+{
+    return s->effect == AD_EFFECT_SENSOR ? s->params[0] : s->effect2 == AD_EFFECT_SENSOR ? s->params2[0] : 0.0;
+}
+
+ad_status dg_final_at_rest(ad_diagnosis *d, ad_at_rest *out)
+{
+    const ad_diagnosis_summary *s = &d->summary;
+    const int first = s->effect == AD_EFFECT_SENSOR, second = s->effect2 == AD_EFFECT_SENSOR;
+    /* the fitted offset's sd from its 95 % interval (mapped through the bound: half its width;
+       0 where the interval is not finite, or no sensor is named) */
+    const double off_w = first ? s->ci_hi[0] - s->ci_lo[0] : second ? s->ci_hi2[0] - s->ci_lo2[0] : NAN;
+    const double off_sd = isfinite(off_w) ? off_w / (2.0 * DG_Z95) : 0.0;
+    double *fin[DG_MAX_CONDITIONS];
+    for (int i = 0; i < d->n_cond; i++)
+        fin[i] = d->cond[i].final_g[DG_F];
+    return dg_at_rest(d, fin, dg_sensor_offset(s), NULL, 0.0, off_sd, out);
+}
+
 ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest *out)
 {
     if (!d || !out)
@@ -68,49 +146,7 @@ ad_status ad_diagnosis_check_at_rest(ad_diagnosis *d, double z_limit, ad_at_rest
     const int first = s->effect == AD_EFFECT_SENSOR, second = s->effect2 == AD_EFFECT_SENSOR;
     if ((s->verdict != AD_VERDICT_EXPLAINED && s->verdict != AD_VERDICT_AMBIGUOUS) || !(first || second))
         return AD_OK;
-    const double offset = first ? s->params[0] : s->params2[0];
-    /* the fitted offset's sd from its 95 % interval (mapped through the bound: half its width;
-       0 where the interval is not finite) */
-    const double off_w = first ? s->ci_hi[0] - s->ci_lo[0] : s->ci_hi2[0] - s->ci_lo2[0];
-    const double off_sd = isfinite(off_w) ? off_w / (2.0 * DG_Z95) : 0.0;
-    size_t cap = 0;
-    for (int i = 0; i < d->n_cond; i++)
-        cap = d->cond[i].n > cap ? d->cond[i].n : cap;
-    size_t *idx = malloc(cap * sizeof *idx);
-    double *work = malloc(2 * cap * sizeof *work);
-    if (!idx || !work) {
-        free(idx);
-        free(work);
-        return ad_fail(&d->err, AD_ERR_NOMEM, "ad_diagnosis_check_at_rest: out of memory for %zu points", cap);
-    }
-    for (int i = 0; i < d->n_cond; i++) {
-        const dg_cond *c = &d->cond[i];
-        const double *f = c->final_g[DG_F];
-        double peak = 0;
-        for (size_t j = 0; j < c->n; j++)
-            peak = fmax(peak, fabs(f[j] - offset));
-        size_t n = 0;
-        for (size_t j = 0; j < c->n; j++) {
-            const size_t lo = j >= AT_REST_MARGIN ? j - AT_REST_MARGIN : 0;
-            const size_t hi = j + AT_REST_MARGIN < c->n ? j + AT_REST_MARGIN : c->n - 1;
-            int rest = 1;
-            for (size_t k = lo; k <= hi && rest; k++)
-                rest = fabs(f[k] - offset) <= AT_REST_FRAC * peak;
-            if (rest)
-                idx[n++] = j;
-        }
-        if (n < AT_REST_MIN)
-            continue;
-        double level, zl, zt;
-        level_trend(c, idx, n, off_sd, work, &level, &zl, &zt);
-        const double z = fmax(fabs(zl), fabs(zt));
-        if (!out->checked || z > out->z) {
-            *out = (ad_at_rest){.checked = 1, .condition = i, .n_at_rest = n, .level_N = level, .z_level = zl,
-                                .z_trend = zt, .z = z};
-        }
-    }
-    free(idx);
-    free(work);
+    AD_TRY(dg_final_at_rest(d, out));
     if (!out->checked)
         return AD_OK;
     s->at_rest_z = out->z;

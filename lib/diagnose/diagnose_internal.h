@@ -311,6 +311,15 @@ void dg_summary_partial(ad_diagnosis_summary *s, int effect);
 /* a judge refutes the named effect: dg_summary_partial, and no confirmation, second effect or
    leave-one-out kept (select.c) */
 void dg_summary_refuted(ad_diagnosis_summary *s, int effect);
+/* The reading at rest (at_rest.c; docs/diagnosis.md §6): the level and trend z of y − ref[i]
+ * where ref[i] is at rest about ref_level (and, unless also is NULL, also[i] about also_level
+ * too), the worst condition with 8 points into *out (out->checked 0: none); the level's
+ * variance adds off_sd². The sensor's fitted offset where the summary names it (first or
+ * second), else 0; the final curves judged so (the sensor's offset sd added where named). */
+ad_status dg_at_rest(ad_diagnosis *d, double *const *ref, double ref_level, double *const *also,
+                     double also_level, double off_sd, ad_at_rest *out);
+double dg_sensor_offset(const ad_diagnosis_summary *s);
+ad_status dg_final_at_rest(ad_diagnosis *d, ad_at_rest *out);
 /* leave one condition out with effect (select.c): fills s->loco_* */
 ad_status dg_loco(ad_diagnosis *d, int effect, ad_diagnosis_summary *s);
 /* The candidate record of a fit (BIC with d->n_eff, CI test, identifiability). */

@@ -135,6 +135,8 @@ static ad_status rescore_on(ad_diagnosis *d, int k, const ad_recording *const *r
             out->ljung_box_p = lb;
             out->max_segment_sigma = seg;
             out->residual_structured = lb < d->def.ljung_box_p || seg > d->def.segment_sigma;
+            out->at_rest_z = NAN;
+            out->at_rest_level_N = NAN;
             d->rescore = *out;
             d->rescored = 1;
         }
@@ -268,14 +270,27 @@ ad_status ad_diagnosis_rescore_null(ad_diagnosis *d, const ad_recording *const *
     const int kept_flag = d->rescored;
     final_curves was;
     AD_TRY(rescore_on(d, 0, runs, n, strength, &was, out));
+    /* the reading at rest against the null's runs (its final curves now), where the
+       diagnosis's own final curves (in was) carry no load too */
+    double *nul[DG_MAX_CONDITIONS], *fin[DG_MAX_CONDITIONS];
+    for (int i = 0; i < d->n_cond; i++) {
+        nul[i] = d->cond[i].final_g[DG_F];
+        fin[i] = was.g[i][DG_F];
+    }
+    ad_at_rest ar;
+    ad_status st = dg_at_rest(d, nul, 0.0, fin, dg_sensor_offset(&d->summary), 0.0, &ar);
     final_put_back(d, &was);
+    if (st != AD_OK)
+        return st;
+    out->at_rest_z = ar.checked ? ar.z : NAN;
+    out->at_rest_level_N = ar.checked ? ar.level_N : NAN;
     d->rescore = kept;
     d->rescored = kept_flag;
     return AD_OK;
 }
 
 ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n, double strength,
-                                         ad_rescore *out)
+                                         double at_rest_z, ad_rescore *out)
 {
     if (!d || !runs)
         return ad_fail(d ? &d->err : NULL, AD_ERR_NULL, "ad_diagnosis_judge_by_null_run: NULL argument");
@@ -287,6 +302,9 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
         return ad_fail(&d->err, AD_ERR_STATE,
                        "ad_diagnosis_judge_by_null_run: needs an explained or ambiguous verdict whose effect's "
                        "DEM re-runs were scored (ad_diagnosis_confirm or ad_diagnosis_rescore_at), not judged yet");
+    if (!(at_rest_z == 0 || (at_rest_z >= 1 && at_rest_z <= 1000)))
+        return ad_fail(&d->err, AD_ERR_INVALID,
+                       "ad_diagnosis_judge_by_null_run: at_rest_z = %g; must be 0 or in [1, 1000]", at_rest_z);
     /* the null's re-score, the effect's kept as the diagnosis's */
     const ad_rescore eff = d->rescore;
     ad_rescore nul;
@@ -298,10 +316,25 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
     s->null_run_margin_bic = eff.delta_bic - nul.delta_bic;
     s->rms_null_run_N = nul.rms_rerun_N;
     s->null_run_strength = strength;
+    s->null_at_rest_z = nul.at_rest_z;
     if (s->null_run_margin_bic > s->threshold)
         return AD_OK;
+    /* the reading at rest judges the judge: a null run it refutes refutes nothing the final
+       model explains there */
+    int at_rest_neither = 0;
+    if (at_rest_z > 0 && nul.at_rest_z > at_rest_z) {
+        ad_at_rest fin;
+        AD_TRY(dg_final_at_rest(d, &fin));
+        if (fin.checked && !isfinite(s->at_rest_z))
+            s->at_rest_z = fin.z;
+        if (fin.checked && fin.z <= at_rest_z) {
+            s->null_refuted_at_rest = 1;
+            return AD_OK;
+        }
+        at_rest_neither = 1;
+    }
     const int effect = s->effect;
-    const int no_mismatch = !nul.residual_structured;
+    const int no_mismatch = !nul.residual_structured && !at_rest_neither;
     dg_summary_refuted(s, effect);
     s->refuted_by_null_run = 1;
     if (no_mismatch) {
@@ -315,6 +348,8 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
              ad_effect_name(effect), eff.rms_rerun_N, strength, nul.rms_rerun_N, s->null_run_margin_bic,
              s->threshold, no_mismatch ? "the recording" : "as much",
              no_mismatch ? "no mismatch (the null run's residual is at the noise level)"
-                         : "the residual it leaves is structured: not explained by the catalogue");
+             : at_rest_neither ? "but where the model carries no load the reading is neither's: not explained by "
+                                 "the catalogue"
+                               : "the residual it leaves is structured: not explained by the catalogue");
     return AD_OK;
 }

@@ -437,12 +437,14 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
             if (st == AD_OK)
                 st = null_search(d, g, rigs, banks, casts, n, strength, c0.strength_scale, nulls, &s_null);
             if (st == AD_OK)
-                st = ad_diagnosis_judge_by_null_run(g, (const ad_recording *const *)nulls, n, s_null, NULL);
+                st = ad_diagnosis_judge_by_null_run(g, (const ad_recording *const *)nulls, n, s_null, d->at_rest_z, NULL);
             if (st == AD_OK && d->log && ad_diagnosis_summary_get(g, &now) == AD_OK) {
                 char line[512];
                 snprintf(line, sizeof line, "diagnosis: the null's DEM run at bond strength x %.4g: force RMS %.4g N, "
-                         "the effect's margin ΔBIC %.4g (threshold %.4g): %s", s_null, now.rms_null_run_N,
-                         now.null_run_margin_bic, now.threshold, now.refuted_by_null_run ? "refuted" : "stands");
+                         "the effect's margin ΔBIC %.4g (threshold %.4g), at rest z %.3g: %s", s_null,
+                         now.rms_null_run_N, now.null_run_margin_bic, now.threshold, now.null_at_rest_z,
+                         now.refuted_by_null_run ? "refuted"
+                         : now.null_refuted_at_rest ? "stands (the null refuted at rest)" : "stands");
 #pragma omp critical(ad_rig_log)
                 d->log(line, d->user);
             }

@@ -289,6 +289,7 @@ ad_status dg_select(ad_diagnosis *d)
     s->rms_null_run_N = NAN;
     s->null_run_strength = NAN;
     s->at_rest_z = NAN;
+    s->null_at_rest_z = NAN;
     /* acceptance: ΔBIC beyond the threshold, CI excluding the null, a feature moved */
     int best = -1;
     for (int k = 1; k < d->n_cand; k++) {
