@@ -26,8 +26,9 @@
  *       judge a named effect by (the default since session 19: ad_diagnosis_judge_by_null_run)
  *     --null-strength-runs K: DEM runs per condition that search the null's strength for that
  *       judge (default 2; 0: the effect's strength alone, as in session 19)
- *     --at-rest-z Z: the limit of the sensor's check at rest (ad_diagnosis_check_at_rest;
- *       default 4; 0: no check, as in session 20)
+ *     --at-rest-z Z: the limit of the sensor's check at rest (ad_diagnosis_check_at_rest)
+ *       and of the null's run there (ad_diagnosis_judge_by_null_run); default 4; 0: neither,
+ *       as in session 20
  *     --rope-bank: the rope's stiffness emulated over 6 DEM runs per seed, its slack through
  *       the transform (default: the transform alone; docs/diagnosis.md §3)
  *   diagnose --prove [--scale test|demo] [--cases N] [--seed S] [--out DIR] [--seeds N]

@@ -92,7 +92,9 @@ typedef struct ad_rig_diagnosis_def {
                                     outside the floors' hash */
     double at_rest_z;            /* 0 or in [1, 1000] (default 4): a verdict naming the sensor
                                     is judged by the reading where the model carries no load
-                                    (ad_diagnosis_check_at_rest) before any DEM re-run; 0: not
+                                    (ad_diagnosis_check_at_rest) before any DEM re-run, and the
+                                    null's run is judged there before it refutes an effect
+                                    (ad_diagnosis_judge_by_null_run; session 22); 0: neither
                                     (session 20). Outside the floors' hash too */
 } ad_rig_diagnosis_def;
 ad_rig_diagnosis_def ad_rig_diagnosis_def_default(void);
@@ -301,6 +303,8 @@ typedef struct ad_rig_proof_report {
                                         at the same strength, fitted as well (the null's judge) */
     int refuted_at_rest;             /* cases whose named sensor the reading at rest refuted
                                         (ad_diagnosis_check_at_rest) */
+    int null_refuted_at_rest;        /* cases whose null's run the reading at rest overruled: it
+                                        fit as well, and refuted nothing (session 22) */
     double rms_before_median_N, rms_after_median_N; /* over the explained cases */
     double seconds;                  /* wall time of the whole proof */
     char answers_hash[20];           /* FNV-1a 64-bit hash of answers.csv (hex), printed

@@ -872,6 +872,7 @@ ad_status ad_rig_prove(const ad_rig_proof_def *def, const ad_material_record *so
         rep->refuted_by_rerun += s->refuted_by_rerun;
         rep->refuted_by_null_run += s->refuted_by_null_run;
         rep->refuted_at_rest += s->refuted_at_rest;
+        rep->null_refuted_at_rest += s->null_refuted_at_rest;
         if (s->verdict == AD_VERDICT_EXPLAINED) {
             before[n_expl] = s->rms_before_N;
             after[n_expl++] = fin[i].effect >= 0 ? fin[i].rms_rerun_N : s->rms_after_N;

@@ -44,6 +44,7 @@ void ad_rig_proof_print(const ad_rig_proof_report *r, FILE *f)
     fprintf(f, "refuted_by_rerun_cases: %d\n", r->refuted_by_rerun);
     fprintf(f, "refuted_by_null_run_cases: %d\n", r->refuted_by_null_run);
     fprintf(f, "refuted_at_rest_cases: %d\n", r->refuted_at_rest);
+    fprintf(f, "null_refuted_at_rest_cases: %d\n", r->null_refuted_at_rest);
     fprintf(f, "emulator_noise_scale: %.4g\n", r->emulator_noise_scale);
     fprintf(f, "rms_before_median_N: %.4g\n", r->rms_before_median_N);
     fprintf(f, "rms_after_median_N: %.4g\n", r->rms_after_median_N);
@@ -225,7 +226,7 @@ ad_status pv_write_report(const ad_rig_proof_def *d, const char *dir, const ad_r
         char null_run[64] = "—";
         if (isfinite(s->rms_null_run_N))
             snprintf(null_run, sizeof null_run, "%.4g at x %.4g%s", s->rms_null_run_N, s->null_run_strength,
-                     s->refuted_by_null_run ? " (refutes)" : "");
+                     s->refuted_by_null_run ? " (refutes)" : s->null_refuted_at_rest ? " (overruled at rest)" : "");
         fprintf(f, "| %d | %s | %s | %s | %.2g | %.3f | %s | %s | %.4g | %.4g | %s | %s |\n", i, kind_name[c->kind],
                 truth, planted, c->kind == PV_SINGLE || c->kind == PV_PAIR ? c->strength[0] : 0.0, c->theta,
                 verdict_label(s->verdict, s->effect), est, s->rms_before_N, s->rms_after_N, rerun, null_run);

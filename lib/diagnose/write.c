@@ -191,10 +191,16 @@ static void write_md(const ad_diagnosis *d, FILE *f)
         fprintf(f, "\nThe model's DEM run without the effect, its bonds x %.5g (the effect's "
                    "strength, or the null's searched in DEM): force RMS %.4g N; the effect's margin over it ΔBIC %.4g (threshold %.4g)%s.\n",
                 s->null_run_strength, s->rms_null_run_N, s->null_run_margin_bic, s->threshold,
-                s->refuted_by_null_run ? ": re-tuning in DEM does as well, so the effect is not taken" : ": it stands");
+                s->refuted_by_null_run ? ": re-tuning in DEM does as well, so the effect is not taken"
+                : s->null_refuted_at_rest ? ": it fits as well, but where the model carries no load its reading is "
+                                            "not the recording's, so it refutes nothing and the effect stands"
+                                          : ": it stands");
+    if (isfinite(s->null_at_rest_z))
+        fprintf(f, "\nThat run at rest (the recording less its reading, where it and the final model carry no "
+                   "load): the largest |z| of the level and the trend %.3g.\n", s->null_at_rest_z);
     if (isfinite(s->at_rest_z))
-        fprintf(f, "\nThe sensor at rest (where the model carries no load, the reading is its offset and the "
-                   "noise alone): the largest |z| of the level and the trend there %.3g%s.\n",
+        fprintf(f, "\nThe final model at rest (where the model carries no load, the reading is the sensor's "
+                   "offset and its noise alone): the largest |z| of the level and the trend there %.3g%s.\n",
                 s->at_rest_z, s->refuted_at_rest ? ": beyond the limit, so the sensor is not taken" : "");
     fprintf(f, "\n## Curves\n\n");
     for (int i = 0; i < d->n_cond; i++)
