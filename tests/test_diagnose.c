@@ -1234,6 +1234,69 @@ static ad_diagnosis *cast_lab_judged(const cast_lab *L, double at_rest_z, ad_res
     return d;
 }
 
+/* An instrument's transform is exact, but on a baseline of another cast the structure it
+ * leaves is the casts' difference: a delay of 0.5 ms read on cast 1 (chatter 5 %, ρ 0.95),
+ * diagnosed against cast 2 alone, is accepted and leaves structure (UNEXPLAINED, the delay
+ * partial). Cast 1's run read through the fitted delay (the null's DEM run at the fitted
+ * strength, on the rig side) has no such structure: ad_diagnosis_confirm explains it, the
+ * delay within the issue's 15 %. A sensor refuted at rest is not confirmed (AD_ERR_STATE). */
+START_TEST(test_instrument_partial_confirmed)
+{
+    gen gb = cast_gen(2);
+    gb.chatter_rel = 0.01;
+    ad_recording *base = gen_run(&gb);
+    gen g = cast_gen(1);
+    const gen noisy = gen_noisy();
+    g.chatter_rel = gb.chatter_rel;
+    g.noise_F = noisy.noise_F;
+    g.noise_X = noisy.noise_X;
+    g.noise_A = noisy.noise_A;
+    g.seed = noisy.seed;
+    g.delay = 1e-3;
+    ad_recording *rec = gen_run(&g);
+    ad_diagnosis_summary s;
+    ad_diagnosis *d = diagnose(rec, base, &s);
+    ck_assert_msg(s.verdict == AD_VERDICT_UNEXPLAINED && s.partial_effect == AD_EFFECT_DELAY && s.residual_structured,
+                  "on cast 2: verdict %s, partial %s (%s)", ad_verdict_name(s.verdict), ad_effect_name(s.partial_effect),
+                  s.message);
+    ad_candidate c;
+    int k = 0;
+    while (ad_diagnosis_candidate_get(d, k, &c) == AD_OK && c.effect != AD_EFFECT_DELAY)
+        k++;
+    ck_assert_int_eq(c.effect, AD_EFFECT_DELAY);
+    gen rerun = cast_gen(1);
+    rerun.chatter_rel = gb.chatter_rel;
+    rerun.delay = c.params[0];
+    ad_recording *run = gen_run(&rerun);
+    ad_rescore rs;
+    ck_assert_msg(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs) == AD_OK, "%s",
+                  ad_diagnosis_errmsg(d));
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.verdict == AD_VERDICT_EXPLAINED && s.effect == AD_EFFECT_DELAY && s.confirmed_by_rerun &&
+                  !rs.residual_structured, "on cast 1's run: verdict %s (%s)", ad_verdict_name(s.verdict), s.message);
+    /* the delay is the one fitted on cast 2 (0.90 ms: the casts' difference shifts it, and its
+       interval, ±0.03 ms, does not hold the truth): within the issue's 15 % all the same */
+    ck_assert_msg(fabs(s.params[0] / g.delay - 1) < TOL_PARAM_REL, "delay %g s [%g, %g], true %g s",
+                  s.params[0], s.ci_lo[0], s.ci_hi[0], g.delay);
+    ad_recording_destroy(run);
+    ad_diagnosis_destroy(d);
+    ad_recording_destroy(rec);
+    ad_recording_destroy(base);
+    /* refuted at rest: nothing for a re-run to confirm */
+    d = at_rest_case(3.0, 0.9, 0.0, &s);
+    ad_at_rest ar;
+    ck_assert_int_eq(ad_diagnosis_check_at_rest(d, 4.0, &ar), AD_OK);
+    ck_assert_int_eq(ad_diagnosis_summary_get(d, &s), AD_OK);
+    ck_assert_msg(s.refuted_at_rest && s.partial_effect == AD_EFFECT_SENSOR, "drift: %s", s.message);
+    gen plain = gen_default();
+    run = gen_run(&plain);
+    ck_assert_int_eq(ad_diagnosis_confirm(d, (const ad_recording *const *)&run, 1, 1.0, &rs), AD_ERR_STATE);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "refuted at rest"));
+    ad_recording_destroy(run);
+    ad_diagnosis_destroy(d);
+}
+END_TEST
+
 START_TEST(test_null_run_judged_at_rest)
 {
     cast_lab L;
@@ -3023,6 +3086,7 @@ Suite *suite_diagnose(void)
     tcase_add_test(fit, test_sensor_at_rest);
     tcase_add_test(fit, test_judge_by_null_run);
     tcase_add_test(fit, test_null_run_judged_at_rest);
+    tcase_add_test(fit, test_instrument_partial_confirmed);
     tcase_add_test(fit, test_mismatch_map);
     tcase_add_test(fit, test_emulator_site_strength);
     tcase_add_test(fit, test_rope_bank);

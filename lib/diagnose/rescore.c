@@ -213,11 +213,12 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
         return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: call ad_diagnosis_run first");
     ad_diagnosis_summary *s = &d->summary;
     const int judge_explained = s->verdict == AD_VERDICT_EXPLAINED && !s->confirmed_by_rerun;
-    if (!judge_explained && (s->verdict != AD_VERDICT_UNEXPLAINED || s->partial_effect < 0 || s->refuted_by_rerun))
+    if (!judge_explained && (s->verdict != AD_VERDICT_UNEXPLAINED || s->partial_effect < 0 || s->refuted_by_rerun ||
+                             s->refuted_at_rest || s->refuted_by_null_run))
         return ad_fail(&d->err, AD_ERR_STATE,
                        "ad_diagnosis_confirm: the verdict holds no effect for a DEM re-run to judge (neither "
                        "explained through a transform or emulator, nor an accepted candidate that left "
-                       "structure; or judged already)");
+                       "structure; or judged already, or refuted at rest or by the null's run)");
     const int k = candidate_index(d, judge_explained ? s->effect : s->partial_effect);
     if (k < 0)
         return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_confirm: the effect is not a candidate");

@@ -140,6 +140,27 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
 }
 
 /* The null's DEM runs at the strength, one per condition, those not made yet. */
+/* The named sensor judged at rest (ad_diagnosis_check_at_rest), the line logged; *s read
+ * again after it. */
+static ad_status judge_at_rest(const ad_rig_diagnosis_def *d, ad_diagnosis *g, const char *const *names,
+                               ad_diagnosis_summary *s)
+{
+    if (!(d->at_rest_z > 0))
+        return AD_OK;
+    ad_at_rest ar;
+    AD_TRY(ad_diagnosis_check_at_rest(g, d->at_rest_z, &ar));
+    if (ar.checked && d->log) {
+        char line[512];
+        snprintf(line, sizeof line, "diagnosis: the sensor at rest (%zu points of %s): level %+.4g N from its offset, "
+                 "z %.3g, trend z %.3g (limit %.3g): %s", ar.n_at_rest, names && names[ar.condition] ?
+                 names[ar.condition] : "a condition", ar.level_N, ar.z_level, ar.z_trend, d->at_rest_z,
+                 ar.z > d->at_rest_z ? "refuted" : "stands");
+#pragma omp critical(ad_rig_log)
+        d->log(line, d->user);
+    }
+    return ad_diagnosis_summary_get(g, s);
+}
+
 static ad_status null_runs(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs, const ad_rig_bank *banks,
                            const int *casts, int n, double strength, ad_recording **nulls)
 {
@@ -370,27 +391,18 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         st = ad_diagnosis_summary_get(g, &s);
     /* the sensor named: its own signature, the reading where the model carries no load,
        judges first (no DEM run: a refuted instrument has nothing to re-run) */
-    if (st == AD_OK && d->at_rest_z > 0) {
-        ad_at_rest ar;
-        st = ad_diagnosis_check_at_rest(g, d->at_rest_z, &ar);
-        if (st == AD_OK && ar.checked && d->log) {
-            char line[512];
-            snprintf(line, sizeof line, "diagnosis: the sensor at rest (%zu points of %s): level %+.4g N from its offset, "
-                     "z %.3g, trend z %.3g (limit %.3g): %s", ar.n_at_rest, names && names[ar.condition] ?
-                     names[ar.condition] : "a condition", ar.level_N, ar.z_level, ar.z_trend, d->at_rest_z,
-                     ar.z > d->at_rest_z ? "refuted" : "stands");
-#pragma omp critical(ad_rig_log)
-            d->log(line, d->user);
-        }
-        if (st == AD_OK)
-            st = ad_diagnosis_summary_get(g, &s);
-    }
+    if (st == AD_OK)
+        st = judge_at_rest(d, g, names, &s);
     /* the DEM run at the fitted values judges: an explained effect (the fit must improve in
-       DEM too), and an accepted simulator option whose transform leaves structure (the
-       instrument's transforms are exact: nothing to judge there); an ambiguous verdict's best
-       is re-scored only */
+       DEM too), and an accepted effect whose transform leaves structure; an ambiguous
+       verdict's best is re-scored only. The instrument's transforms are exact, but on the
+       baseline the structure they leave may be the strength emulator's realisation error
+       (the session-21 proof's seed 4, case 30: a delay fitted at its true 0.689 ms, the force
+       RMS 14 N): with the null's judge they are applied to the null's DEM run at the fitted
+       strength, which has none. A sensor refuted at rest has nothing to re-run. */
+    const int judged_in_dem = d->null_run && s.strength_banked;
     const int partial = st == AD_OK && s.verdict == AD_VERDICT_UNEXPLAINED && s.partial_effect >= 0 &&
-                                !instrument(s.partial_effect)
+                                !s.refuted_at_rest && (!instrument(s.partial_effect) || judged_in_dem)
                             ? s.partial_effect : AD_EFFECT_NONE;
     const int chosen = st == AD_OK && (s.verdict == AD_VERDICT_EXPLAINED || s.verdict == AD_VERDICT_AMBIGUOUS)
                            ? s.effect : partial;
@@ -405,7 +417,7 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         /* the fitted strength where it is a bond-strength factor (strength banks); the
            instrument's "runs" are the baseline's at the calibrated strength, or with the
            null's judge the null's DEM runs at the fitted strength with the sensor applied */
-        const int judge = d->null_run && s.strength_banked && idx >= 0;
+        const int judge = judged_in_dem && idx >= 0;
         const double strength =
             idx >= 0 && s.strength_banked && (judge || !instrument(chosen)) ? c.strength_scale : 1.0;
         ad_recording *runs[64] = {0}, *nulls[64] = {0};
@@ -425,6 +437,9 @@ ad_status ad_rig_diagnose(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs,
         ad_diagnosis_summary now;
         if (st == AD_OK && judge)
             st = ad_diagnosis_summary_get(g, &now);
+        /* a sensor the DEM run confirmed is judged at rest as one named at first */
+        if (st == AD_OK && judge && now.confirmed_by_rerun && s.verdict == AD_VERDICT_UNEXPLAINED)
+            st = judge_at_rest(d, g, names, &now);
         if (st == AD_OK && judge && (now.verdict == AD_VERDICT_EXPLAINED || now.verdict == AD_VERDICT_AMBIGUOUS)) {
             /* the null's runs at the effect's strength, then at the null's own searched in DEM
                from there (null_search); the effect keeps its fitted strength (the instrument's
