@@ -492,7 +492,11 @@ ad_status ad_diagnosis_rescore_at(ad_diagnosis *d, int effect, const ad_recordin
  *   if the re-runs' residual is unstructured, they beat the re-tuned baseline by the
  *   threshold and improve on rms_before_N, the verdict becomes EXPLAINED (confirmed_by_rerun,
  *   the final curves the re-runs'); otherwise it stays UNEXPLAINED.
- * AD_ERR_STATE before run, for any other verdict, or once judged (confirmed or refuted);
+ * The instrument's effects (sensor, delay) are exact transforms, but on the baseline the
+ * structure they leave may be the strength emulator's realisation error: their runs are then
+ * the null's DEM runs at the fitted strength read through the fitted instrument (the rig
+ * side does so with its null's judge). AD_ERR_STATE before run, for any other verdict, or
+ * once judged (confirmed or refuted, by a re-run, at rest or by the null's run);
  * AD_ERR_INVALID as ad_diagnosis_rescore. */
 ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs, int n,
                                double strength, ad_rescore *out);

@@ -63,7 +63,9 @@ typedef struct ad_rig_diagnosis_def {
                                     alone; nodes that far apart left the emulator's realisation
                                     error large between them, docs/diagnosis.md §13) */
     int final_run;               /* 1 (default): a real DEM run at the fitted values of the
-                                    chosen effect, and the fit re-scored on it */
+                                    chosen effect, and the fit re-scored on it (an instrument's
+                                    partial effect too, with null_run: the null's run at the
+                                    fitted strength read through it; session 22) */
     int rope_bank;               /* 1: the rope's stiffness emulated over a bank of DEM runs
                                     (ad_rig_rope_bank_runs per seed; docs/diagnosis.md §3);
                                     0 (default): through its transform alone. Off by default
