@@ -1156,7 +1156,10 @@ END_TEST
  *     offset fits as well by the likelihood: refuted, no mismatch;
  * (b) with at_rest_z 4: that run reads nil before contact where the recording reads the
  *     offset at many standard errors (level 1.5 N, se ≈ 0.3 √3 / √40 ≈ 0.08 N): it refutes
- *     nothing, the sensor (whose own reading at rest stands) stays explained;
+ *     nothing, the sensor (whose own reading at rest stands) stays explained. The sensor's
+ *     own level stands through the fitted offset's error: the fit puts it at 2.2 N (its
+ *     interval −1.4 to 5.3 N), 0.8 N from the reading at rest, about 10 se of the rest's noise
+ *     alone but z 2.2 with the offset's sd in the level's variance;
  * (c) a reading that relaxes at rest (−3 N, τ 5 ms; the at-rest check of the sensor not made):
  *     neither the null's run nor the sensor stands at rest: refuted, UNEXPLAINED, never no
  *     mismatch. */
