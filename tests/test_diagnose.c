@@ -1177,18 +1177,25 @@ static gen cast_gen(unsigned long cast)
     return g;
 }
 
+/* a cast as a lab records it: the model's cast read with gen_noisy's sensor noise */
+static gen cast_recorded(unsigned long cast)
+{
+    gen g = cast_gen(cast);
+    const gen noisy = gen_noisy();
+    g.noise_F = noisy.noise_F;
+    g.noise_X = noisy.noise_X;
+    g.noise_A = noisy.noise_A;
+    g.seed = noisy.seed;
+    return g;
+}
+
 static void cast_lab_make(double offset, double drift_N, cast_lab *L)
 {
     for (int k = 0; k < 3; k++) {
         gen gk = cast_gen((unsigned long)k + 1);
         L->seeds[k] = gen_run(&gk);
     }
-    gen g = cast_gen(1);
-    const gen noisy = gen_noisy();
-    g.noise_F = noisy.noise_F;
-    g.noise_X = noisy.noise_X;
-    g.noise_A = noisy.noise_A;
-    g.seed = noisy.seed;
+    gen g = cast_recorded(1);
     g.gain = 0.9;
     g.offset = offset;
     g.rest_drift_N = drift_N;
@@ -1248,13 +1255,8 @@ START_TEST(test_instrument_partial_confirmed)
     gen gb = cast_gen(2);
     gb.chatter_rel = 0.01;
     ad_recording *base = gen_run(&gb);
-    gen g = cast_gen(1);
-    const gen noisy = gen_noisy();
+    gen g = cast_recorded(1);
     g.chatter_rel = gb.chatter_rel;
-    g.noise_F = noisy.noise_F;
-    g.noise_X = noisy.noise_X;
-    g.noise_A = noisy.noise_A;
-    g.seed = noisy.seed;
     g.delay = 1e-3;
     ad_recording *rec = gen_run(&g);
     ad_diagnosis_summary s;
