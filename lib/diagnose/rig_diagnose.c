@@ -139,7 +139,6 @@ static ad_status final_run(const ad_rig_diagnosis_def *d, const ad_rig_def *rig,
     return st;
 }
 
-/* The null's DEM runs at the strength, one per condition, those not made yet. */
 /* The named sensor judged at rest (ad_diagnosis_check_at_rest), the line logged; *s read
  * again after it. */
 static ad_status judge_at_rest(const ad_rig_diagnosis_def *d, ad_diagnosis *g, const char *const *names,
@@ -161,6 +160,7 @@ static ad_status judge_at_rest(const ad_rig_diagnosis_def *d, ad_diagnosis *g, c
     return ad_diagnosis_summary_get(g, s);
 }
 
+/* The null's DEM runs at the strength, one per condition, those not made yet. */
 static ad_status null_runs(const ad_rig_diagnosis_def *d, const ad_rig_def *rigs, const ad_rig_bank *banks,
                            const int *casts, int n, double strength, ad_recording **nulls)
 {
