@@ -1337,24 +1337,11 @@ START_TEST(test_null_run_judged_at_rest)
     ck_assert_msg(s.null_at_rest_z > 4.0 && s.at_rest_z > 4.0, "(c) the null at rest z %g, the sensor's %g",
                   s.null_at_rest_z, s.at_rest_z);
     ck_assert_ptr_nonnull(strstr(s.message, "neither's"));
-    /* bad input: a limit below 1 is named */
-    ad_diagnosis_destroy(d);
-    d = NULL;
-    ad_diagnosis *e;
-    ck_assert_int_eq(ad_diagnosis_create(&L.def, &e), AD_OK);
-    ck_assert_int_eq(ad_diagnosis_add_condition(e, "c0", L.rec, (const ad_recording *const *)L.seeds, 3), AD_OK);
-    ck_assert_int_eq(ad_diagnosis_run(e), AD_OK);
-    gen fitted = cast_gen(1);
-    ad_recording *run = gen_run(&fitted);
-    ad_rescore rs;
-    ck_assert_int_eq(ad_diagnosis_summary_get(e, &s), AD_OK);
-    if (s.verdict == AD_VERDICT_EXPLAINED)
-        ck_assert_int_eq(ad_diagnosis_confirm(e, (const ad_recording *const *)&run, 1, 1.0, &rs), AD_OK);
-    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(e, (const ad_recording *const *)&run, 1, 1.0, 0.5, &nr),
+    /* bad input: a limit below 1 is named (before the state: this one is judged already) */
+    ck_assert_int_eq(ad_diagnosis_judge_by_null_run(d, (const ad_recording *const *)&L.seeds[0], 1, 1.0, 0.5, &nr),
                      AD_ERR_INVALID);
-    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(e), "at_rest_z = 0.5; must be 0 or in [1, 1000]"));
-    ad_recording_destroy(run);
-    ad_diagnosis_destroy(e);
+    ck_assert_ptr_nonnull(strstr(ad_diagnosis_errmsg(d), "at_rest_z = 0.5; must be 0 or in [1, 1000]"));
+    ad_diagnosis_destroy(d);
     cast_lab_free(&L);
 }
 END_TEST

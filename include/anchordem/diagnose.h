@@ -366,7 +366,9 @@ typedef struct ad_diagnosis_summary {
     char advice[320];            /* AMBIGUOUS / warnings: the measurement that would resolve */
     double at_rest_z;            /* by ad_diagnosis_check_at_rest: the largest |z| of the reading
                                     where the model carries no load, against the sensor's offset
-                                    (level and trend; NaN: not checked) */
+                                    (level and trend; NaN: not checked); also by
+                                    ad_diagnosis_judge_by_null_run where it reads the final model
+                                    there (a null's run refuted at rest) */
     int refuted_at_rest;         /* by ad_diagnosis_check_at_rest: the sensor named, the reading
                                     at rest not its offset and noise; the verdict UNEXPLAINED,
                                     partial_effect the sensor */
@@ -527,7 +529,7 @@ ad_status ad_diagnosis_confirm(ad_diagnosis *d, const ad_recording *const *runs,
  * session-21 proof's seed 4, case 48; docs/diagnosis.md §6). *out (may be NULL) is the null
  * runs' re-score; the diagnosis keeps the effect's. AD_ERR_STATE before run, without a
  * re-score of the effect, for any other verdict, or once judged; AD_ERR_INVALID as
- * ad_diagnosis_rescore, and for at_rest_z not 0 nor in [1, 1000]. */
+ * ad_diagnosis_rescore, and for at_rest_z not 0 nor in [1, 1000] (checked before the state). */
 ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *const *runs, int n,
                                          double strength, double at_rest_z, ad_rescore *out);
 

@@ -297,15 +297,15 @@ ad_status ad_diagnosis_judge_by_null_run(ad_diagnosis *d, const ad_recording *co
         return ad_fail(d ? &d->err : NULL, AD_ERR_NULL, "ad_diagnosis_judge_by_null_run: NULL argument");
     if (!d->ran)
         return ad_fail(&d->err, AD_ERR_STATE, "ad_diagnosis_judge_by_null_run: call ad_diagnosis_run first");
+    if (!(at_rest_z == 0 || (at_rest_z >= 1 && at_rest_z <= 1000)))
+        return ad_fail(&d->err, AD_ERR_INVALID,
+                       "ad_diagnosis_judge_by_null_run: at_rest_z = %g; must be 0 or in [1, 1000]", at_rest_z);
     ad_diagnosis_summary *s = &d->summary;
     if ((s->verdict != AD_VERDICT_EXPLAINED && s->verdict != AD_VERDICT_AMBIGUOUS) || !d->rescored ||
         d->rescore.effect != s->effect || isfinite(s->null_run_margin_bic))
         return ad_fail(&d->err, AD_ERR_STATE,
                        "ad_diagnosis_judge_by_null_run: needs an explained or ambiguous verdict whose effect's "
                        "DEM re-runs were scored (ad_diagnosis_confirm or ad_diagnosis_rescore_at), not judged yet");
-    if (!(at_rest_z == 0 || (at_rest_z >= 1 && at_rest_z <= 1000)))
-        return ad_fail(&d->err, AD_ERR_INVALID,
-                       "ad_diagnosis_judge_by_null_run: at_rest_z = %g; must be 0 or in [1, 1000]", at_rest_z);
     /* the null's re-score, the effect's kept as the diagnosis's */
     const ad_rescore eff = d->rescore;
     ad_rescore nul;
